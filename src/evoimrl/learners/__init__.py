@@ -1,0 +1,1 @@
+"""The learners: experts (reinforcer, actor, evaluator) and the selector (Sec. III-C)."""

@@ -1,0 +1,57 @@
+"""Experts: actor and evaluator learning from their reinforcer's surprise (Sec. III-C).
+
+Plain, dense reference of the rules the compiled kernel implements
+(:func:`evoimrl.lifetime.kernels.expert_learn`, :func:`~evoimrl.lifetime.kernels.expert_act`).
+``x~ = [x, 1]``: every network has a bias weight, stored last.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from evoimrl.learners.reinforcer import reinforcer_output
+
+
+def sigmoid(z: float) -> float:
+    return 1.0 / (1.0 + math.exp(-z))
+
+
+def with_bias(x: np.ndarray) -> np.ndarray:
+    return np.append(x, 1.0)
+
+
+def actor_output(A_k: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """y = sigmoid(A_k x~) in (0, 1)^2: first unit the turn, second the translation."""
+    xt = with_bias(x)
+    return np.array([sigmoid(float(A_k[o] @ xt)) for o in range(2)])
+
+
+def evaluation(v_k: np.ndarray, x: np.ndarray) -> float:
+    """V_k(x) = v_k . x~ (linear evaluator)."""
+    return float(v_k @ with_bias(x))
+
+
+def surprise(R_k: np.ndarray, v_k: np.ndarray, x_prev: np.ndarray, x: np.ndarray,
+             gamma: float) -> float:
+    """s = r_k(x_t) + gamma V_k(x_t) - V_k(x_{t-1}) (Sec. III-C, discount 0.9)."""
+    return reinforcer_output(R_k, x) + gamma * evaluation(v_k, x) - evaluation(v_k, x_prev)
+
+
+def expert_update(R_k: np.ndarray, A_k: np.ndarray, v_k: np.ndarray, x_prev: np.ndarray,
+                  x: np.ndarray, a_prev: np.ndarray, y_prev: np.ndarray, gamma: float,
+                  lr_critic: float, lr_actor: float, actor_rule: str) -> float:
+    """Update evaluator and actor in place; return the surprise.
+
+    Evaluator: v += lr * s * x~_{t-1}. Actor (delta rule toward the executed action when
+    s > 0, away from it when s < 0): A_o += lr * s * (a_o - y_o) * f_o * x~_{t-1}, with
+    f_o = y_o (1 - y_o) for the ``literal`` rule and 1 for ``gaussian``."""
+    s = surprise(R_k, v_k, x_prev, x, gamma)
+    xt = with_bias(x_prev)
+    v_k += lr_critic * s * xt
+    g = a_prev - y_prev
+    if actor_rule == "literal":
+        g = g * y_prev * (1.0 - y_prev)
+    A_k += lr_actor * s * np.outer(g, xt)
+    return s

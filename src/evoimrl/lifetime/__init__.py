@@ -1,0 +1,1 @@
+"""One robot's life: childhood, adulthood and fitness (Sec. III-C, III-D)."""

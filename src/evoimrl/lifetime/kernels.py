@@ -1,0 +1,466 @@
+"""Compiled lifetime kernel: childhood, adulthood and fitness in one numba loop.
+
+This module is the fast twin of :mod:`evoimrl.lifetime.reference` (plain Python, dense vectors);
+tests drive both with the same random generator and assert the same trajectory and weights.
+
+Design rules:
+- every parameter arrives as an argument (``P`` floats, ``I`` integers, indexed by the names
+  below). A numba global is compiled in and cached, so changing a module constant at run time
+  would silently keep the old value; the index names here are layout, never values;
+- inputs are sparse and binary: a network output is the bias plus the weights of the active
+  inputs, and every weight update touches only those entries (and the bias);
+- all randomness comes from one ``numpy.random.Generator`` passed in, drawn in a fixed order
+  (see :func:`lifetime_kernel`), so one seed determines the run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# --- float parameters P[...] ---
+P_ARENA = 0  # arena side, cm
+P_RES = 1  # raster resolution, cm
+P_MARGIN = 2  # wall margin (robot radius), cm
+P_MAX_TURN = 3  # radians
+P_MAX_SPEED = 4  # cm per step
+P_SENSOR_NOISE = 5  # bit-flip probability
+P_MOTOR_NOISE_TURN = 6  # radians
+P_MOTOR_NOISE_SPEED = 7  # cm
+P_TARGET_R = 8  # cm
+P_E_GAMMA = 9
+P_E_LR_CRITIC = 10
+P_E_LR_ACTOR = 11
+P_NOISE_START = 12
+P_NOISE_END = 13
+P_S_GAMMA = 14
+P_S_LR_CRITIC = 15
+P_S_LR_ACTOR = 16
+P_S_INIT = 17
+P_S_ACTOR_TRACE = 18
+P_S_CRITIC_TRACE = 19
+P_ADULT_REWARD = 20
+P_CHILD_REWARD_SCALE = 21
+N_P = 22
+
+# --- integer parameters I[...] ---
+I_N_EXPERTS = 0
+I_CHILD_STEPS = 1
+I_ADULT_STEPS = 2  # per task
+I_FITNESS_WINDOW = 3
+I_CURVE_BIN = 4
+I_ACTOR_RULE = 5  # 0 literal (sigmoid derivative), 1 gaussian
+I_SELECTOR_POLICY = 6  # 0 literal pseudo-probabilities, 1 softmax
+I_ADULT_REQUIRES_REPEAT = 7
+I_TRACE_EVERY = 8  # 0: no trace
+N_I = 9
+
+# --- trace columns ---
+T_PHASE = 0  # -1 childhood, task index in adulthood
+T_STEP = 1
+T_X = 2
+T_Y = 3
+T_HEADING = 4
+T_EXPERT = 5
+T_SURPRISE = 6  # childhood: surprise of the chosen expert (nan when it did not learn)
+T_SUCCESS = 7  # adulthood: successes so far in this task
+N_T = 8
+
+
+@numba.njit(cache=True, inline="always")
+def _sigmoid(z):
+    return 1.0 / (1.0 + math.exp(-z))
+
+
+@numba.njit(cache=True, inline="always")
+def _net(w, active, n):
+    """Output of a linear unit on a sparse binary input: bias (last weight) + active weights."""
+    z = w[w.shape[0] - 1]
+    for i in range(n):
+        z += w[active[i]]
+    return z
+
+
+@numba.njit(cache=True, inline="always")
+def _add(w, active, n, step):
+    """w += step * x~ for the sparse binary input x (bias included)."""
+    w[w.shape[0] - 1] += step
+    for i in range(n):
+        w[active[i]] += step
+
+
+@numba.njit(cache=True)
+def sense(x, y, heading, raster, res, ahead, lateral, active, sensor_noise, rng):
+    """Write the indices of the active receptors into ``active``; return their number.
+
+    Input ``3 * j + c`` is colour c at sampling point j (near row first, left to right).
+    With sensor noise each of the inputs is flipped with that probability, drawing one uniform
+    per input in input order."""
+    c = math.cos(heading)
+    s = math.sin(heading)
+    ny, nx = raster.shape
+    n = 0
+    npts = ahead.shape[0]
+    if sensor_noise <= 0.0:
+        for j in range(npts):
+            px = x + ahead[j] * c - lateral[j] * s
+            py = y + ahead[j] * s + lateral[j] * c
+            ix = int(math.floor(px / res))
+            iy = int(math.floor(py / res))
+            if ix >= 0 and ix < nx and iy >= 0 and iy < ny:
+                b = raster[iy, ix]
+                if b != 0:
+                    if b & 1:
+                        active[n] = 3 * j
+                        n += 1
+                    if b & 2:
+                        active[n] = 3 * j + 1
+                        n += 1
+                    if b & 4:
+                        active[n] = 3 * j + 2
+                        n += 1
+        return n
+    for j in range(npts):
+        px = x + ahead[j] * c - lateral[j] * s
+        py = y + ahead[j] * s + lateral[j] * c
+        ix = int(math.floor(px / res))
+        iy = int(math.floor(py / res))
+        b = 0
+        if ix >= 0 and ix < nx and iy >= 0 and iy < ny:
+            b = raster[iy, ix]
+        for col in range(3):
+            on = (b >> col) & 1
+            if rng.random() < sensor_noise:
+                on = 1 - on
+            if on:
+                active[n] = 3 * j + col
+                n += 1
+    return n
+
+
+@numba.njit(cache=True)
+def move(pose, turn, dist, size, margin, rng):
+    """Rotate by ``turn``, then translate by ``dist``; at a wall, stay and turn randomly
+    (one uniform drawn only then). Updates pose in place; returns True on a wall hit."""
+    two_pi = 2.0 * math.pi
+    h = (pose[2] + turn) % two_pi
+    nx = pose[0] + dist * math.cos(h)
+    ny = pose[1] + dist * math.sin(h)
+    if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
+        pose[2] = (h + two_pi * rng.random() - math.pi) % two_pi
+        return True
+    pose[0] = nx
+    pose[1] = ny
+    pose[2] = h
+    return False
+
+
+@numba.njit(cache=True)
+def select(SU, active, n, policy, probs, rng):
+    """Choose an expert from the selector's outputs on the current input (one uniform).
+
+    policy 0 (literal): p_k = sigmoid(U_k x~), chosen with probability p_k / sum p; ``probs``
+    receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi."""
+    ne = SU.shape[0]
+    total = 0.0
+    if policy == 0:
+        for k in range(ne):
+            probs[k] = _sigmoid(_net(SU[k], active, n))
+            total += probs[k]
+    else:
+        zmax = -1e300
+        for k in range(ne):
+            probs[k] = _net(SU[k], active, n)
+            if probs[k] > zmax:
+                zmax = probs[k]
+        for k in range(ne):
+            probs[k] = math.exp(probs[k] - zmax)
+            total += probs[k]
+        for k in range(ne):
+            probs[k] /= total
+        total = 1.0
+    u = rng.random() * total
+    acc = 0.0
+    for k in range(ne):
+        acc += probs[k]
+        if u < acc:
+            return k
+    return ne - 1
+
+
+@numba.njit(cache=True)
+def selector_actor_grad(probs, k, policy, grad):
+    """Per-expert factor g_j of the selector actor's update U_j += lr * delta * g_j * x~.
+
+    policy 0 (literal, Sec. III-C): only the chosen unit, delta rule toward 1 through the
+    sigmoid: g_k = (1 - p_k) * p_k * (1 - p_k). policy 1: softmax log-likelihood gradient
+    g_j = [j == k] - pi_j."""
+    ne = probs.shape[0]
+    if policy == 0:
+        for j in range(ne):
+            grad[j] = 0.0
+        pk = probs[k]
+        grad[k] = (1.0 - pk) * pk * (1.0 - pk)
+    else:
+        for j in range(ne):
+            grad[j] = -probs[j]
+        grad[k] += 1.0
+
+
+@numba.njit(cache=True)
+def selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k, reward, terminal,
+                   gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, grad):
+    """One actor-critic update of the selector for the transition prev -> cur after choosing k
+    with probabilities ``probs_prev``. Returns the TD error delta."""
+    v_next = 0.0 if terminal else _net(su, cur, n_cur)
+    delta = reward + gamma * v_next - _net(su, prev, n_prev)
+    selector_actor_grad(probs_prev, k, policy, grad)
+    ne = SU.shape[0]
+    d = su.shape[0]
+    if lam_critic > 0.0:
+        decay = gamma * lam_critic
+        for i in range(d):
+            eu[i] *= decay
+        _add(eu, prev, n_prev, 1.0)
+        for i in range(d):
+            su[i] += lr_critic * delta * eu[i]
+    else:
+        _add(su, prev, n_prev, lr_critic * delta)
+    if lam_actor > 0.0:
+        decay = gamma * lam_actor
+        for j in range(ne):
+            for i in range(d):
+                EU[j, i] *= decay
+            _add(EU[j], prev, n_prev, grad[j])
+            for i in range(d):
+                SU[j, i] += lr_actor * delta * EU[j, i]
+    else:
+        for j in range(ne):
+            if grad[j] != 0.0:
+                _add(SU[j], prev, n_prev, lr_actor * delta * grad[j])
+    return delta
+
+
+@numba.njit(cache=True)
+def expert_learn(R, A, V, k, prev, n_prev, cur, n_cur, a_prev, y_prev, gamma, lr_critic,
+                 lr_actor, actor_rule):
+    """Expert k learns from prev -> cur (Sec. III-C). Returns its surprise
+    s = r_k(cur) + gamma V_k(cur) - V_k(prev), r_k = 2 sigmoid(R_k x~) - 1."""
+    r = 2.0 * _sigmoid(_net(R[k], cur, n_cur)) - 1.0
+    s = r + gamma * _net(V[k], cur, n_cur) - _net(V[k], prev, n_prev)
+    _add(V[k], prev, n_prev, lr_critic * s)
+    for o in range(2):
+        g = a_prev[o] - y_prev[o]
+        if actor_rule == 0:
+            g *= y_prev[o] * (1.0 - y_prev[o])
+        _add(A[k, o], prev, n_prev, lr_actor * s * g)
+    return s
+
+
+@numba.njit(cache=True)
+def expert_act(A, k, active, n, sigma, y, a, rng):
+    """y = sigmoid(A_k x~); a = clip(y + N(0, sigma^2), 0, 1) (two normals drawn if sigma > 0)."""
+    for o in range(2):
+        y[o] = _sigmoid(_net(A[k, o], active, n))
+        v = y[o]
+        if sigma > 0.0:
+            v += sigma * rng.normal()
+        a[o] = min(1.0, max(0.0, v))
+
+
+@numba.njit(cache=True)
+def motor(P, a, rng):
+    """Actor outputs -> (turn, distance), plus optional Gaussian motor noise."""
+    turn = (2.0 * a[0] - 1.0) * P[P_MAX_TURN]
+    dist = a[1] * P[P_MAX_SPEED]
+    if P[P_MOTOR_NOISE_TURN] > 0.0:
+        turn += P[P_MOTOR_NOISE_TURN] * rng.normal()
+    if P[P_MOTOR_NOISE_SPEED] > 0.0:
+        dist = min(P[P_MAX_SPEED], max(0.0, dist + P[P_MOTOR_NOISE_SPEED] * rng.normal()))
+    return turn, dist
+
+
+@numba.njit(cache=True)
+def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, trace_row,
+              stats):
+    """Sec. III-C childhood, steps 0..I_CHILD_STEPS-1, in the order of SPEC §4:
+
+    1. x_t = retina; choose k_t from the selector on x_t (one uniform);
+    2. if k_t == k_{t-1}: expert k learns from x_{t-1} -> x_t, its surprise is the selector's
+       reward, the selector learns;
+    3. the actor of k_t acts with noise sigma_t (two normals), the robot moves (a uniform at a
+       wall).
+
+    ``stats[k]`` accumulates (choices, learning steps, sum of surprise) per expert.
+    Returns the next free trace row."""
+    ne = I[I_N_EXPERTS]
+    steps = I[I_CHILD_STEPS]
+    every = I[I_TRACE_EVERY]
+    d = R.shape[1]
+    cur = np.empty(d, dtype=np.int64)
+    prev = np.empty(d, dtype=np.int64)
+    probs = np.empty(ne)
+    probs_prev = np.empty(ne)
+    grad = np.empty(ne)
+    y = np.empty(2)
+    a = np.empty(2)
+    y_prev = np.empty(2)
+    a_prev = np.empty(2)
+    EU = np.zeros_like(SU)
+    eu = np.zeros_like(su)
+    n_prev = 0
+    k_prev = -1
+    sigma0 = P[P_NOISE_START]
+    sigma1 = P[P_NOISE_END]
+    for t in range(steps):
+        n_cur = sense(pose[0], pose[1], pose[2], raster, P[P_RES], ahead, lateral, cur,
+                      P[P_SENSOR_NOISE], rng)
+        k = select(SU, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
+        s = np.nan
+        if k == k_prev:
+            s = expert_learn(R, A, V, k, prev, n_prev, cur, n_cur, a_prev, y_prev,
+                             P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR], I[I_ACTOR_RULE])
+            selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k,
+                           P[P_CHILD_REWARD_SCALE] * s, False, P[P_S_GAMMA], P[P_S_LR_CRITIC],
+                           P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE], P[P_S_CRITIC_TRACE],
+                           I[I_SELECTOR_POLICY], grad)
+            stats[k, 1] += 1.0
+            stats[k, 2] += s
+        stats[k, 0] += 1.0
+        sigma = sigma0 + (sigma1 - sigma0) * t / steps  # linear schedule: assumption
+        expert_act(A, k, cur, n_cur, sigma, y, a, rng)
+        if every > 0 and t % every == 0:
+            trace[trace_row, T_PHASE] = -1.0
+            trace[trace_row, T_STEP] = t
+            trace[trace_row, T_X] = pose[0]
+            trace[trace_row, T_Y] = pose[1]
+            trace[trace_row, T_HEADING] = pose[2]
+            trace[trace_row, T_EXPERT] = k
+            trace[trace_row, T_SURPRISE] = s
+            trace[trace_row, T_SUCCESS] = 0.0
+            trace_row += 1
+        turn, dist = motor(P, a, rng)
+        move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
+        # the current input becomes the previous one
+        tmp = prev
+        prev = cur
+        cur = tmp
+        n_prev = n_cur
+        for o in range(2):
+            y_prev[o] = y[o]
+            a_prev[o] = a[o]
+        for j in range(ne):
+            probs_prev[j] = probs[j]
+        k_prev = k
+    return trace_row
+
+
+@numba.njit(cache=True)
+def reset_selector(SU, su, init, rng):
+    """Sec. III-C: at the start of each task the selector gets new random weights U[-a, a],
+    drawn row by row (actor), then the evaluator."""
+    for j in range(SU.shape[0]):
+        for i in range(SU.shape[1]):
+            SU[j, i] = rng.uniform(-init, init)
+    for i in range(su.shape[0]):
+        su[i] = rng.uniform(-init, init)
+
+
+@numba.njit(cache=True)
+def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, trace,
+                   trace_row, task_index):
+    """Sec. III-C adulthood on one task. Experts are frozen and act without noise. Each step:
+    choose an expert on x (one uniform), act, move; reward on reaching the target, then back to
+    the start (the value after a success is 0); the selector learns from x -> x'.
+    Returns (successes in the fitness window, next free trace row)."""
+    ne = I[I_N_EXPERTS]
+    steps = I[I_ADULT_STEPS]
+    window_start = steps - I[I_FITNESS_WINDOW]
+    cbin = I[I_CURVE_BIN]
+    every = I[I_TRACE_EVERY]
+    requires_repeat = I[I_ADULT_REQUIRES_REPEAT] != 0
+    d = SU.shape[1]
+    cur = np.empty(d, dtype=np.int64)
+    nxt = np.empty(d, dtype=np.int64)
+    probs = np.empty(ne)
+    grad = np.empty(ne)
+    y = np.empty(2)
+    a = np.empty(2)
+    EU = np.zeros_like(SU)
+    eu = np.zeros_like(su)
+    reset_selector(SU, su, P[P_S_INIT], rng)
+    pose = np.empty(3)
+    pose[0] = task[0]
+    pose[1] = task[1]
+    pose[2] = task[2]
+    tx = task[3]
+    ty = task[4]
+    r2 = P[P_TARGET_R] * P[P_TARGET_R]
+    n_cur = sense(pose[0], pose[1], pose[2], raster, P[P_RES], ahead, lateral, cur,
+                  P[P_SENSOR_NOISE], rng)
+    successes = 0
+    total = 0
+    k_prev = -1
+    for t in range(steps):
+        k = select(SU, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
+        expert_act(A, k, cur, n_cur, 0.0, y, a, rng)
+        if every > 0 and t % every == 0:
+            trace[trace_row, T_PHASE] = task_index
+            trace[trace_row, T_STEP] = t
+            trace[trace_row, T_X] = pose[0]
+            trace[trace_row, T_Y] = pose[1]
+            trace[trace_row, T_HEADING] = pose[2]
+            trace[trace_row, T_EXPERT] = k
+            trace[trace_row, T_SURPRISE] = np.nan
+            trace[trace_row, T_SUCCESS] = total
+            trace_row += 1
+        turn, dist = motor(P, a, rng)
+        move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
+        reward = 0.0
+        done = False
+        dx = pose[0] - tx
+        dy = pose[1] - ty
+        if dx * dx + dy * dy <= r2:
+            reward = P[P_ADULT_REWARD]
+            done = True
+            total += 1
+            if t >= window_start:
+                successes += 1
+            curve[t // cbin] += 1.0
+            pose[0] = task[0]
+            pose[1] = task[1]
+            pose[2] = task[2]
+        n_nxt = sense(pose[0], pose[1], pose[2], raster, P[P_RES], ahead, lateral, nxt,
+                      P[P_SENSOR_NOISE], rng)
+        if (not requires_repeat) or k == k_prev:
+            selector_learn(SU, su, EU, eu, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
+                           P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE],
+                           P[P_S_CRITIC_TRACE], I[I_SELECTOR_POLICY], grad)
+        if done:
+            EU[:, :] = 0.0
+            eu[:] = 0.0
+            k_prev = -1
+        else:
+            k_prev = k
+        tmp = cur
+        cur = nxt
+        nxt = tmp
+        n_cur = n_nxt
+    return successes, trace_row
+
+
+@numba.njit(cache=True)
+def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU, su, rng,
+                    successes, curves, trace, stats):
+    """A whole life: childhood from ``start_pose``, then each task in order. Weights are
+    updated in place (SU, su hold the last task's selector). Returns the number of trace rows
+    written."""
+    pose = start_pose.copy()
+    row = childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, 0, stats)
+    for ti in range(tasks.shape[0]):
+        s, row = adulthood_task(P, I, raster, ahead, lateral, tasks[ti], A, SU, su, rng,
+                                curves[ti], trace, row, ti)
+        successes[ti] = s
+    return row

@@ -1,0 +1,138 @@
+"""Readable reference of one lifetime step, in plain Python and dense NumPy vectors.
+
+Same model and same order of random draws as the compiled kernel
+(:mod:`evoimrl.lifetime.kernels`), written for reading, not for speed (~10^4 slower).
+Tests step both with generators in the same state and compare poses, choices and weights.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from evoimrl.config import Config
+from evoimrl.learners.expert import actor_output, expert_update
+from evoimrl.learners.selector import choose, selector_update
+from evoimrl.world.floor import Floor
+from evoimrl.world.robot import motor_command, move, read_retina
+from evoimrl.world.tasks import Task
+
+
+@dataclass
+class ReferenceState:
+    """Everything that changes during a life."""
+
+    pose: np.ndarray  # x, y (cm), heading (rad)
+    A: np.ndarray  # (N, 2, D) actors
+    V: np.ndarray  # (N, D) evaluators
+    SU: np.ndarray  # (N, D) selector actor
+    su: np.ndarray  # (D,) selector evaluator
+    EU: np.ndarray = field(default=None)  # type: ignore[assignment]
+    eu: np.ndarray = field(default=None)  # type: ignore[assignment]
+    x_prev: np.ndarray | None = None
+    k_prev: int = -1
+    out_prev: np.ndarray | None = None
+    a_prev: np.ndarray | None = None
+    y_prev: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.EU is None:
+            self.EU = np.zeros_like(self.SU)
+        if self.eu is None:
+            self.eu = np.zeros_like(self.su)
+
+
+def _sense(cfg: Config, floor: Floor, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    x = read_retina(floor, cfg.robot, float(pose[0]), float(pose[1]), float(pose[2]))
+    if cfg.robot.sensor_noise > 0:
+        for i in range(len(x)):
+            if rng.random() < cfg.robot.sensor_noise:
+                x[i] = 1.0 - x[i]
+    return x
+
+
+def _act_and_move(cfg: Config, floor: Floor, st: ReferenceState, y: np.ndarray,
+                  sigma: float, rng: np.random.Generator) -> np.ndarray:
+    a = y.copy()
+    if sigma > 0:
+        a = np.array([y[0] + sigma * rng.normal(), y[1] + sigma * rng.normal()])
+    a = np.clip(a, 0.0, 1.0)
+    turn, dist = motor_command(a, cfg.robot)
+    if cfg.robot.motor_noise_turn_deg > 0:
+        turn += math.radians(cfg.robot.motor_noise_turn_deg) * rng.normal()
+    if cfg.robot.motor_noise_speed > 0:
+        dist = min(cfg.robot.max_speed, max(0.0, dist + cfg.robot.motor_noise_speed * rng.normal()))
+    x, y_, h = float(st.pose[0]), float(st.pose[1]), float(st.pose[2])
+    size, margin = floor.size, cfg.robot.wall_margin
+    # the wall's random turn is drawn only when the wall is hit
+    heading = (h + turn) % (2 * math.pi)
+    nx, ny = x + dist * math.cos(heading), y_ + dist * math.sin(heading)
+    hit = nx < margin or nx > size - margin or ny < margin or ny > size - margin
+    u_wall = rng.random() if hit else 0.0
+    st.pose[:] = move(x, y_, h, turn, dist, size, margin, u_wall)[:3]
+    return a
+
+
+def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState, t: int,
+                   rng: np.random.Generator) -> tuple[int, float]:
+    """One childhood step (SPEC §4). Returns (chosen expert, surprise or nan)."""
+    sel, ex = cfg.selector, cfg.experts
+    x = _sense(cfg, floor, st.pose, rng)  # 1. retina
+    k, out = choose(st.SU, x, sel.policy, rng.random())  # 1. choose an expert
+    s = math.nan
+    if k == st.k_prev:  # 2. learn only when the same expert acts twice in a row
+        s = expert_update(R[k], st.A[k], st.V[k], st.x_prev, x, st.a_prev, st.y_prev,
+                          ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule)
+        selector_update(st.SU, st.su, st.EU, st.eu, st.x_prev, x, st.out_prev, k,
+                        sel.child_reward_scale * s, False, sel.discount, sel.lr_critic,
+                        sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy)
+    steps = cfg.childhood_steps
+    sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps
+    y = actor_output(st.A[k], x)  # 3. act with noise and move
+    a = _act_and_move(cfg, floor, st, y, sigma, rng)
+    st.x_prev, st.k_prev, st.out_prev, st.a_prev, st.y_prev = x, k, out, a, y
+    return k, s
+
+
+def reset_selector(cfg: Config, st: ReferenceState, rng: np.random.Generator) -> None:
+    a = cfg.selector.init_weight
+    st.SU[:] = rng.uniform(-a, a, size=st.SU.shape)
+    st.su[:] = rng.uniform(-a, a, size=st.su.shape)
+    st.EU[:] = 0.0
+    st.eu[:] = 0.0
+
+
+def start_task(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
+               rng: np.random.Generator) -> None:
+    """New selector weights, robot at the task's start pose, first reading (SPEC §5)."""
+    reset_selector(cfg, st, rng)
+    st.pose[:] = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
+    st.x_prev = _sense(cfg, floor, st.pose, rng)
+    st.k_prev = -1
+
+
+def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
+                   rng: np.random.Generator) -> tuple[int, bool]:
+    """One adult step on ``task`` (SPEC §5); ``st.x_prev`` holds the current reading.
+    Returns (chosen expert, reached the target)."""
+    sel = cfg.selector
+    x = st.x_prev
+    k, out = choose(st.SU, x, sel.policy, rng.random())
+    y = actor_output(st.A[k], x)  # frozen expert, no noise
+    _act_and_move(cfg, floor, st, y, 0.0, rng)
+    done = math.dist(st.pose[:2], task.target) <= cfg.world.target_radius
+    if done:  # reward, then back to the start pose
+        st.pose[:] = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
+    x_next = _sense(cfg, floor, st.pose, rng)
+    if not cfg.lifetime.adult_requires_repeat or k == st.k_prev:
+        selector_update(st.SU, st.su, st.EU, st.eu, x, x_next, out, k,
+                        sel.adult_reward if done else 0.0, done, sel.discount, sel.lr_critic,
+                        sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy)
+    if done:
+        st.EU[:] = 0.0
+        st.eu[:] = 0.0
+    st.k_prev = -1 if done else k
+    st.x_prev = x_next
+    return k, done

@@ -1,0 +1,169 @@
+"""Run one robot's life: the public, typed entry point to the compiled kernel.
+
+``run_lifetime(cfg, genome, seed)`` draws the initial weights and the childhood start pose from
+one generator seeded by ``seed`` (an int or a ``numpy.random.SeedSequence``), passes that same
+generator to the kernel for every later draw, and returns a :class:`LifetimeResult`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from evoimrl.config import SELECTOR_POLICIES, ACTOR_RULES, Config
+from evoimrl.learners.reinforcer import check_genome
+from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
+from evoimrl.world.floor import Floor, build_floor
+from evoimrl.world.robot import retina_points
+from evoimrl.world.tasks import Task, build_tasks, validate_tasks
+
+
+@dataclass(frozen=True, eq=False)
+class World:
+    """Floor, tasks and retina geometry of a configuration, in kernel-ready arrays."""
+
+    floor: Floor
+    tasks: tuple[Task, ...]
+    ahead: np.ndarray
+    lateral: np.ndarray
+    task_array: np.ndarray  # (T, 5): start x, y, heading (rad), target x, y
+
+
+@functools.lru_cache(maxsize=16)
+def _world(world_cfg, robot_cfg) -> World:  # type: ignore[no-untyped-def]
+    floor = build_floor(world_cfg)
+    tasks = build_tasks(world_cfg)
+    validate_tasks(floor, tasks, robot_cfg, world_cfg.target_radius)
+    ahead, lateral = retina_points(robot_cfg)
+    arr = np.array([[t.start[0], t.start[1], math.radians(t.heading) % (2 * math.pi),
+                     t.target[0], t.target[1]] for t in tasks], dtype=np.float64)
+    return World(floor, tasks, ahead, lateral, arr)
+
+
+def build_world(cfg: Config) -> World:
+    """The (cached) world of a configuration; raises ConfigError if its tasks do not fit."""
+    return _world(cfg.world, cfg.robot)
+
+
+def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
+    """Pack every parameter the kernel needs into (P floats, I ints)."""
+    P = np.zeros(K.N_P)
+    P[K.P_ARENA] = cfg.world.arena_size
+    P[K.P_RES] = cfg.world.raster_resolution
+    P[K.P_MARGIN] = cfg.robot.wall_margin
+    P[K.P_MAX_TURN] = math.radians(cfg.robot.max_turn_deg)
+    P[K.P_MAX_SPEED] = cfg.robot.max_speed
+    P[K.P_SENSOR_NOISE] = cfg.robot.sensor_noise
+    P[K.P_MOTOR_NOISE_TURN] = math.radians(cfg.robot.motor_noise_turn_deg)
+    P[K.P_MOTOR_NOISE_SPEED] = cfg.robot.motor_noise_speed
+    P[K.P_TARGET_R] = cfg.world.target_radius
+    P[K.P_E_GAMMA] = cfg.experts.discount
+    P[K.P_E_LR_CRITIC] = cfg.experts.lr_critic
+    P[K.P_E_LR_ACTOR] = cfg.experts.lr_actor
+    P[K.P_NOISE_START] = cfg.experts.noise_start
+    P[K.P_NOISE_END] = cfg.experts.noise_end
+    P[K.P_S_GAMMA] = cfg.selector.discount
+    P[K.P_S_LR_CRITIC] = cfg.selector.lr_critic
+    P[K.P_S_LR_ACTOR] = cfg.selector.lr_actor
+    P[K.P_S_INIT] = cfg.selector.init_weight
+    P[K.P_S_ACTOR_TRACE] = cfg.selector.actor_trace
+    P[K.P_S_CRITIC_TRACE] = cfg.selector.critic_trace
+    P[K.P_ADULT_REWARD] = cfg.selector.adult_reward
+    P[K.P_CHILD_REWARD_SCALE] = cfg.selector.child_reward_scale
+    I = np.zeros(K.N_I, dtype=np.int64)  # noqa: E741
+    I[K.I_N_EXPERTS] = cfg.experts.n_experts
+    I[K.I_CHILD_STEPS] = cfg.childhood_steps
+    I[K.I_ADULT_STEPS] = cfg.lifetime.adulthood_steps_per_task
+    I[K.I_FITNESS_WINDOW] = cfg.lifetime.fitness_window
+    I[K.I_CURVE_BIN] = cfg.lifetime.curve_bin
+    I[K.I_ACTOR_RULE] = ACTOR_RULES[cfg.experts.actor_rule]
+    I[K.I_SELECTOR_POLICY] = SELECTOR_POLICIES[cfg.selector.policy]
+    I[K.I_ADULT_REQUIRES_REPEAT] = int(cfg.lifetime.adult_requires_repeat)
+    return P, I
+
+
+@dataclass(frozen=True)
+class InitialState:
+    A: np.ndarray  # (N, 2, D) actors
+    V: np.ndarray  # (N, D) evaluators
+    SU: np.ndarray  # (N, D) selector actor
+    su: np.ndarray  # (D,) selector evaluator
+    pose: np.ndarray  # childhood start pose x, y, heading (rad)
+
+
+def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
+    """Lifetime-learned weights U[-a, a] (SPEC §3 assumption), drawn actors, evaluators,
+    selector actor, selector evaluator; then the childhood start pose, uniform over the
+    arena clear of the walls (assumption: the paper does not say where childhood starts)."""
+    n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
+    ae, asel = cfg.experts.init_weight, cfg.selector.init_weight
+    A = rng.uniform(-ae, ae, size=(n, 2, d))
+    V = rng.uniform(-ae, ae, size=(n, d))
+    SU = rng.uniform(-asel, asel, size=(n, d))
+    su = rng.uniform(-asel, asel, size=d)
+    m, size = cfg.robot.wall_margin, cfg.world.arena_size
+    pose = np.array([rng.uniform(m, size - m), rng.uniform(m, size - m),
+                     rng.uniform(0.0, 2 * math.pi)])
+    return InitialState(A, V, SU, su, pose)
+
+
+@dataclass(frozen=True)
+class LifetimeResult:
+    fitness: float
+    successes: np.ndarray  # (T,) in each task's fitness window
+    max_successes: np.ndarray  # (T,)
+    curves: np.ndarray  # (T, bins) successes per lifetime.curve_bin adult steps
+    trace: np.ndarray | None  # (rows, kernels.N_T) sampled every trace_every steps
+    stats: np.ndarray  # (N, 3): childhood choices, learning steps, summed surprise per expert
+    actors: np.ndarray  # (N, 2, D) actor weights after childhood
+    evaluators: np.ndarray  # (N, D)
+    selector: np.ndarray  # (N, D) selector actor after the last task
+
+    def to_dict(self) -> dict:
+        return {
+            "fitness": self.fitness,
+            "successes": self.successes.astype(int).tolist(),
+            "max_successes": self.max_successes.astype(int).tolist(),
+        }
+
+
+def as_generator(seed: int | np.random.SeedSequence | np.random.Generator) -> np.random.Generator:
+    if isinstance(seed, np.random.Generator):
+        return seed
+    return np.random.Generator(np.random.PCG64(seed))
+
+
+def run_lifetime(cfg: Config, genome: np.ndarray,
+                 seed: int | np.random.SeedSequence | np.random.Generator = 0,
+                 trace_every: int = 0) -> LifetimeResult:
+    """One full life (childhood then every task) of a robot with reinforcers ``genome``."""
+    R = check_genome(cfg, genome)
+    world = build_world(cfg)
+    rng = as_generator(seed)
+    st = initial_state(cfg, rng)
+    P, I = kernel_params(cfg)
+    I[K.I_TRACE_EVERY] = trace_every
+    n_tasks = len(world.tasks)
+    steps = cfg.lifetime.adulthood_steps_per_task
+    bins = math.ceil(steps / cfg.lifetime.curve_bin)
+    rows = 0
+    if trace_every > 0:
+        rows = math.ceil(cfg.childhood_steps / trace_every) + n_tasks * math.ceil(
+            steps / trace_every)
+    trace = np.zeros((rows, K.N_T))
+    successes = np.zeros(n_tasks, dtype=np.int64)
+    curves = np.zeros((n_tasks, bins))
+    stats = np.zeros((cfg.experts.n_experts, 3))
+    A, V, SU, su = st.A.copy(), st.V.copy(), st.SU.copy(), st.su.copy()
+    used = K.lifetime_kernel(P, I, world.floor.raster, world.ahead, world.lateral, st.pose,
+                             world.task_array, R, A, V, SU, su, rng, successes, curves, trace,
+                             stats)
+    mx = max_successes_per_task(cfg, world.tasks)
+    return LifetimeResult(
+        fitness=fitness_from_successes(successes, mx), successes=successes, max_successes=mx,
+        curves=curves, trace=trace[:used] if trace_every > 0 else None, stats=stats, actors=A,
+        evaluators=V, selector=SU)

@@ -1,0 +1,59 @@
+"""The wheelchair robot: retina geometry, motor mapping and the wall rule (Sec. III-A, III-B).
+
+These are the plain, readable definitions. The compiled lifetime kernel
+(:mod:`evoimrl.lifetime.kernels`) implements the same formulas and is tested against them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from evoimrl.config import RobotConfig
+from evoimrl.world.floor import Floor
+
+
+def retina_points(robot: RobotConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Sampling points in the robot frame: (ahead, lateral) in cm, near row first, left to right
+    (SPEC §2 assumption). Input ``3 * j + c`` is colour c (R, G, B) at point j."""
+    ahead = np.repeat(np.asarray(robot.retina_rows, dtype=np.float64), len(robot.retina_columns))
+    lateral = np.tile(np.asarray(robot.retina_columns, dtype=np.float64), len(robot.retina_rows))
+    return ahead, lateral
+
+
+def read_retina(floor: Floor, robot: RobotConfig, x: float, y: float,
+                heading: float) -> np.ndarray:
+    """The binary retina (length ``robot.n_inputs``) at pose (x, y, heading in radians)."""
+    ahead, lateral = retina_points(robot)
+    c, s = math.cos(heading), math.sin(heading)
+    out = np.zeros(robot.n_inputs, dtype=np.float64)
+    for j in range(len(ahead)):
+        px = x + ahead[j] * c - lateral[j] * s
+        py = y + ahead[j] * s + lateral[j] * c
+        bits = floor.colour_at(px, py)
+        for col in range(3):
+            if bits >> col & 1:
+                out[3 * j + col] = 1.0
+    return out
+
+
+def motor_command(a: np.ndarray, robot: RobotConfig) -> tuple[float, float]:
+    """Actor outputs a in [0, 1]^2 -> (turn in radians, translation in cm), SPEC §2:
+    turn = (2 a1 - 1) * max_turn, distance = a2 * max_speed."""
+    turn = (2.0 * a[0] - 1.0) * math.radians(robot.max_turn_deg)
+    return turn, float(a[1]) * robot.max_speed
+
+
+def move(x: float, y: float, heading: float, turn: float, dist: float, size: float,
+         margin: float, u_wall: float) -> tuple[float, float, float, bool]:
+    """Rotate, then translate. A translation that would bring the centre within ``margin`` of
+    a wall is not made; the robot turns by ``2*pi*u_wall - pi`` instead (Sec. III-B: "if the
+    robot hits the wall it turns of a random angle"). Returns (x, y, heading, hit_wall)."""
+    heading = (heading + turn) % (2.0 * math.pi)
+    nx = x + dist * math.cos(heading)
+    ny = y + dist * math.sin(heading)
+    if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
+        heading = (heading + 2.0 * math.pi * u_wall - math.pi) % (2.0 * math.pi)
+        return x, y, heading, True
+    return nx, ny, heading, False
