@@ -9,6 +9,10 @@ Design rules:
   would silently keep the old value; the index names here are layout, never values;
 - inputs are sparse and binary: a network output is the bias plus the weights of the active
   inputs, and every weight update touches only those entries (and the bias);
+- weights are input-major 2-D arrays (D inputs + bias, units), so that one pass over the
+  active inputs computes every unit of a network: reinforcers ``R``, evaluators ``V`` and the
+  selector actor ``SU`` as (D, N), actors ``A`` as (D, 2 N) with column ``2 k + o``, the
+  selector evaluator ``su`` as (D, 1);
 - all randomness comes from one ``numpy.random.Generator`` passed in, drawn in a fixed order
   (see :func:`lifetime_kernel`), so one seed determines the run.
 """
@@ -22,7 +26,7 @@ import numpy as np
 
 # --- float parameters P[...] ---
 P_ARENA = 0  # arena side, cm
-P_RES = 1  # raster resolution, cm
+P_INV_RES = 1  # raster cells per cm (1 / resolution)
 P_MARGIN = 2  # wall margin (robot radius), cm
 P_MAX_TURN = 3  # radians
 P_MAX_SPEED = 4  # cm per step
@@ -43,7 +47,8 @@ P_S_ACTOR_TRACE = 18
 P_S_CRITIC_TRACE = 19
 P_ADULT_REWARD = 20
 P_CHILD_REWARD_SCALE = 21
-N_P = 22
+P_PAD = 22  # empty border of the raster, cells
+N_P = 23
 
 # --- integer parameters I[...] ---
 I_N_EXPERTS = 0
@@ -69,112 +74,137 @@ T_SUCCESS = 7  # adulthood: successes so far in this task
 N_T = 8
 
 
-@numba.njit(cache=True, inline="always")
+def workspace(n_experts, n_weights):
+    """Scratch arrays for :func:`lifetime_kernel`: (iwork, fwork, EU, eu)."""
+    # active-index buffers get 3 spare slots for the branch-free writes of sense()
+    return (np.zeros((2, n_weights + 3), dtype=np.int64), np.zeros((8, max(n_experts, 5))),
+            np.zeros((n_weights, n_experts)), np.zeros((n_weights, 1)))
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _sigmoid(z):
     return 1.0 / (1.0 + math.exp(-z))
 
 
-@numba.njit(cache=True, inline="always")
-def _net(w, active, n):
-    """Output of a linear unit on a sparse binary input: bias (last weight) + active weights."""
-    z = w[w.shape[0] - 1]
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _nets(W, c0, m, active, n, out):
+    """out[j] = output of linear unit c0 + j (j < m) on a sparse binary input: the bias (last
+    row) plus the active rows of the input-major weights ``W`` (D, units). One pass over the
+    active inputs serves all m units."""
+    b = W.shape[0] - 1
+    for j in range(m):
+        out[j] = W[b, c0 + j]
     for i in range(n):
-        z += w[active[i]]
+        r = active[i]
+        for j in range(m):
+            out[j] += W[r, c0 + j]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _net1(W, col, active, n):
+    """Output of unit ``col`` of input-major weights W (D, units) on a sparse binary input."""
+    z = W[W.shape[0] - 1, col]
+    for i in range(n):
+        z += W[active[i], col]
     return z
 
 
-@numba.njit(cache=True, inline="always")
-def _add(w, active, n, step):
-    """w += step * x~ for the sparse binary input x (bias included)."""
-    w[w.shape[0] - 1] += step
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _add1(W, col, active, n, step):
+    """W[:, col] += step * x~ for the sparse binary input x (bias included)."""
+    W[W.shape[0] - 1, col] += step
     for i in range(n):
-        w[active[i]] += step
+        W[active[i], col] += step
 
 
-@numba.njit(cache=True)
-def sense(x, y, heading, raster, res, ahead, lateral, active, sensor_noise, rng):
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def sense(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng):
     """Write the indices of the active receptors into ``active``; return their number.
 
-    Input ``3 * j + c`` is colour c at sampling point j (near row first, left to right).
-    With sensor noise each of the inputs is flipped with that probability, drawing one uniform
-    per input in input order."""
-    c = math.cos(heading)
-    s = math.sin(heading)
-    ny, nx = raster.shape
+    ``pose`` is (x, y, heading, cos heading, sin heading). Input ``3 * j + c`` is colour c at
+    sampling point j (near row first, left to right). ``raster`` is the floor with a border of
+    ``pad`` empty cells, wide enough that no sampling point of a robot inside the arena falls
+    outside it (checked by :func:`evoimrl.lifetime.run.build_world`): no bounds checks here.
+    With sensor noise each input is flipped with that probability, drawing one uniform per
+    input in input order."""
+    x = pose[0]
+    y = pose[1]
+    c = pose[3]
+    s = pose[4]
     n = 0
-    npts = ahead.shape[0]
-    if sensor_noise <= 0.0:
-        for j in range(npts):
-            px = x + ahead[j] * c - lateral[j] * s
-            py = y + ahead[j] * s + lateral[j] * c
-            ix = int(math.floor(px / res))
-            iy = int(math.floor(py / res))
-            if ix >= 0 and ix < nx and iy >= 0 and iy < ny:
-                b = raster[iy, ix]
-                if b != 0:
-                    if b & 1:
-                        active[n] = 3 * j
-                        n += 1
-                    if b & 2:
-                        active[n] = 3 * j + 1
-                        n += 1
-                    if b & 4:
-                        active[n] = 3 * j + 2
-                        n += 1
-        return n
-    for j in range(npts):
-        px = x + ahead[j] * c - lateral[j] * s
-        py = y + ahead[j] * s + lateral[j] * c
-        ix = int(math.floor(px / res))
-        iy = int(math.floor(py / res))
-        b = 0
-        if ix >= 0 and ix < nx and iy >= 0 and iy < ny:
-            b = raster[iy, ix]
-        for col in range(3):
-            on = (b >> col) & 1
-            if rng.random() < sensor_noise:
-                on = 1 - on
-            if on:
-                active[n] = 3 * j + col
-                n += 1
+    for j in range(ahead.shape[0]):
+        ix = int((x + ahead[j] * c - lateral[j] * s) * inv_res + pad)
+        iy = int((y + ahead[j] * s + lateral[j] * c) * inv_res + pad)
+        b = raster[iy, ix]
+        if sensor_noise > 0.0:
+            for col in range(3):
+                on = (b >> col) & 1
+                if rng.random() < sensor_noise:
+                    on = 1 - on
+                if on:
+                    active[n] = 3 * j + col
+                    n += 1
+        else:  # branch-free: write each candidate, advance only over the lit ones
+            active[n] = 3 * j
+            n += b & 1
+            active[n] = 3 * j + 1
+            n += (b >> 1) & 1
+            active[n] = 3 * j + 2
+            n += (b >> 2) & 1
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _wrap(h):
+    """Heading into [0, 2 pi); exact (Sterbenz) for the small steps taken here."""
+    two_pi = 2.0 * math.pi
+    while h >= two_pi:
+        h -= two_pi
+    while h < 0.0:
+        h += two_pi
+    return h
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def set_heading(pose, h):
+    pose[2] = h
+    pose[3] = math.cos(h)
+    pose[4] = math.sin(h)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def move(pose, turn, dist, size, margin, rng):
     """Rotate by ``turn``, then translate by ``dist``; at a wall, stay and turn randomly
-    (one uniform drawn only then). Updates pose in place; returns True on a wall hit."""
-    two_pi = 2.0 * math.pi
-    h = (pose[2] + turn) % two_pi
-    nx = pose[0] + dist * math.cos(h)
-    ny = pose[1] + dist * math.sin(h)
+    (one uniform drawn only then). Updates pose (x, y, heading, cos, sin) in place; returns
+    True on a wall hit."""
+    set_heading(pose, _wrap(pose[2] + turn))
+    nx = pose[0] + dist * pose[3]
+    ny = pose[1] + dist * pose[4]
     if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
-        pose[2] = (h + two_pi * rng.random() - math.pi) % two_pi
+        set_heading(pose, _wrap(pose[2] + 2.0 * math.pi * rng.random() - math.pi))
         return True
     pose[0] = nx
     pose[1] = ny
-    pose[2] = h
     return False
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def select(SU, active, n, policy, probs, rng):
     """Choose an expert from the selector's outputs on the current input (one uniform).
 
     policy 0 (literal): p_k = sigmoid(U_k x~), chosen with probability p_k / sum p; ``probs``
     receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi."""
-    ne = SU.shape[0]
+    ne = SU.shape[1]
+    _nets(SU, 0, ne, active, n, probs)
     total = 0.0
     if policy == 0:
         for k in range(ne):
-            probs[k] = _sigmoid(_net(SU[k], active, n))
+            probs[k] = _sigmoid(probs[k])
             total += probs[k]
     else:
-        zmax = -1e300
-        for k in range(ne):
-            probs[k] = _net(SU[k], active, n)
-            if probs[k] > zmax:
-                zmax = probs[k]
+        zmax = probs[0]
+        for k in range(1, ne):
+            zmax = max(zmax, probs[k])
         for k in range(ne):
             probs[k] = math.exp(probs[k] - zmax)
             total += probs[k]
@@ -190,14 +220,13 @@ def select(SU, active, n, policy, probs, rng):
     return ne - 1
 
 
-@numba.njit(cache=True)
-def selector_actor_grad(probs, k, policy, grad):
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def selector_actor_grad(probs, k, ne, policy, grad):
     """Per-expert factor g_j of the selector actor's update U_j += lr * delta * g_j * x~.
 
     policy 0 (literal, Sec. III-C): only the chosen unit, delta rule toward 1 through the
     sigmoid: g_k = (1 - p_k) * p_k * (1 - p_k). policy 1: softmax log-likelihood gradient
     g_j = [j == k] - pi_j."""
-    ne = probs.shape[0]
     if policy == 0:
         for j in range(ne):
             grad[j] = 0.0
@@ -209,68 +238,96 @@ def selector_actor_grad(probs, k, policy, grad):
         grad[k] += 1.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k, reward, terminal,
                    gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, grad):
     """One actor-critic update of the selector for the transition prev -> cur after choosing k
-    with probabilities ``probs_prev``. Returns the TD error delta."""
-    v_next = 0.0 if terminal else _net(su, cur, n_cur)
-    delta = reward + gamma * v_next - _net(su, prev, n_prev)
-    selector_actor_grad(probs_prev, k, policy, grad)
-    ne = SU.shape[0]
-    d = su.shape[0]
-    if lam_critic > 0.0:
+    with probabilities ``probs_prev``. ``SU``, ``EU`` (D, N) and ``su``, ``eu`` (D, 1) are
+    input-major. Returns the TD error delta."""
+    v_next = 0.0 if terminal else _net1(su, 0, cur, n_cur)
+    delta = reward + gamma * v_next - _net1(su, 0, prev, n_prev)
+    ne = SU.shape[1]
+    selector_actor_grad(probs_prev, k, ne, policy, grad)
+    d = SU.shape[0]
+    if lam_critic > 0.0:  # evaluator
         decay = gamma * lam_critic
         for i in range(d):
-            eu[i] *= decay
-        _add(eu, prev, n_prev, 1.0)
+            eu[i, 0] *= decay
+        _add1(eu, 0, prev, n_prev, 1.0)
         for i in range(d):
-            su[i] += lr_critic * delta * eu[i]
-    else:
-        _add(su, prev, n_prev, lr_critic * delta)
-    if lam_actor > 0.0:
+            su[i, 0] += lr_critic * delta * eu[i, 0]
+    elif not (lam_actor == 0.0 and policy == 0):  # (else fused with the actor below)
+        _add1(su, 0, prev, n_prev, lr_critic * delta)
+    if lam_actor > 0.0:  # actor
         decay = gamma * lam_actor
+        for i in range(d):
+            for j in range(ne):
+                EU[i, j] *= decay
+        b = d - 1
         for j in range(ne):
-            for i in range(d):
-                EU[j, i] *= decay
-            _add(EU[j], prev, n_prev, grad[j])
-            for i in range(d):
-                SU[j, i] += lr_actor * delta * EU[j, i]
+            EU[b, j] += grad[j]
+        for i in range(n_prev):
+            r = prev[i]
+            for j in range(ne):
+                EU[r, j] += grad[j]
+        step = lr_actor * delta
+        for i in range(d):
+            for j in range(ne):
+                SU[i, j] += step * EU[i, j]
+    elif policy == 0 and lam_critic == 0.0:  # one pass updates evaluator and chosen unit
+        step_v = lr_critic * delta
+        step_u = lr_actor * delta * grad[k]
+        su[d - 1, 0] += step_v
+        SU[d - 1, k] += step_u
+        for i in range(n_prev):
+            r = prev[i]
+            su[r, 0] += step_v
+            SU[r, k] += step_u
+        return delta
+    elif policy == 0:
+        _add1(SU, k, prev, n_prev, lr_actor * delta * grad[k])
     else:
+        b = d - 1
         for j in range(ne):
-            if grad[j] != 0.0:
-                _add(SU[j], prev, n_prev, lr_actor * delta * grad[j])
+            grad[j] *= lr_actor * delta
+            SU[b, j] += grad[j]
+        for i in range(n_prev):
+            r = prev[i]
+            for j in range(ne):
+                SU[r, j] += grad[j]
     return delta
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def expert_learn(R, A, V, k, prev, n_prev, cur, n_cur, a_prev, y_prev, gamma, lr_critic,
                  lr_actor, actor_rule):
     """Expert k learns from prev -> cur (Sec. III-C). Returns its surprise
-    s = r_k(cur) + gamma V_k(cur) - V_k(prev), r_k = 2 sigmoid(R_k x~) - 1."""
-    r = 2.0 * _sigmoid(_net(R[k], cur, n_cur)) - 1.0
-    s = r + gamma * _net(V[k], cur, n_cur) - _net(V[k], prev, n_prev)
-    _add(V[k], prev, n_prev, lr_critic * s)
+    s = r_k(cur) + gamma V_k(cur) - V_k(prev), r_k = 2 sigmoid(R_k x~) - 1.
+    ``R``, ``V`` are (D, N), ``A`` is (D, 2 N) with columns 2k (turn) and 2k + 1 (speed)."""
+    r = 2.0 * _sigmoid(_net1(R, k, cur, n_cur)) - 1.0
+    s = r + gamma * _net1(V, k, cur, n_cur) - _net1(V, k, prev, n_prev)
+    _add1(V, k, prev, n_prev, lr_critic * s)
     for o in range(2):
         g = a_prev[o] - y_prev[o]
         if actor_rule == 0:
             g *= y_prev[o] * (1.0 - y_prev[o])
-        _add(A[k, o], prev, n_prev, lr_actor * s * g)
+        _add1(A, 2 * k + o, prev, n_prev, lr_actor * s * g)
     return s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def expert_act(A, k, active, n, sigma, y, a, rng):
     """y = sigmoid(A_k x~); a = clip(y + N(0, sigma^2), 0, 1) (two normals drawn if sigma > 0)."""
+    _nets(A, 2 * k, 2, active, n, y)
     for o in range(2):
-        y[o] = _sigmoid(_net(A[k, o], active, n))
+        y[o] = _sigmoid(y[o])
         v = y[o]
         if sigma > 0.0:
             v += sigma * rng.normal()
         a[o] = min(1.0, max(0.0, v))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def motor(P, a, rng):
     """Actor outputs -> (turn, distance), plus optional Gaussian motor noise."""
     turn = (2.0 * a[0] - 1.0) * P[P_MAX_TURN]
@@ -282,9 +339,9 @@ def motor(P, a, rng):
     return turn, dist
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
 def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, trace_row,
-              stats):
+              stats, iwork, fwork, EU, eu):
     """Sec. III-C childhood, steps 0..I_CHILD_STEPS-1, in the order of SPEC §4:
 
     1. x_t = retina; choose k_t from the selector on x_t (one uniform);
@@ -298,25 +355,17 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
     ne = I[I_N_EXPERTS]
     steps = I[I_CHILD_STEPS]
     every = I[I_TRACE_EVERY]
-    d = R.shape[1]
-    cur = np.empty(d, dtype=np.int64)
-    prev = np.empty(d, dtype=np.int64)
-    probs = np.empty(ne)
-    probs_prev = np.empty(ne)
-    grad = np.empty(ne)
-    y = np.empty(2)
-    a = np.empty(2)
-    y_prev = np.empty(2)
-    a_prev = np.empty(2)
-    EU = np.zeros_like(SU)
-    eu = np.zeros_like(su)
+    cur, prev = iwork[0], iwork[1]
+    probs, probs_prev, grad = fwork[0], fwork[1], fwork[2]
+    y, a, y_prev, a_prev = fwork[3], fwork[4], fwork[5], fwork[6]
+    EU[:, :] = 0.0
+    eu[:, :] = 0.0
     n_prev = 0
     k_prev = -1
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
     for t in range(steps):
-        n_cur = sense(pose[0], pose[1], pose[2], raster, P[P_RES], ahead, lateral, cur,
-                      P[P_SENSOR_NOISE], rng)
+        n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur, P[P_SENSOR_NOISE], rng)
         k = select(SU, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
         s = np.nan
         if k == k_prev:
@@ -343,10 +392,9 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
             trace_row += 1
         turn, dist = motor(P, a, rng)
         move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
-        # the current input becomes the previous one
-        tmp = prev
-        prev = cur
-        cur = tmp
+        # the current input becomes the previous one: swap the two buffers (free: the kernel
+        # runs without reference counting)
+        cur, prev = prev, cur
         n_prev = n_cur
         for o in range(2):
             y_prev[o] = y[o]
@@ -357,20 +405,20 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
     return trace_row
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
 def reset_selector(SU, su, init, rng):
     """Sec. III-C: at the start of each task the selector gets new random weights U[-a, a],
-    drawn row by row (actor), then the evaluator."""
-    for j in range(SU.shape[0]):
-        for i in range(SU.shape[1]):
-            SU[j, i] = rng.uniform(-init, init)
+    drawn expert by expert (actor), then the evaluator."""
+    for j in range(SU.shape[1]):
+        for i in range(SU.shape[0]):
+            SU[i, j] = rng.uniform(-init, init)
     for i in range(su.shape[0]):
-        su[i] = rng.uniform(-init, init)
+        su[i, 0] = rng.uniform(-init, init)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
 def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, trace,
-                   trace_row, task_index):
+                   trace_row, task_index, iwork, fwork, EU, eu):
     """Sec. III-C adulthood on one task. Experts are frozen and act without noise. Each step:
     choose an expert on x (one uniform), act, move; reward on reaching the target, then back to
     the start (the value after a success is 0); the selector learns from x -> x'.
@@ -381,25 +429,19 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     cbin = I[I_CURVE_BIN]
     every = I[I_TRACE_EVERY]
     requires_repeat = I[I_ADULT_REQUIRES_REPEAT] != 0
-    d = SU.shape[1]
-    cur = np.empty(d, dtype=np.int64)
-    nxt = np.empty(d, dtype=np.int64)
-    probs = np.empty(ne)
-    grad = np.empty(ne)
-    y = np.empty(2)
-    a = np.empty(2)
-    EU = np.zeros_like(SU)
-    eu = np.zeros_like(su)
+    d = SU.shape[0]
+    cur, nxt = iwork[0], iwork[1]
+    probs, grad, y, a, pose = fwork[0], fwork[2], fwork[3], fwork[4], fwork[7]
+    EU[:, :] = 0.0
+    eu[:, :] = 0.0
     reset_selector(SU, su, P[P_S_INIT], rng)
-    pose = np.empty(3)
     pose[0] = task[0]
     pose[1] = task[1]
-    pose[2] = task[2]
+    set_heading(pose, task[2])
     tx = task[3]
     ty = task[4]
     r2 = P[P_TARGET_R] * P[P_TARGET_R]
-    n_cur = sense(pose[0], pose[1], pose[2], raster, P[P_RES], ahead, lateral, cur,
-                  P[P_SENSOR_NOISE], rng)
+    n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur, P[P_SENSOR_NOISE], rng)
     successes = 0
     total = 0
     k_prev = -1
@@ -431,36 +473,41 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
             curve[t // cbin] += 1.0
             pose[0] = task[0]
             pose[1] = task[1]
-            pose[2] = task[2]
-        n_nxt = sense(pose[0], pose[1], pose[2], raster, P[P_RES], ahead, lateral, nxt,
-                      P[P_SENSOR_NOISE], rng)
+            set_heading(pose, task[2])
+        n_nxt = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt, P[P_SENSOR_NOISE], rng)
         if (not requires_repeat) or k == k_prev:
             selector_learn(SU, su, EU, eu, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
                            P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE],
                            P[P_S_CRITIC_TRACE], I[I_SELECTOR_POLICY], grad)
         if done:
-            EU[:, :] = 0.0
-            eu[:] = 0.0
+            for i in range(d):
+                for j in range(ne):
+                    EU[i, j] = 0.0
+                eu[i, 0] = 0.0
             k_prev = -1
         else:
             k_prev = k
-        tmp = cur
-        cur = nxt
-        nxt = tmp
+        cur, nxt = nxt, cur
         n_cur = n_nxt
     return successes, trace_row
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
 def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU, su, rng,
-                    successes, curves, trace, stats):
+                    successes, curves, trace, stats, iwork, fwork, EU, eu):
     """A whole life: childhood from ``start_pose``, then each task in order. Weights are
     updated in place (SU, su hold the last task's selector). Returns the number of trace rows
-    written."""
-    pose = start_pose.copy()
-    row = childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, 0, stats)
+    written. ``iwork`` (2, D) ints, ``fwork`` (8, max(N, 5)) floats, ``EU`` (D, N) and ``eu``
+    (D, 1) are scratch space (see :func:`workspace`): the kernel allocates nothing, so it runs
+    without reference counting."""
+    pose = fwork[7]
+    pose[0] = start_pose[0]
+    pose[1] = start_pose[1]
+    set_heading(pose, start_pose[2])
+    row = childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, 0, stats,
+                    iwork, fwork, EU, eu)
     for ti in range(tasks.shape[0]):
         s, row = adulthood_task(P, I, raster, ahead, lateral, tasks[ti], A, SU, su, rng,
-                                curves[ti], trace, row, ti)
+                                curves[ti], trace, row, ti, iwork, fwork, EU, eu)
         successes[ti] = s
     return row

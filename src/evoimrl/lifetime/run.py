@@ -31,6 +31,8 @@ class World:
     ahead: np.ndarray
     lateral: np.ndarray
     task_array: np.ndarray  # (T, 5): start x, y, heading (rad), target x, y
+    raster: np.ndarray  # the floor raster with an empty border of ``pad`` cells
+    pad: int
 
 
 @functools.lru_cache(maxsize=16)
@@ -41,7 +43,11 @@ def _world(world_cfg, robot_cfg) -> World:  # type: ignore[no-untyped-def]
     ahead, lateral = retina_points(robot_cfg)
     arr = np.array([[t.start[0], t.start[1], math.radians(t.heading) % (2 * math.pi),
                      t.target[0], t.target[1]] for t in tasks], dtype=np.float64)
-    return World(floor, tasks, ahead, lateral, arr)
+    # border: a robot centred >= wall_margin inside the arena never samples beyond it
+    reach = float(np.max(np.hypot(ahead, lateral)))
+    pad = max(1, math.ceil((reach - robot_cfg.wall_margin + 1.0) / floor.resolution))
+    raster = np.pad(floor.raster, pad)
+    return World(floor, tasks, ahead, lateral, arr, raster, pad)
 
 
 def build_world(cfg: Config) -> World:
@@ -53,7 +59,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     """Pack every parameter the kernel needs into (P floats, I ints)."""
     P = np.zeros(K.N_P)
     P[K.P_ARENA] = cfg.world.arena_size
-    P[K.P_RES] = cfg.world.raster_resolution
+    P[K.P_INV_RES] = 1.0 / cfg.world.raster_resolution
     P[K.P_MARGIN] = cfg.robot.wall_margin
     P[K.P_MAX_TURN] = math.radians(cfg.robot.max_turn_deg)
     P[K.P_MAX_SPEED] = cfg.robot.max_speed
@@ -61,6 +67,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     P[K.P_MOTOR_NOISE_TURN] = math.radians(cfg.robot.motor_noise_turn_deg)
     P[K.P_MOTOR_NOISE_SPEED] = cfg.robot.motor_noise_speed
     P[K.P_TARGET_R] = cfg.world.target_radius
+    P[K.P_PAD] = build_world(cfg).pad
     P[K.P_E_GAMMA] = cfg.experts.discount
     P[K.P_E_LR_CRITIC] = cfg.experts.lr_critic
     P[K.P_E_LR_ACTOR] = cfg.experts.lr_actor
@@ -158,10 +165,20 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     successes = np.zeros(n_tasks, dtype=np.int64)
     curves = np.zeros((n_tasks, bins))
     stats = np.zeros((cfg.experts.n_experts, 3))
-    A, V, SU, su = st.A.copy(), st.V.copy(), st.SU.copy(), st.su.copy()
-    used = K.lifetime_kernel(P, I, world.floor.raster, world.ahead, world.lateral, st.pose,
-                             world.task_array, R, A, V, SU, su, rng, successes, curves, trace,
-                             stats)
+    # the kernel keeps weights input-major (D, units): one pass over the active inputs
+    # computes every unit of a network
+    n, d = st.A.shape[0], st.A.shape[2]
+    Rt = np.ascontiguousarray(R.T)
+    At = np.ascontiguousarray(st.A.transpose(2, 0, 1).reshape(d, 2 * n))
+    Vt = np.ascontiguousarray(st.V.T)
+    SUt = np.ascontiguousarray(st.SU.T)
+    sut = np.ascontiguousarray(st.su.reshape(d, 1))
+    used = K.lifetime_kernel(P, I, world.raster, world.ahead, world.lateral, st.pose,
+                             world.task_array, Rt, At, Vt, SUt, sut, rng, successes, curves,
+                             trace, stats, *K.workspace(n, d))
+    A = At.reshape(d, n, 2).transpose(1, 2, 0).copy()
+    V = Vt.T.copy()
+    SU = SUt.T.copy()
     mx = max_successes_per_task(cfg, world.tasks)
     return LifetimeResult(
         fitness=fitness_from_successes(successes, mx), successes=successes, max_successes=mx,

@@ -41,8 +41,9 @@ class Floor:
 
     def colour_at(self, x: float, y: float) -> int:
         """Colour bits under the point (x, y); 0 outside the arena or on bare floor."""
-        ix = math.floor(x / self.resolution)
-        iy = math.floor(y / self.resolution)
+        inv = 1.0 / self.resolution  # the kernel multiplies by the inverse too
+        ix = math.floor(x * inv)
+        iy = math.floor(y * inv)
         ny, nx = self.raster.shape
         if 0 <= ix < nx and 0 <= iy < ny:
             return int(self.raster[iy, ix])
