@@ -36,7 +36,7 @@ def _require(cond: bool, name: str, msg: str, value: Any) -> None:
 class WorldConfig:
     """Arena, floor texture and tasks (Sec. III-B, Fig. 1)."""
 
-    floor: str = "hexagon"  # Sec. III-B: hexagon texture; other floors are data (see world/floor.py)
+    floor: str = "hexagon"  # Sec. III-B: hexagon texture; other floors: see world/floor.py
     tasks: str = "star6"  # Fig. 1: six tasks; assumption: zigzags through the centre (SPEC §1)
     arena_size: float = 240.0  # assumption: square arena side, cm
     cell_side: float = 40.0  # assumption: hexagon (or square/triangle) side, cm
@@ -53,7 +53,8 @@ class WorldConfig:
         from evoimrl.world.floor import FLOORS
         from evoimrl.world.tasks import TASK_SETS
 
-        _require(self.floor in FLOORS, "world.floor", f"must be one of {sorted(FLOORS)}", self.floor)
+        _require(self.floor in FLOORS, "world.floor", f"must be one of {sorted(FLOORS)}",
+                 self.floor)
         _require(self.tasks in TASK_SETS, "world.tasks", f"must be one of {sorted(TASK_SETS)}",
                  self.tasks)
         _require(self.arena_size >= 60, "world.arena_size", "must be >= 60 (cm)", self.arena_size)
@@ -126,7 +127,7 @@ class ExpertConfig:
     lr_critic: float = 0.009  # Sec. III-C: learning rate of evaluator and actor
     lr_actor: float = 0.009  # Sec. III-C
     noise_start: float = 0.3  # Sec. III-C: initial std of the action noise
-    noise_end: float = 0.0  # Sec. III-C: noise reduced to zero during childhood (linearly: assumption)
+    noise_end: float = 0.0  # Sec. III-C: reduced to zero during childhood (linearly: assumption)
     init_weight: float = 0.1  # assumption: actor and evaluator weights start U[-a, a]
     actor_rule: str = "literal"  # "literal": delta rule through the sigmoid derivative (Sec. III-C)
     # "gaussian": the Gaussian policy-gradient (a - y) without the sigmoid derivative
@@ -359,11 +360,11 @@ PRESETS: dict[str, dict[str, Any]] = {}
 
 
 def _register_presets() -> None:
-    # literal: the paper's reading, rule for rule (SPEC sections 1-7).
-    PRESETS["literal"] = {}
-    # paper: the default; the literal reading plus the documented deviations that make it learn
-    # (docs/model.md). Filled in by evoimrl.presets once measured.
+    # paper: the default; the literal reading plus the documented deviations of
+    # evoimrl.presets.PAPER_DEVIATIONS (docs/model.md gives each one's reason and effect)
     PRESETS["paper"] = {}
+    # literal: the paper's reading, rule for rule (SPEC sections 1-7)
+    PRESETS["literal"] = {}
     PRESETS["quick"] = {
         "lifetime": {"childhood_steps_per_expert": 20_000, "adulthood_steps_per_task": 100_000,
                      "fitness_window": 10_000},

@@ -72,6 +72,7 @@ T_EXPERT = 5
 T_SURPRISE = 6  # childhood: surprise of the chosen expert (nan when it did not learn)
 T_SUCCESS = 7  # adulthood: successes so far in this task
 N_T = 8
+T_COLUMNS = ("phase", "step", "x", "y", "heading", "expert", "surprise", "successes")
 
 
 def workspace(n_experts, n_weights):
@@ -365,7 +366,8 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
     for t in range(steps):
-        n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur, P[P_SENSOR_NOISE], rng)
+        n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
+                      P[P_SENSOR_NOISE], rng)
         k = select(SU, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
         s = np.nan
         if k == k_prev:
@@ -441,7 +443,8 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     tx = task[3]
     ty = task[4]
     r2 = P[P_TARGET_R] * P[P_TARGET_R]
-    n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur, P[P_SENSOR_NOISE], rng)
+    n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
+                      P[P_SENSOR_NOISE], rng)
     successes = 0
     total = 0
     k_prev = -1
@@ -474,7 +477,8 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
             pose[0] = task[0]
             pose[1] = task[1]
             set_heading(pose, task[2])
-        n_nxt = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt, P[P_SENSOR_NOISE], rng)
+        n_nxt = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt,
+                      P[P_SENSOR_NOISE], rng)
         if (not requires_repeat) or k == k_prev:
             selector_learn(SU, su, EU, eu, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
                            P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE],

@@ -136,3 +136,36 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
     st.k_prev = -1 if done else k
     st.x_prev = x_next
     return k, done
+
+
+def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int) -> dict[str, np.ndarray]:
+    """A whole life with the reference rules, recording every step like the kernel's trace
+    with ``trace_every=1`` (columns of :data:`evoimrl.lifetime.kernels.T_COLUMNS`)."""
+    from evoimrl.lifetime.run import as_generator, build_world, initial_state
+
+    world = build_world(cfg)
+    rng = as_generator(seed)
+    init = initial_state(cfg, rng)
+    st = ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),
+                        SU=init.SU.copy(), su=init.su.copy())
+    rows = []
+    for t in range(cfg.childhood_steps):
+        pose = st.pose.copy()
+        k, s = childhood_step(cfg, world.floor, genome, st, t, rng)
+        rows.append((-1, t, pose[0], pose[1], pose[2], k, s, 0))
+    child_A, child_V = st.A.copy(), st.V.copy()
+    window = cfg.lifetime.adulthood_steps_per_task - cfg.lifetime.fitness_window
+    successes = []
+    for ti, task in enumerate(world.tasks):
+        start_task(cfg, world.floor, task, st, rng)
+        total = in_window = 0
+        for t in range(cfg.lifetime.adulthood_steps_per_task):
+            pose = st.pose.copy()
+            k, done = adulthood_step(cfg, world.floor, task, st, rng)
+            rows.append((ti, t, pose[0], pose[1], pose[2], k, math.nan, total))
+            total += done
+            in_window += done and t >= window
+        successes.append(in_window)
+    return {"trace": np.array(rows, dtype=np.float64), "actors": child_A,
+            "evaluators": child_V, "selector": st.SU.copy(),
+            "successes": np.array(successes, dtype=np.int64)}

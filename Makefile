@@ -1,0 +1,31 @@
+# evoimrl: set-up and main jobs. Every target creates .venv and installs the package first.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: install run test lint bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+install: $(STAMP)  ## set-up only: .venv with the package and its test tools
+
+run: $(STAMP)  ## the paper's experiment with the default (paper) preset
+	$(BIN)/evoimrl evolve --preset paper --out runs/paper
+
+test: $(STAMP)  ## the test suite
+	$(BIN)/python -m pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests
+
+bench: $(STAMP)  ## ns per step of the lifetime kernel
+	$(BIN)/evoimrl bench
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .ruff_cache
+	find src -name __pycache__ -type d -exec rm -rf {} +

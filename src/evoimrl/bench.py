@@ -1,0 +1,109 @@
+"""``evoimrl bench``: time the compiled lifetime kernel.
+
+Measures, for the default lifetime (``paper`` preset: 3 experts, 6 tasks) on a reduced number
+of steps with the paper's childhood : adulthood proportion:
+- ns per step and steps per second (best and median of several warm runs);
+- compile time of a fresh process with an empty numba cache (cold) and with the cache filled
+  (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime;
+- the peak memory (max RSS) of a fresh process running one full-length lifetime.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+from evoimrl.config import Config, load_config
+
+_WARM = (
+    "import time; t = time.perf_counter()\n"
+    "from evoimrl.config import load_config\n"
+    "from evoimrl.learners.reinforcer import handcoded_genome\n"
+    "from evoimrl.lifetime.run import run_lifetime\n"
+    "cfg = load_config('smoke'); run_lifetime(cfg, handcoded_genome(cfg), 0)\n"
+    "print(time.perf_counter() - t)\n"
+)
+
+_FULL = (
+    "import resource, sys\n"
+    "from evoimrl.config import load_config\n"
+    "from evoimrl.learners.reinforcer import handcoded_genome\n"
+    "from evoimrl.lifetime.run import run_lifetime\n"
+    "cfg = load_config(sys.argv[1]); run_lifetime(cfg, handcoded_genome(cfg), 0)\n"
+    "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)\n"
+)
+
+
+def _python(code: str, *args: str, env: dict[str, str] | None = None) -> float:
+    out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                         env=env, check=False)
+    if out.returncode != 0:
+        raise RuntimeError(f"bench subprocess failed: {out.stderr.strip().splitlines()[-1:]}")
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def compile_times() -> tuple[float, float]:
+    """(cold, cached) start-up seconds of a fresh process running a tiny lifetime."""
+    with tempfile.TemporaryDirectory(prefix="evoimrl-numba-") as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        cold = _python(_WARM, env=env)
+        cached = _python(_WARM, env=env)
+    return cold, cached
+
+
+def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0) -> dict[str, float]:
+    """Wall time of ``repeats`` warm lifetimes of ``cfg``; ns per step of the best and median."""
+    from evoimrl.learners.reinforcer import handcoded_genome
+    from evoimrl.lifetime.run import build_world, run_lifetime
+
+    genome = handcoded_genome(cfg)
+    n_tasks = len(build_world(cfg).tasks)
+    steps = cfg.childhood_steps + n_tasks * cfg.lifetime.adulthood_steps_per_task
+    run_lifetime(cfg, genome, seed)  # compile or load from cache
+    times = []
+    for r in range(repeats):
+        t = time.perf_counter()
+        run_lifetime(cfg, genome, seed + r)
+        times.append(time.perf_counter() - t)
+    best, med = min(times), statistics.median(times)
+    return {"steps": float(steps), "ns_per_step": best / steps * 1e9,
+            "ns_per_step_median": med / steps * 1e9, "steps_per_second": steps / best}
+
+
+def run_bench(preset: str = "paper", overrides: tuple[str, ...] = (), repeats: int = 5,
+              child_per_expert: int = 20_000, adult_per_task: int = 100_000,
+              compile: bool = True, memory: bool = True) -> dict[str, Any]:
+    cfg = load_config(preset, overrides=(
+        f"lifetime.childhood_steps_per_expert={child_per_expert}",
+        f"lifetime.adulthood_steps_per_task={adult_per_task}",
+        f"lifetime.fitness_window={min(adult_per_task, 50_000)}",
+        *overrides))
+    out: dict[str, Any] = {"preset": preset, "n_experts": cfg.experts.n_experts,
+                           "repeats": repeats}
+    out.update(time_kernel(cfg, repeats))
+    if compile:
+        out["compile_cold_s"], out["compile_cached_s"] = compile_times()
+    if memory:
+        out["full_lifetime_max_rss_mb"] = _python(_FULL, preset)
+    return out
+
+
+def format_bench(r: dict[str, Any]) -> str:
+    lines = [
+        f"lifetime kernel ({r['preset']} preset, {r['n_experts']} experts, "
+        f"{int(r['steps']):,} steps, best of {r['repeats']})",
+        f"  ns per step        {r['ns_per_step']:8.1f}   (median {r['ns_per_step_median']:.1f})",
+        f"  steps per second   {r['steps_per_second']:12,.0f}",
+    ]
+    if "compile_cold_s" in r:
+        lines.append(f"  start-up, cold     {r['compile_cold_s']:8.2f} s  (empty numba cache)")
+        lines.append(f"  start-up, cached   {r['compile_cached_s']:8.2f} s")
+    if "full_lifetime_max_rss_mb" in r:
+        lines.append(f"  full lifetime RSS  {r['full_lifetime_max_rss_mb']:8.1f} MB (max, whole "
+                     "process)")
+    return "\n".join(lines)

@@ -1,0 +1,140 @@
+"""The ``evoimrl`` command line.
+
+Every sub-command takes ``--preset``, ``--config FILE.toml`` and ``--set section.key=value``.
+Bad input prints one line ``evoimrl: error: ...`` naming the field and exits with code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+import numpy as np
+
+from evoimrl import __version__
+from evoimrl.config import PRESETS, Config, ConfigError, load_config
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(2, f"evoimrl: error: {message}\n")
+
+
+def _add_config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", default="paper", choices=list(PRESETS),
+                   help="parameter preset (default: paper)")
+    p.add_argument("--config", metavar="FILE.toml", help="TOML file of [section] key = value")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="override one field (repeatable)")
+
+
+def _config(args: argparse.Namespace) -> Config:
+    return load_config(args.preset, args.config, args.overrides)
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}")
+    return v
+
+
+def _genome(args: argparse.Namespace, cfg: Config) -> np.ndarray:
+    from evoimrl.genomes import load_genome
+    from evoimrl.learners.reinforcer import handcoded_genome, random_genome
+
+    if args.genome:
+        return load_genome(args.genome, cfg)
+    if args.reinforcers == "handcoded":
+        return handcoded_genome(cfg)
+    # random reinforcers: drawn from a stream of their own, spawned from the seed
+    rng = np.random.default_rng(np.random.SeedSequence(args.seed, spawn_key=(1,)))
+    return random_genome(cfg, rng)
+
+
+def cmd_lifetime(args: argparse.Namespace) -> int:
+    from evoimrl.lifetime.run import build_world, run_lifetime
+
+    cfg = _config(args)
+    genome = _genome(args, cfg)
+    world = build_world(cfg)
+    res = run_lifetime(cfg, genome, args.seed, trace_every=args.trace_every)
+    if args.trace_out and res.trace is not None:
+        from evoimrl.lifetime.kernels import T_COLUMNS
+        np.savetxt(args.trace_out, res.trace, delimiter=",", header=",".join(T_COLUMNS),
+                   comments="", fmt="%.6g")
+    if args.json:
+        out = res.to_dict()
+        out.update(seed=args.seed, preset=cfg.preset, tasks=[t.name for t in world.tasks])
+        print(json.dumps(out))
+        return 0
+    print(f"fitness {res.fitness:.4f}  (seed {args.seed}, preset {cfg.preset})")
+    for t, s, m in zip(world.tasks, res.successes, res.max_successes, strict=True):
+        print(f"  {t.name}: {int(s):4d} / {int(m)} successes in the last "
+              f"{cfg.lifetime.fitness_window:,} steps")
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from evoimrl.bench import format_bench, run_bench
+
+    load_config(args.preset, None, args.overrides)  # validate before timing
+    r = run_bench(args.preset, tuple(args.overrides), repeats=args.repeats,
+                  compile=not args.no_compile, memory=not args.no_compile)
+    print(json.dumps(r) if args.json else format_bench(r))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="evoimrl", description="Evolved internal reinforcers for an intrinsically "
+                "motivated RL robot (Schembri, Mirolli & Baldassarre, ICDL 2007).")
+    p.add_argument("--version", action="version", version=f"evoimrl {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    lt = sub.add_parser("lifetime", help="run one full lifetime and print its fitness",
+                        description="Run one robot's life (childhood, then every task) and "
+                        "print fitness and successes per task.")
+    src = lt.add_mutually_exclusive_group(required=True)
+    src.add_argument("--reinforcers", choices=["handcoded", "random"],
+                     help="hand-coded one-colour reinforcers, or random ones drawn from --seed")
+    src.add_argument("--genome", metavar="FILE", help="reinforcer weights (.npz or .json)")
+    lt.add_argument("--seed", type=_seed, default=0, help="lifetime seed (default 0)")
+    _add_config_args(lt)
+    lt.add_argument("--json", action="store_true", help="print one JSON object")
+    lt.add_argument("--trace-every", type=_seed, default=0, metavar="K",
+                    help="record the pose, chosen expert and surprise every K steps")
+    lt.add_argument("--trace-out", metavar="FILE.csv", help="write the trace as CSV")
+    lt.set_defaults(func=cmd_lifetime)
+
+    b = sub.add_parser("bench", help="time the compiled lifetime kernel (ns per step)",
+                       description="Time the default lifetime on a reduced number of steps: "
+                       "ns per step, steps per second, compile time cold and cached.")
+    _add_config_args(b)
+    b.add_argument("--repeats", type=_seed, default=5, help="timed runs (default 5)")
+    b.add_argument("--no-compile", action="store_true",
+                   help="skip the compile-time and memory measurements (subprocesses)")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.set_defaults(func=cmd_bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ConfigError as e:
+        print(f"evoimrl: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("evoimrl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""The compiled kernel and the plain reference follow the same trajectory and learn the same
+weights from the same random generator."""
+
+import numpy as np
+import pytest
+
+from evoimrl.config import load_config
+from evoimrl.learners.reinforcer import handcoded_genome, random_genome
+from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime.reference import reference_lifetime
+from evoimrl.lifetime.run import run_lifetime
+
+SHORT = ["lifetime.childhood_steps_per_expert=700", "lifetime.adulthood_steps_per_task=600",
+         "lifetime.fitness_window=300", "lifetime.curve_bin=100"]
+
+VARIANTS = {
+    "literal": [],
+    "softmax+traces": ["selector.policy=softmax", "selector.actor_trace=0.9",
+                       "selector.critic_trace=0.5", "experts.actor_rule=gaussian"],
+    "noise": ["robot.sensor_noise=0.05", "robot.motor_noise_turn_deg=3.0",
+              "robot.motor_noise_speed=0.2"],
+    "repeat-rule": ["lifetime.adult_requires_repeat=true", "world.tasks=star6"],
+    "squares": ["world.floor=squares", "world.tasks=squares4"],
+}
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+@pytest.mark.parametrize("genome_kind", ["handcoded", "random"])
+def test_kernel_matches_reference_step_by_step(variant, genome_kind):
+    cfg = load_config("literal", overrides=SHORT + VARIANTS[variant])
+    genome = (handcoded_genome(cfg) if genome_kind == "handcoded"
+              else random_genome(cfg, np.random.default_rng(7)))
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1)
+    ref = reference_lifetime(cfg, genome, seed=11)
+    ft, rt = fast.trace, ref["trace"]
+    assert ft.shape == rt.shape
+    # the same expert at every step, the same poses, the same surprise
+    np.testing.assert_array_equal(ft[:, K.T_EXPERT], rt[:, K.T_EXPERT])
+    np.testing.assert_allclose(ft[:, [K.T_X, K.T_Y, K.T_HEADING]],
+                               rt[:, [K.T_X, K.T_Y, K.T_HEADING]], atol=1e-9)
+    np.testing.assert_allclose(ft[:, K.T_SURPRISE], rt[:, K.T_SURPRISE], atol=1e-9,
+                               equal_nan=True)
+    np.testing.assert_array_equal(ft[:, K.T_SUCCESS], rt[:, K.T_SUCCESS])
+    np.testing.assert_allclose(fast.actors, ref["actors"], atol=1e-9)
+    np.testing.assert_allclose(fast.evaluators, ref["evaluators"], atol=1e-9)
+    np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
+    np.testing.assert_array_equal(fast.successes, ref["successes"])
+    # the comparison is not vacuous: the weights moved and the robot moved
+    assert np.abs(fast.actors).max() > 0
+    assert np.ptp(ft[:, K.T_X]) > 5.0

@@ -1,0 +1,152 @@
+"""Each learning rule on a tiny hand-computed example, in the reference and in the kernel."""
+
+import math
+
+import numpy as np
+import pytest
+
+from evoimrl.config import load_config
+from evoimrl.learners.expert import expert_update, surprise
+from evoimrl.learners.reinforcer import handcoded_genome, reinforcer_output
+from evoimrl.learners.selector import actor_factor, choose, selector_update
+from evoimrl.lifetime import kernels as K
+
+# two inputs + bias; x_prev = [1, 0], x = [0, 1]
+X_PREV, X = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+ACT_PREV, ACT = np.array([0, 0, 0], dtype=np.int64), np.array([1, 0, 0], dtype=np.int64)
+
+
+def test_reinforcer_output_range_and_handcoded_values(literal):
+    g = handcoded_genome(literal)
+    x = np.zeros(36)
+    assert math.isclose(reinforcer_output(g[0], x), 2 / (1 + math.exp(2)) - 1)  # ~ -0.76
+    x[3 * 4 + 0] = 1  # one red point
+    assert math.isclose(reinforcer_output(g[0], x), 2 / (1 + math.exp(-2)) - 1)  # ~ +0.76
+    assert math.isclose(reinforcer_output(g[1], x), 2 / (1 + math.exp(2)) - 1)  # green expert
+    assert g.shape == (3, 37) and g[2, 2] == 4.0 and g[2, 0] == 0.0 and g[2, -1] == -2.0
+
+
+def test_expert_surprise_and_updates_by_hand():
+    R = np.zeros(3)  # r = 2 sigmoid(0) - 1 = 0
+    v = np.array([0.5, 1.0, 0.0])  # V(x_prev) = 0.5, V(x) = 1.0
+    A = np.zeros((2, 3))
+    y_prev, a_prev = np.array([0.5, 0.5]), np.array([0.7, 0.5])
+    assert math.isclose(surprise(R, v, X_PREV, X, 0.9), 0.4)
+    s = expert_update(R, A, v, X_PREV, X, a_prev, y_prev, 0.9, 0.009, 0.009, "literal")
+    assert math.isclose(s, 0.4)
+    np.testing.assert_allclose(v, [0.5 + 0.0036, 1.0, 0.0036])  # v += 0.009 * s * [1, 0, 1]
+    # turn unit: (a - y) y (1 - y) = 0.2 * 0.25 = 0.05 -> += 0.009 * 0.4 * 0.05 = 1.8e-4
+    np.testing.assert_allclose(A, [[1.8e-4, 0.0, 1.8e-4], [0.0, 0.0, 0.0]])
+    A2, v2 = np.zeros((2, 3)), np.array([0.5, 1.0, 0.0])
+    expert_update(R, A2, v2, X_PREV, X, a_prev, y_prev, 0.9, 0.009, 0.009, "gaussian")
+    np.testing.assert_allclose(A2[0], [0.009 * 0.4 * 0.2, 0.0, 0.009 * 0.4 * 0.2])
+
+
+def test_negative_surprise_moves_the_actor_away_from_the_action():
+    R, v, A = np.zeros(3), np.array([1.0, 0.0, 0.0]), np.zeros((2, 3))  # s = 0 + 0 - 1 = -1
+    s = expert_update(R, A, v, X_PREV, X, np.array([0.9, 0.5]), np.array([0.5, 0.5]), 0.9,
+                      0.1, 0.1, "literal")
+    assert s == -1.0 and A[0, 0] < 0 and A[0, 2] < 0 and A[0, 1] == 0
+
+
+@pytest.mark.parametrize("rule,code", [("literal", 0), ("gaussian", 1)])
+def test_kernel_expert_learn_matches_hand_values(rule, code):
+    # input-major (D, N): one expert, weights as in the hand example above
+    R = np.zeros((3, 1))
+    V = np.array([[0.5], [1.0], [0.0]])
+    A = np.zeros((3, 2))
+    s = K.expert_learn(R, A, V, 0, ACT_PREV, 1, ACT, 1, np.array([0.7, 0.5]),
+                       np.array([0.5, 0.5]), 0.9, 0.009, 0.009, code)
+    assert math.isclose(s, 0.4)
+    np.testing.assert_allclose(V[:, 0], [0.5036, 1.0, 0.0036])
+    want = 1.8e-4 if rule == "literal" else 0.009 * 0.4 * 0.2
+    np.testing.assert_allclose(A[:, 0], [want, 0.0, want])
+    np.testing.assert_allclose(A[:, 1], 0.0)
+
+
+def test_selector_literal_factor_and_choice():
+    U = np.zeros((3, 3))  # p = sigmoid(0) = 0.5 for every expert
+    out, prob = choose(U, X, "literal", 0.0)[1], None
+    np.testing.assert_allclose(out, [0.5, 0.5, 0.5])
+    assert choose(U, X, "literal", 0.0)[0] == 0
+    assert choose(U, X, "literal", 0.5)[0] == 1  # u * sum p = 0.75 -> second third
+    assert choose(U, X, "literal", 0.99)[0] == 2
+    g = actor_factor(np.array([0.5, 0.2, 0.9]), 1, "literal")
+    np.testing.assert_allclose(g, [0.0, 0.8 * 0.2 * 0.8, 0.0])  # (1 - p) p (1 - p)
+    g = actor_factor(np.array([0.5, 0.3, 0.2]), 0, "softmax")
+    np.testing.assert_allclose(g, [0.5, -0.3, -0.2])  # [j == k] - pi_j
+    del prob
+
+
+def test_selector_td_update_by_hand():
+    U, u = np.zeros((3, 3)), np.array([0.2, 0.4, 0.0])  # V(x_prev) = 0.2, V(x) = 0.4
+    EU, eu = np.zeros_like(U), np.zeros_like(u)
+    out = np.array([0.5, 0.5, 0.5])
+    d = selector_update(U, u, EU, eu, X_PREV, X, out, 2, 1.0, False, 0.99, 0.05, 0.05, 0.0, 0.0,
+                        "literal")
+    assert math.isclose(d, 1.0 + 0.99 * 0.4 - 0.2)
+    np.testing.assert_allclose(u, [0.2 + 0.05 * d, 0.4, 0.05 * d])
+    np.testing.assert_allclose(U[2], [0.05 * d * 0.125, 0.0, 0.05 * d * 0.125])
+    np.testing.assert_allclose(U[:2], 0.0)
+    # a success ends the episode: the value after it is 0
+    U, u = np.zeros((3, 3)), np.array([0.2, 0.4, 0.0])
+    d = selector_update(U, u, EU, eu, X_PREV, X, out, 2, 1.0, True, 0.99, 0.05, 0.05, 0.0, 0.0,
+                        "literal")
+    assert math.isclose(d, 1.0 - 0.2)
+
+
+def test_selector_eligibility_traces_accumulate_and_decay():
+    U, u = np.zeros((2, 3)), np.zeros(3)
+    EU, eu = np.zeros_like(U), np.zeros_like(u)
+    out = np.array([0.5, 0.5])
+    # no reward, zero values: delta = 0, but the traces record x_prev
+    selector_update(U, u, EU, eu, X_PREV, X, out, 0, 0.0, False, 0.5, 0.1, 0.1, 0.8, 0.6,
+                    "softmax")
+    np.testing.assert_allclose(EU, [[0.5, 0, 0.5], [-0.5, 0, -0.5]])
+    np.testing.assert_allclose(eu, [1, 0, 1])
+    np.testing.assert_allclose(U, 0.0)
+    # reward 1 on the next transition: traces decay by gamma * lambda, then add x~ = [0, 1, 1]
+    d = selector_update(U, u, EU, eu, X, X_PREV, out, 0, 1.0, False, 0.5, 0.1, 0.1, 0.8, 0.6,
+                        "softmax")
+    assert d == 1.0
+    np.testing.assert_allclose(eu, [0.3, 1, 1.3])
+    np.testing.assert_allclose(u, 0.1 * np.array([0.3, 1, 1.3]))
+    np.testing.assert_allclose(EU[0], [0.2, 0.5, 0.7])
+    np.testing.assert_allclose(U[0], 0.1 * np.array([0.2, 0.5, 0.7]))
+
+
+@pytest.mark.parametrize("policy,lam", [(0, 0.0), (1, 0.0), (0, 0.7), (1, 0.7)])
+def test_kernel_selector_learn_matches_reference(policy, lam):
+    rng = np.random.default_rng(4)
+    n, d = 3, 37
+    U, u = rng.normal(size=(n, d)), rng.normal(size=d)
+    EU, eu = rng.normal(size=(n, d)) * (lam > 0), rng.normal(size=d) * (lam > 0)
+    prev = np.array([3, 7, 30] + [0] * 37, dtype=np.int64)
+    cur = np.array([4, 7] + [0] * 38, dtype=np.int64)
+    xp, xc = np.zeros(36), np.zeros(36)
+    xp[[3, 7, 30]] = 1
+    xc[[4, 7]] = 1
+    out = np.array([0.6, 0.3, 0.1])
+    name = ["literal", "softmax"][policy]
+    Uk, uk, EUk, euk = U.T.copy(), u.reshape(d, 1).copy(), EU.T.copy(), eu.reshape(d, 1).copy()
+    dk = K.selector_learn(Uk, uk, EUk, euk, prev, 3, cur, 2, out, 1, 0.3, False, 0.99, 0.05, 0.2,
+                          lam, lam, policy, np.zeros(n))
+    dr = selector_update(U, u, EU, eu, xp, xc, out, 1, 0.3, False, 0.99, 0.05, 0.2, lam, lam, name)
+    assert math.isclose(dk, dr)
+    np.testing.assert_allclose(Uk.T, U, atol=1e-12)
+    np.testing.assert_allclose(uk[:, 0], u, atol=1e-12)
+
+
+def test_selector_learns_to_prefer_a_rewarded_expert():
+    """Sanity of the softmax rule: reward only after choosing expert 2 -> its share grows."""
+    cfg = load_config("literal")
+    del cfg
+    rng = np.random.default_rng(0)
+    U, u = np.zeros((3, 3)), np.zeros(3)
+    EU, eu = np.zeros_like(U), np.zeros_like(u)
+    for _ in range(2000):
+        k, out = choose(U, X, "softmax", rng.random())
+        selector_update(U, u, EU, eu, X, X, out, k, 1.0 if k == 2 else 0.0, True, 0.99, 0.1, 0.1,
+                        0.0, 0.0, "softmax")
+    _, out = choose(U, X, "softmax", 0.5)
+    assert out[2] > 0.9
