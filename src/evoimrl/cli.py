@@ -90,6 +90,85 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive(text: str) -> int:
+    v = _seed(text)
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return v
+
+
+def cmd_evolve(args: argparse.Namespace) -> int:
+    import json as _json
+
+    from evoimrl.config import config_from_dict
+    from evoimrl.evolution.executors import (dask_executor, default_workers, executor_factory,
+                                             local_executor)
+    from evoimrl.evolution.rundir import RunDir
+    from evoimrl.evolution.runner import evolve
+
+    import tomllib
+
+    if args.resume and args.out:
+        raise ConfigError("--resume and --out: give one of them (resume continues its own DIR)")
+    asked = args.preset is not None or args.config is not None or args.overrides
+    if args.resume:
+        run = RunDir(args.resume)
+        saved = config_from_dict(tomllib.loads(run.saved_config()))
+        cfg = load_config(args.preset or saved.preset, args.config, args.overrides) if asked \
+            else saved
+        try:
+            saved_seed = int(_json.loads((run.path / "run.json").read_text())["seed"])
+        except (OSError, ValueError, KeyError) as e:
+            raise ConfigError(f"--resume {run.path}: run.json is missing or corrupt ({e})") \
+                from None
+        seed = saved_seed if args.seed is None else args.seed
+    else:
+        cfg = load_config(args.preset or "paper", args.config, args.overrides)
+        seed = 0 if args.seed is None else args.seed
+        run = RunDir(args.out or f"runs/{cfg.preset}-seed{seed}")
+    from evoimrl.lifetime.run import build_world
+    build_world(cfg)  # validate the world before starting anything
+    if args.resume:
+        done = run.check_resumable(cfg.to_toml(), seed)
+        if done >= cfg.evolution.generations:
+            if not args.quiet:
+                print(f"{run.path}: all {done} generations already done", file=sys.stderr)
+            return 0
+    else:
+        run.check_new()
+    client = None
+    restart = None
+    if args.scheduler:
+        executor, client = dask_executor(args.scheduler)
+        where = f"Dask scheduler {args.scheduler}"
+    else:
+        from evoimrl.evolution.evaluate import warm_up
+        warm_up()  # compile (or load) the kernel once here, before the workers start
+        workers = args.workers or default_workers()
+        executor, restart = local_executor(workers), executor_factory(workers)
+        where = f"{workers} local worker{'s' if workers > 1 else ''}"
+    if not args.quiet:
+        print(f"evolving {cfg.evolution.generations} generations x {cfg.evolution.population} "
+              f"individuals (preset {cfg.preset}, seed {seed}) on {where} -> {run.path}",
+              file=sys.stderr)
+    try:
+        out = evolve(cfg, run, seed, executor, resume=bool(args.resume), restart=restart,
+                     quiet=args.quiet)
+    finally:
+        try:
+            executor.shutdown(wait=False, cancel_futures=True)
+        except TypeError:  # Dask's ClientExecutor has no cancel_futures
+            executor.shutdown(wait=False)
+        if client is not None:
+            client.close()
+    if not args.quiet:
+        best = _json.loads((run.path / "best.json").read_text())
+        print(f"done: best fitness {best['fitness']:.4f} (generation {best['generation']}, "
+              f"index {best['index']}); results in {run.path}", file=sys.stderr)
+    del out
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="evoimrl", description="Evolved internal reinforcers for an intrinsically "
                 "motivated RL robot (Schembri, Mirolli & Baldassarre, ICDL 2007).")
@@ -120,6 +199,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the compile-time and memory measurements (subprocesses)")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=cmd_bench)
+
+    e = sub.add_parser("evolve", help="evolve the reinforcers (the paper's experiment)",
+                       description="Run the genetic algorithm over the reinforcer weights, "
+                       "evaluating lifetimes on local cores or a Dask cluster. The run "
+                       "directory is resumable after a crash.")
+    e.add_argument("--preset", default=None, choices=list(PRESETS),
+                   help="parameter preset (default: paper)")
+    e.add_argument("--config", metavar="FILE.toml", help="TOML file of [section] key = value")
+    e.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="override one field (repeatable)")
+    e.add_argument("--out", metavar="DIR", help="new run directory (default runs/PRESET-seedS)")
+    e.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
+    e.add_argument("--seed", type=_seed, default=None, help="run seed (default 0)")
+    e.add_argument("--workers", type=_positive, default=None,
+                   help="local worker processes (default: all cores)")
+    e.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs evoimrl[dask])")
+    e.add_argument("--quiet", action="store_true", help="no progress output")
+    e.set_defaults(func=cmd_evolve)
     return p
 
 

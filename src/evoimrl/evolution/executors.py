@@ -1,0 +1,45 @@
+"""Where lifetimes run: in-process, on a local process pool, or on a Dask cluster. The GA
+receives a ``concurrent.futures.Executor`` and does not know which."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor
+from typing import Any
+
+from evoimrl.config import ConfigError
+from evoimrl.evolution.evaluate import InlineExecutor, warm_up
+
+
+def local_executor(workers: int) -> Executor:
+    """``workers`` = 1: in this process; otherwise a pool of fresh (spawned) processes that
+    load the compiled kernel once each."""
+    if workers == 1:
+        return InlineExecutor()
+    ctx = multiprocessing.get_context("spawn")
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=warm_up)
+
+
+def dask_executor(address: str, timeout: float = 10.0) -> tuple[Executor, Any]:
+    """(executor, client) for a running Dask scheduler at ``address``."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError("--scheduler needs Dask: pip install 'evoimrl[dask]'") from None
+    try:
+        client = Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as e:
+        raise ConfigError(f"--scheduler {address}: cannot reach the scheduler "
+                          f"({type(e).__name__}: {e})") from None
+    return client.get_executor(), client
+
+
+def default_workers() -> int:
+    return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+               else (os.cpu_count() or 1))
+
+
+def executor_factory(workers: int) -> Callable[[], Executor]:
+    return lambda: local_executor(workers)

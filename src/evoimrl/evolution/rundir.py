@@ -1,0 +1,177 @@
+"""The run directory of ``evoimrl evolve``: plain files, written so that a crash loses at most
+the generation in flight.
+
+```
+RUN_DIR/
+  config.toml          resolved configuration (every field)
+  run.json             run seed, evoimrl version, task names
+  generations.csv      generation, best, mean, median, std, wall_s
+  individuals.csv      generation, index, parent, fitness, seed, one column of successes per task
+  genomes/gen_0000.npz genomes (P, N, D), fitness, successes, parent, seed of one generation
+  best.npz, best.json  the best genome so far, with fitness, generation, index and seed
+  checkpoint.json      completed generations; written last, atomically, after each generation
+```
+All tables are rebuilt from the per-generation ``.npz`` files and replaced atomically, so they
+never hold a half-written row. Nothing is read with pickle.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evoimrl.config import ConfigError
+
+CHECKPOINT = "checkpoint.json"
+
+
+def atomic_write(path: Path, data: bytes | str) -> None:
+    """Write to a temporary file in the same directory, fsync, then rename over ``path``."""
+    raw = data.encode() if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(raw)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def config_digest(config_toml: str, seed: int) -> str:
+    return hashlib.sha256(f"{seed}\n{config_toml}".encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Generation:
+    genomes: np.ndarray  # (P, N, D)
+    fitness: np.ndarray  # (P,)
+    successes: np.ndarray  # (P, T)
+    parent: np.ndarray  # (P,) index in the previous generation, -1 for the first
+    seed: np.ndarray  # (P,) lifetime seeds
+    wall_s: float
+
+
+class RunDir:
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+
+    @property
+    def genomes_dir(self) -> Path:
+        return self.path / "genomes"
+
+    def gen_file(self, g: int) -> Path:
+        return self.genomes_dir / f"gen_{g:04d}.npz"
+
+    # --- creation and resumption ---
+    def check_new(self) -> None:
+        if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
+            raise ConfigError(f"--out {self.path}: exists and is not an empty directory; use "
+                              f"--resume {self.path} to continue it, or another --out")
+
+    def check_resumable(self, config_toml: str, seed: int) -> int:
+        """The number of completed generations, if this run can go on with this config."""
+        ck = self.read_checkpoint()
+        if ck["config_sha256"] != config_digest(config_toml, seed):
+            raise ConfigError(f"--resume {self.path}: the configuration or seed differs from "
+                              "the run's (config.toml, run.json); drop --set/--preset/--seed or "
+                              "use another --out")
+        return int(ck["completed_generations"])
+
+    def create(self, config_toml: str, seed: int, meta: dict[str, Any]) -> None:
+        self.check_new()
+        self.genomes_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write(self.path / "config.toml", config_toml)
+        atomic_write(self.path / "run.json", json.dumps({"seed": seed, **meta}, indent=2) + "\n")
+        self.write_checkpoint(0, config_toml, seed)
+
+    def read_checkpoint(self) -> dict[str, Any]:
+        f = self.path / CHECKPOINT
+        if not f.is_file():
+            raise ConfigError(f"--resume {self.path}: no {CHECKPOINT} (not a run directory?)")
+        try:
+            ck = json.loads(f.read_text())
+            int(ck["completed_generations"])
+            str(ck["config_sha256"])
+            int(ck["seed"])
+        except (ValueError, KeyError, TypeError) as e:
+            raise ConfigError(f"--resume {self.path}: {CHECKPOINT} is corrupt ({e})") from None
+        return ck
+
+    def saved_config(self) -> str:
+        f = self.path / "config.toml"
+        if not f.is_file():
+            raise ConfigError(f"--resume {self.path}: config.toml is missing")
+        return f.read_text()
+
+    def write_checkpoint(self, completed: int, config_toml: str, seed: int) -> None:
+        atomic_write(self.path / CHECKPOINT, json.dumps({
+            "completed_generations": completed, "seed": seed,
+            "config_sha256": config_digest(config_toml, seed)}) + "\n")
+
+    # --- generations ---
+    def save_generation(self, g: int, gen: Generation) -> None:
+        buf = io.BytesIO()
+        np.savez(buf, genomes=gen.genomes, fitness=gen.fitness, successes=gen.successes,
+                 parent=gen.parent, seed=gen.seed, wall_s=np.float64(gen.wall_s))
+        atomic_write(self.gen_file(g), buf.getvalue())
+
+    def load_generation(self, g: int) -> Generation:
+        f = self.gen_file(g)
+        try:
+            with np.load(f, allow_pickle=False) as z:
+                return Generation(z["genomes"], z["fitness"], z["successes"], z["parent"],
+                                  z["seed"], float(z["wall_s"]))
+        except (OSError, KeyError, ValueError) as e:
+            raise ConfigError(f"--resume {self.path}: {f.name} is missing or corrupt "
+                              f"({type(e).__name__})") from None
+
+    def write_tables(self, completed: int, task_names: list[str]) -> None:
+        """Rebuild generations.csv, individuals.csv and best.* from generations 0..completed-1."""
+        gens = [self.load_generation(g) for g in range(completed)]
+        out = io.StringIO()
+        w = csv.writer(out, lineterminator="\n")
+        w.writerow(["generation", "best", "mean", "median", "std", "wall_s"])
+        for g, gen in enumerate(gens):
+            f = gen.fitness
+            w.writerow([g, _num(f.max()), _num(f.mean()), _num(np.median(f)), _num(f.std()),
+                        f"{gen.wall_s:.3f}"])
+        atomic_write(self.path / "generations.csv", out.getvalue())
+        out = io.StringIO()
+        w = csv.writer(out, lineterminator="\n")
+        w.writerow(["generation", "index", "parent", "fitness", "seed",
+                    *[f"successes_{t}" for t in task_names]])
+        for g, gen in enumerate(gens):
+            for i in range(len(gen.fitness)):
+                w.writerow([g, i, int(gen.parent[i]), _num(gen.fitness[i]), int(gen.seed[i]),
+                            *[int(s) for s in gen.successes[i]]])
+        atomic_write(self.path / "individuals.csv", out.getvalue())
+        # best so far: highest fitness, earliest generation and index on ties
+        best = max(((float(gen.fitness[i]), -g, -i) for g, gen in enumerate(gens)
+                    for i in range(len(gen.fitness))), default=None)
+        if best is not None:
+            fit, g, i = best[0], -best[1], -best[2]
+            gen = gens[g]
+            buf = io.BytesIO()
+            np.savez(buf, genome=gen.genomes[i], fitness=np.float64(fit), generation=g, index=i,
+                     seed=gen.seed[i])
+            atomic_write(self.path / "best.npz", buf.getvalue())
+            atomic_write(self.path / "best.json", json.dumps({
+                "fitness": fit, "generation": g, "index": i, "seed": int(gen.seed[i]),
+                "successes": gen.successes[i].astype(int).tolist(),
+                "genome": gen.genomes[i].tolist()}) + "\n")
+
+
+def _num(x: float) -> str:
+    return repr(float(x))

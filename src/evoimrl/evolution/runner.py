@@ -1,0 +1,87 @@
+"""``evoimrl evolve``: run the GA generation by generation, evaluating individuals on any
+``concurrent.futures``-style executor, and keep the run directory resumable."""
+
+from __future__ import annotations
+
+import time
+from concurrent.futures import Executor, Future, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+from collections.abc import Callable
+
+import numpy as np
+
+from evoimrl import __version__
+from evoimrl.config import Config
+from evoimrl.evolution.evaluate import Job, evaluate
+from evoimrl.evolution.ga import initial_population, lifetime_seed, next_generation
+from evoimrl.evolution.rundir import Generation, RunDir
+from evoimrl.progress import GenerationProgress
+
+
+def lifetime_int_seed(seed: int, generation: int, index: int) -> int:
+    """A plain integer lifetime seed (so ``evoimrl lifetime --seed`` can replay it), derived
+    from the run seed, generation and index alone."""
+    return int(lifetime_seed(seed, generation, index).generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def evaluate_all(executor: Executor, jobs: list[Job], on_result: Callable[[dict], None],
+                 restart: Callable[[], Executor] | None = None) -> tuple[Executor, list[dict]]:
+    """Evaluate every job; results in job order. If the executor breaks (a local worker
+    process was killed) and ``restart`` is given, the unfinished jobs go to a new one."""
+    results: dict[int, dict] = {}
+    while len(results) < len(jobs):
+        pending = [j for j in jobs if j.index not in results]
+        futures: dict[Future, Job] = {executor.submit(evaluate, j): j for j in pending}
+        try:
+            for f in as_completed(futures):
+                r = f.result()
+                results[r["index"]] = r
+                on_result(r)
+        except BrokenProcessPool:
+            if restart is None:
+                raise
+            executor = restart()
+    return executor, [results[j.index] for j in jobs]
+
+
+def evolve(cfg: Config, run: RunDir, seed: int, executor: Executor, *, resume: bool = False,
+           restart: Callable[[], Executor] | None = None, quiet: bool = False,
+           task_names: list[str] | None = None) -> dict[str, Any]:
+    """Evolve ``cfg.evolution.generations`` generations into ``run``. With ``resume``, continue
+    after the last completed generation; the config and seed must be those of the run."""
+    from evoimrl.lifetime.run import build_world
+
+    config_toml = cfg.to_toml()
+    names = task_names or [t.name for t in build_world(cfg).tasks]
+    ev = cfg.evolution
+    if resume:
+        start = run.check_resumable(config_toml, seed)
+    else:
+        run.create(config_toml, seed, {"evoimrl": __version__, "tasks": names})
+        start = 0
+    progress = GenerationProgress(ev.generations, ev.population, start, quiet=quiet)
+    prev = run.load_generation(start - 1) if start > 0 else None
+    for g in range(start, ev.generations):
+        t0 = time.perf_counter()
+        if prev is None:
+            genomes = initial_population(cfg, seed)
+            parent = np.full(ev.population, -1, dtype=np.int64)
+        else:
+            genomes, parent = next_generation(prev.genomes, prev.fitness, cfg, seed, g)
+        seeds = np.array([lifetime_int_seed(seed, g, i) for i in range(len(genomes))],
+                         dtype=np.int64)
+        jobs = [Job(g, i, config_toml, genomes[i], int(seeds[i])) for i in range(len(genomes))]
+        progress.start_generation(g)
+        executor, results = evaluate_all(executor, jobs,
+                                         lambda r: progress.individual_done(r["fitness"]),
+                                         restart)
+        fitness = np.array([r["fitness"] for r in results])
+        successes = np.array([r["successes"] for r in results], dtype=np.int64)
+        wall = time.perf_counter() - t0
+        prev = Generation(genomes, fitness, successes, parent, seeds, wall)
+        run.save_generation(g, prev)
+        run.write_tables(g + 1, names)
+        run.write_checkpoint(g + 1, config_toml, seed)
+        progress.end_generation(float(fitness.max()), float(fitness.mean()), wall)
+    return {"generations": ev.generations, "best": float(prev.fitness.max()) if prev else None}

@@ -1,0 +1,209 @@
+"""evoimrl evolve: run directory, determinism across executors, crash and resume, bad input."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import Future
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evoimrl.config import load_config
+from evoimrl.evolution.evaluate import InlineExecutor
+from evoimrl.evolution.executors import local_executor
+from evoimrl.evolution.rundir import RunDir
+from evoimrl.evolution.runner import evolve
+
+EVOIMRL = [sys.executable, "-m", "evoimrl.cli"]
+RESULT_FILES = ["config.toml", "run.json", "individuals.csv", "best.json", "checkpoint.json"]
+
+
+def table(path):
+    """generations.csv without the wall-time column (the only thing that may differ)."""
+    with open(path) as f:
+        return [row[:-1] for row in csv.reader(f)]
+
+
+def same_results(a: Path, b: Path) -> None:
+    for name in RESULT_FILES:
+        assert (a / name).read_text() == (b / name).read_text(), name
+    assert table(a / "generations.csv") == table(b / "generations.csv")
+    assert sorted(p.name for p in (a / "genomes").iterdir()) == sorted(
+        p.name for p in (b / "genomes").iterdir())
+    for f in (a / "genomes").iterdir():
+        with np.load(f) as x, np.load(b / "genomes" / f.name) as y:
+            for k in ("genomes", "fitness", "successes", "parent", "seed"):
+                np.testing.assert_array_equal(x[k], y[k])
+
+
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "run"
+    evolve(load_config("smoke"), RunDir(out), 7, InlineExecutor(), quiet=True)
+    return out
+
+
+def test_run_directory_is_complete_and_plain(reference_run):
+    cfg = load_config("smoke")
+    names = sorted(p.name for p in reference_run.iterdir())
+    assert names == sorted(RESULT_FILES + ["generations.csv", "genomes", "best.npz"])
+    rows = list(csv.DictReader(open(reference_run / "generations.csv")))
+    assert len(rows) == cfg.evolution.generations
+    assert {"generation", "best", "mean", "median", "std", "wall_s"} == set(rows[0])
+    ind = list(csv.DictReader(open(reference_run / "individuals.csv")))
+    assert len(ind) == cfg.evolution.generations * cfg.evolution.population
+    best = json.loads((reference_run / "best.json").read_text())
+    assert best["fitness"] == max(float(r["fitness"]) for r in ind)
+    with np.load(reference_run / "best.npz", allow_pickle=False) as z:
+        assert z["genome"].shape == (3, 37)
+    ck = json.loads((reference_run / "checkpoint.json").read_text())
+    assert ck["completed_generations"] == cfg.evolution.generations
+
+
+def test_best_genome_replays_with_its_seed(reference_run):
+    best = json.loads((reference_run / "best.json").read_text())
+    out = subprocess.run([*EVOIMRL, "lifetime", "--genome", str(reference_run / "best.npz"),
+                          "--preset", "smoke", "--seed", str(best["seed"]), "--json"],
+                         capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout)["fitness"] == best["fitness"]
+
+
+def test_two_worker_processes_give_the_same_run(reference_run, tmp_path):
+    ex = local_executor(2)
+    try:
+        evolve(load_config("smoke"), RunDir(tmp_path / "run"), 7, ex, quiet=True)
+    finally:
+        ex.shutdown()
+    same_results(reference_run, tmp_path / "run")
+
+
+class CrashAfter(InlineExecutor):
+    """Raises after n jobs, like a run interrupted in the middle of a generation."""
+
+    def __init__(self, n):
+        self.n = n
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.n -= 1
+        if self.n < 0:
+            raise KeyboardInterrupt
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_resume_after_an_interruption_gives_the_uninterrupted_run(reference_run, tmp_path):
+    cfg, run = load_config("smoke"), RunDir(tmp_path / "run")
+    with pytest.raises(KeyboardInterrupt):
+        evolve(cfg, run, 7, CrashAfter(cfg.evolution.population + 2), quiet=True)
+    assert run.read_checkpoint()["completed_generations"] == 1  # the 2nd generation was lost
+    evolve(cfg, run, 7, InlineExecutor(), resume=True, quiet=True)
+    same_results(reference_run, tmp_path / "run")
+
+
+def test_sigkill_loses_at_most_the_generation_in_flight(reference_run, tmp_path):
+    out = tmp_path / "run"
+    # slow each lifetime down a little (longer adulthood) so that the kill lands mid-run
+    args = ["--preset", "smoke", "--seed", "7", "--workers", "1", "--quiet"]
+    proc = subprocess.Popen([*EVOIMRL, "evolve", "--out", str(out), *args])
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        ck = out / "checkpoint.json"
+        if ck.exists() and json.loads(ck.read_text())["completed_generations"] >= 1:
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    done = json.loads((out / "checkpoint.json").read_text())["completed_generations"]
+    assert done >= 1
+    subprocess.run([*EVOIMRL, "evolve", "--resume", str(out), "--quiet"], check=True)
+    same_results(reference_run, out)
+
+
+def run_cli(*args):
+    return subprocess.run([*EVOIMRL, *args], capture_output=True, text=True)
+
+
+def test_out_directory_that_exists_is_not_overwritten(reference_run):
+    before = (reference_run / "individuals.csv").read_text()
+    r = run_cli("evolve", "--preset", "smoke", "--out", str(reference_run), "--quiet")
+    assert r.returncode == 2 and "--resume" in r.stderr and len(r.stderr.splitlines()) == 1
+    assert (reference_run / "individuals.csv").read_text() == before
+
+
+def test_resume_with_a_conflicting_config_is_refused(reference_run):
+    before = (reference_run / "checkpoint.json").read_text()
+    r = run_cli("evolve", "--resume", str(reference_run), "--preset", "smoke",
+                "--set", "evolution.mutation_rate=0.2")
+    assert r.returncode == 2 and "differs" in r.stderr and len(r.stderr.splitlines()) == 1
+    r = run_cli("evolve", "--resume", str(reference_run), "--seed", "8")
+    assert r.returncode == 2 and "differs" in r.stderr
+    assert (reference_run / "checkpoint.json").read_text() == before
+
+
+def test_resume_of_a_finished_run_changes_nothing(reference_run, tmp_path):
+    import shutil
+    copy = tmp_path / "copy"
+    shutil.copytree(reference_run, copy)
+    assert run_cli("evolve", "--resume", str(copy), "--quiet").returncode == 0
+    same_results(reference_run, copy)
+
+
+def test_missing_or_corrupt_checkpoint_is_a_clear_error(tmp_path):
+    r = run_cli("evolve", "--resume", str(tmp_path / "nowhere"))
+    assert r.returncode == 2 and "config.toml" in r.stderr or "checkpoint" in r.stderr
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "config.toml").write_text(load_config("smoke").to_toml())
+    (bad / "run.json").write_text('{"seed": 0}')
+    (bad / "checkpoint.json").write_text("{not json")
+    r = run_cli("evolve", "--resume", str(bad))
+    assert r.returncode == 2 and "corrupt" in r.stderr and len(r.stderr.splitlines()) == 1
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--set", "evolution.population=0"], "evolution.population"),
+    (["--set", "evolution.mutation_rate=1.5"], "evolution.mutation_rate"),
+    (["--set", "evolution.parents=60"], "evolution.parents"),
+    (["--set", "evolution.bogus=1"], "evolution.bogus"),
+    (["--workers", "0"], "--workers"),
+    (["--scheduler", "tcp://127.0.0.1:9"], "cannot reach"),
+])
+def test_bad_evolve_input_exits_2_with_one_line(args, needle, tmp_path):
+    out = tmp_path / "never"
+    r = run_cli("evolve", "--preset", "smoke", "--out", str(out), "--quiet", *args)
+    assert r.returncode == 2, r.stderr
+    assert needle in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_progress_prints_plain_lines_off_a_terminal(tmp_path):
+    r = run_cli("evolve", "--preset", "smoke", "--out", str(tmp_path / "r"), "--workers", "1")
+    assert r.returncode == 0
+    lines = [ln for ln in r.stderr.splitlines() if ln.startswith("gen ")]
+    assert len(lines) == load_config("smoke").evolution.generations
+    assert "best" in lines[0] and "ETA" in lines[0] and "\r" not in r.stderr
+
+
+def test_a_broken_local_pool_is_restarted(reference_run, tmp_path):
+    """A worker process killed mid-generation: its jobs are re-run on a new pool."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    class BreaksOnce(InlineExecutor):
+        broke = False
+
+        def submit(self, fn, /, *args, **kwargs):
+            if not BreaksOnce.broke and args[0].generation == 1 and args[0].index == 3:
+                BreaksOnce.broke = True
+                f = Future()
+                f.set_exception(BrokenProcessPool("worker died"))
+                return f
+            return super().submit(fn, *args, **kwargs)
+
+    evolve(load_config("smoke"), RunDir(tmp_path / "run"), 7, BreaksOnce(),
+           restart=InlineExecutor, quiet=True)
+    assert BreaksOnce.broke
+    same_results(reference_run, tmp_path / "run")
