@@ -14,8 +14,14 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)  ## set-up only: .venv with the package and its test tools
 
-run: $(STAMP)  ## the paper's experiment with the default (paper) preset
-	$(BIN)/evoimrl evolve --preset paper --out runs/paper
+RUN_DIR := runs/paper
+
+run: $(STAMP)  ## the paper's experiment with the default (paper) preset; resumes if interrupted
+	@if [ -f $(RUN_DIR)/checkpoint.json ]; then \
+		$(BIN)/evoimrl evolve --resume $(RUN_DIR); \
+	else \
+		$(BIN)/evoimrl evolve --preset paper --out $(RUN_DIR); \
+	fi
 
 test: $(STAMP)  ## the test suite
 	$(BIN)/python -m pytest

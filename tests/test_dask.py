@@ -13,7 +13,6 @@ from evoimrl.config import load_config
 from evoimrl.evolution.executors import dask_executor, local_executor
 from evoimrl.evolution.rundir import RunDir
 from evoimrl.evolution.runner import evolve
-
 from test_evolve import same_results
 
 pytest.importorskip("distributed")

@@ -2,7 +2,6 @@
 
 import csv
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -52,10 +51,10 @@ def test_run_directory_is_complete_and_plain(reference_run):
     cfg = load_config("smoke")
     names = sorted(p.name for p in reference_run.iterdir())
     assert names == sorted(RESULT_FILES + ["generations.csv", "genomes", "best.npz"])
-    rows = list(csv.DictReader(open(reference_run / "generations.csv")))
+    rows = list(csv.DictReader((reference_run / "generations.csv").open()))
     assert len(rows) == cfg.evolution.generations
     assert {"generation", "best", "mean", "median", "std", "wall_s"} == set(rows[0])
-    ind = list(csv.DictReader(open(reference_run / "individuals.csv")))
+    ind = list(csv.DictReader((reference_run / "individuals.csv").open()))
     assert len(ind) == cfg.evolution.generations * cfg.evolution.population
     best = json.loads((reference_run / "best.json").read_text())
     assert best["fitness"] == max(float(r["fitness"]) for r in ind)

@@ -3,8 +3,13 @@
 import numpy as np
 
 from evoimrl.config import load_config
-from evoimrl.evolution.ga import (initial_population, lifetime_seed, mutate, next_generation,
-                                  select_parents)
+from evoimrl.evolution.ga import (
+    initial_population,
+    lifetime_seed,
+    mutate,
+    next_generation,
+    select_parents,
+)
 
 
 def test_the_best_are_selected_ties_to_the_lower_index():
@@ -48,5 +53,8 @@ def test_generations_depend_only_on_seed_and_index():
     c = next_generation(initial_population(cfg, 5), np.arange(50.0), cfg, 5, 3)[0]
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
-    assert lifetime_seed(1, 2, 3).generate_state(1)[0] == lifetime_seed(1, 2, 3).generate_state(1)[0]
-    assert lifetime_seed(1, 2, 3).generate_state(1)[0] != lifetime_seed(1, 3, 2).generate_state(1)[0]
+    def first_word(*key):
+        return lifetime_seed(*key).generate_state(1)[0]
+
+    assert first_word(1, 2, 3) == first_word(1, 2, 3)
+    assert first_word(1, 2, 3) != first_word(1, 3, 2)

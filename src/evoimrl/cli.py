@@ -99,14 +99,17 @@ def _positive(text: str) -> int:
 
 def cmd_evolve(args: argparse.Namespace) -> int:
     import json as _json
+    import tomllib
 
     from evoimrl.config import config_from_dict
-    from evoimrl.evolution.executors import (dask_executor, default_workers, executor_factory,
-                                             local_executor)
+    from evoimrl.evolution.executors import (
+        dask_executor,
+        default_workers,
+        executor_factory,
+        local_executor,
+    )
     from evoimrl.evolution.rundir import RunDir
     from evoimrl.evolution.runner import evolve
-
-    import tomllib
 
     if args.resume and args.out:
         raise ConfigError("--resume and --out: give one of them (resume continues its own DIR)")

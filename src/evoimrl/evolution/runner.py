@@ -4,10 +4,10 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from concurrent.futures import Executor, Future, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
-from collections.abc import Callable
 
 import numpy as np
 
@@ -22,7 +22,8 @@ from evoimrl.progress import GenerationProgress
 def lifetime_int_seed(seed: int, generation: int, index: int) -> int:
     """A plain integer lifetime seed (so ``evoimrl lifetime --seed`` can replay it), derived
     from the run seed, generation and index alone."""
-    return int(lifetime_seed(seed, generation, index).generate_state(1, np.uint64)[0] >> np.uint64(1))
+    state = lifetime_seed(seed, generation, index).generate_state(1, np.uint64)[0]
+    return int(state >> np.uint64(1))
 
 
 def evaluate_all(executor: Executor, jobs: list[Job], on_result: Callable[[dict], None],
