@@ -4,7 +4,9 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: install run test lint bench clean
+EXAMPLES := $(VENV)/.examples
+
+.PHONY: install run test test-examples lint bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +27,14 @@ run: $(STAMP)  ## the paper's experiment with the default (paper) preset; resume
 
 test: $(STAMP)  ## the test suite
 	$(BIN)/python -m pytest
+
+$(EXAMPLES): $(STAMP)
+	# torch pinned to the CPU build this machine class carries on disk
+	$(BIN)/python -m pip install --quiet "torch==2.13.0" "stable-baselines3>=2.3"
+	touch $(EXAMPLES)
+
+test-examples: $(EXAMPLES)  ## the Stable-Baselines3 example on the Gymnasium environment
+	$(BIN)/python -m pytest tests/test_example.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests

@@ -1,0 +1,124 @@
+"""The Gymnasium environment: API checks, vectorisation, and the same physics as the reference."""
+
+import math
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import evoimrl  # noqa: E402,F401  (registers the ids)
+from evoimrl.envs import ENV_IDS  # noqa: E402
+from evoimrl.envs.hexfloor import HexFloorEnv  # noqa: E402
+from evoimrl.world.robot import motor_command, move, read_retina  # noqa: E402
+
+
+@pytest.mark.parametrize("env_id", list(ENV_IDS))
+def test_check_env_passes(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id).unwrapped
+    check_env(env, skip_render_check=False)
+
+
+def test_observation_and_action_spaces():
+    env = gym.make("evoimrl/HexFloor-v0", render_mode="rgb_array")
+    assert env.observation_space == gym.spaces.MultiBinary(36)
+    assert env.action_space.shape == (2,) and env.action_space.low.min() == 0.0
+    obs, info = env.reset(seed=0)
+    assert obs.dtype == np.int8 and obs.shape == (36,)
+    assert info["pose"][:2] == pytest.approx(env.unwrapped.task.start)
+    frame = env.render()
+    assert frame.shape == (240, 240, 3) and frame.dtype == np.uint8
+    assert len(np.unique(frame.reshape(-1, 3), axis=0)) >= 5  # floor, 3 trails, robot
+
+
+def test_env_steps_like_the_reference_world():
+    """Same actions -> the same poses and observations as the plain reference functions."""
+    env = gym.make("evoimrl/HexFloor-v0", task="T2").unwrapped
+    cfg, floor = env.cfg, env.world.floor
+    obs, _ = env.reset(seed=3)
+    ref_rng = np.random.default_rng(0)
+    ref_rng.bit_generator.state = env.np_random.bit_generator.state  # the same wall draws
+    x, y = env.task.start
+    h = math.radians(env.task.heading)
+    np.testing.assert_array_equal(obs, read_retina(floor, cfg.robot, x, y, h))
+    actions = np.random.default_rng(1).random((3000, 2))
+    actions[::7, 1] = 1.0  # go straight and fast often enough to reach walls and the target
+    successes = walls = 0
+    for a in actions:
+        obs, reward, *_ , info = env.step(a)
+        turn, dist = motor_command(a, cfg.robot)
+        h1 = (h + turn) % (2 * math.pi)
+        nx, ny = x + dist * math.cos(h1), y + dist * math.sin(h1)
+        m = cfg.robot.wall_margin
+        hit = nx < m or nx > floor.size - m or ny < m or ny > floor.size - m
+        x, y, h, _ = move(x, y, h, turn, dist, floor.size, m, ref_rng.random() if hit else 0.0)
+        walls += hit
+        if math.dist((x, y), env.task.target) <= cfg.world.target_radius:
+            x, y = env.task.start
+            h = math.radians(env.task.heading)
+            successes += 1
+            assert reward == 1.0
+        np.testing.assert_allclose(info["pose"][:2], (x, y), atol=1e-9)
+        assert math.isclose(math.radians(info["pose"][2]), h, abs_tol=1e-9)
+        np.testing.assert_array_equal(obs, read_retina(floor, cfg.robot, x, y, h))
+    assert walls > 0
+    assert info["successes"] == successes
+
+
+def test_following_the_route_reaches_the_target():
+    env = gym.make("evoimrl/HexFloor-v0", task=0, terminate_on_success=True).unwrapped
+    env.reset(seed=0)
+    task = env.task
+    total, done = 0.0, False
+    for k, heading in enumerate(task.route):  # turn to each edge, then drive 20 steps of 2 cm
+        cur = math.degrees(env._pose[2])
+        turn = (heading - cur + 180) % 360 - 180
+        while abs(turn) > 1e-9 and not done:
+            step = max(-30.0, min(30.0, turn))
+            _, r, done, _, _ = env.step([(step / 30 + 1) / 2, 0.0])
+            total += r
+            turn -= step
+        for _ in range(20):
+            if done:
+                break
+            _, r, done, _, _ = env.step([0.5, 1.0])
+            total += r
+        del k
+    assert done and total == 1.0
+
+
+def test_truncation_is_configurable():
+    env = gym.make("evoimrl/HexFloor-v0", max_steps=5)
+    env.reset(seed=0)
+    flags = [env.step(env.action_space.sample())[3] for _ in range(5)]
+    assert flags == [False] * 4 + [True]
+
+
+def test_make_vec_runs():
+    envs = gym.make_vec("evoimrl/HexFloor-v0", num_envs=3, vectorization_mode="sync")
+    obs, _ = envs.reset(seed=[0, 1, 2])
+    assert obs.shape == (3, 36)
+    for _ in range(10):
+        obs, rew, term, trunc, _ = envs.step(envs.action_space.sample())
+    assert obs.shape == (3, 36) and rew.shape == (3,)
+    envs.close()
+
+
+def test_bad_arguments_are_clear():
+    with pytest.raises(ValueError, match="task"):
+        gym.make("evoimrl/HexFloor-v0", task="T9")
+    with pytest.raises(ValueError, match="render_mode"):
+        HexFloorEnv(render_mode="human")
+
+
+def test_seeding_is_through_reset_only():
+    e1, e2 = gym.make("evoimrl/HexFloor-v0"), gym.make("evoimrl/HexFloor-v0")
+    e1.reset(seed=4)
+    e2.reset(seed=4)
+    a = np.array([0.9, 1.0])
+    for _ in range(400):  # reaches a wall: the random turn comes from np_random
+        o1, *_, i1 = e1.step(a)
+        o2, *_, i2 = e2.step(a)
+    assert i1["pose"] == i2["pose"]
