@@ -172,6 +172,42 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_figures(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evoimrl.plots.make import draw_all, load_run, read_generations
+
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    bad = [f for f in formats if f not in ("png", "svg", "pdf")]
+    if bad or not formats:
+        raise ConfigError(f"--format: must be a comma-separated list of png, svg, pdf, got "
+                          f"{args.format!r}")
+    if args.genome:
+        cfg = _config(args)
+        genome = _genome(args, cfg)
+        out = Path(args.out or "figures")
+        paths = draw_all(cfg, genome, args.seed, out, None, formats, args.quiet)
+    else:
+        if args.run_dir is None:
+            raise ConfigError("figures: give RUN_DIR or --genome FILE")
+        run = Path(args.run_dir)
+        cfg, genome, seed = load_run(run)
+        out = Path(args.out) if args.out else run / "figures"
+        paths = draw_all(cfg, genome, seed, out, [read_generations(run)], formats, args.quiet)
+    if not args.quiet:
+        print(f"wrote {len(paths)} files to {out}", file=sys.stderr)
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evoimrl.plots.report import build_report
+
+    build_report(Path(args.run_dir), Path(args.out) if args.out else None, args.quiet)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="evoimrl", description="Evolved internal reinforcers for an intrinsically "
                 "motivated RL robot (Schembri, Mirolli & Baldassarre, ICDL 2007).")
@@ -221,6 +257,28 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs evoimrl[dask])")
     e.add_argument("--quiet", action="store_true", help="no progress output")
     e.set_defaults(func=cmd_evolve)
+
+    f = sub.add_parser("figures", help="draw the paper's figures for a run or a genome",
+                       description="Fig. 1 (floor and tasks), Fig. 3 (trajectories in childhood "
+                       "and one trial per task in adulthood, a marker per expert), fitness per "
+                       "generation, reinforcer weights, selector probabilities.")
+    f.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="an evoimrl evolve directory")
+    f.add_argument("--genome", metavar="FILE", help="draw for this genome instead (.npz/.json)")
+    f.add_argument("--seed", type=_seed, default=0, help="lifetime seed with --genome")
+    _add_config_args(f)
+    f.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/figures)")
+    f.add_argument("--format", default="png,svg", help="png,svg,pdf (default png,svg)")
+    f.add_argument("--quiet", action="store_true")
+    f.set_defaults(func=cmd_figures, reinforcers=None)
+
+    r = sub.add_parser("report", help="one self-contained HTML page of a run",
+                       description="Draw the figures of RUN_DIR and write RUN_DIR/report.html: "
+                       "figures embedded, the paper's claims beside the run's, the "
+                       "per-generation table and the configuration.")
+    r.add_argument("run_dir", metavar="RUN_DIR")
+    r.add_argument("--out", metavar="FILE.html", help="default RUN_DIR/report.html")
+    r.add_argument("--quiet", action="store_true")
+    r.set_defaults(func=cmd_report)
     return p
 
 

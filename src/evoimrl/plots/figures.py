@@ -1,0 +1,257 @@
+"""The paper's figures (Fig. 1, Fig. 3) and a run's numbers, drawn with matplotlib.
+
+One palette throughout: the trail colours of the floor, and one marker (and shade) per expert.
+Distances are in centimetres. Every ``fig_*`` function returns a matplotlib Figure; the caller
+saves it (see :func:`save`).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from evoimrl.config import Config  # noqa: E402
+from evoimrl.lifetime import kernels as K  # noqa: E402
+from evoimrl.lifetime.run import LifetimeResult, build_world  # noqa: E402
+from evoimrl.world.floor import COLOUR_NAMES, Floor  # noqa: E402
+
+TRAIL = {"red": "#d62728", "green": "#2ca02c", "blue": "#1f77b4"}
+TRAIL_RGB = np.array([[214, 39, 40], [44, 160, 44], [31, 119, 180]], dtype=np.uint8)
+BARE_RGB = np.array([245, 245, 240], dtype=np.uint8)
+EXPERT_MARKERS = ["s", "o", "x", "^", "D", "v", "P", "*"]
+EXPERT_COLOURS = ["#000000", "#7f3fbf", "#e08000", "#008080", "#bf3f7f", "#606060", "#3f7fbf",
+                  "#7f7f00"]
+
+
+def expert_style(k: int) -> dict[str, Any]:
+    m = EXPERT_MARKERS[k % len(EXPERT_MARKERS)]
+    c = EXPERT_COLOURS[k % len(EXPERT_COLOURS)]
+    if m in ("o", "^", "D", "v"):  # hollow
+        return {"marker": m, "facecolors": "none", "edgecolors": c, "label": f"expert {k}"}
+    return {"marker": m, "color": c, "label": f"expert {k}"}
+
+
+def floor_image(floor: Floor) -> np.ndarray:
+    """The floor as an RGB image at 1 pixel per cm (row 0 = y 0)."""
+    k = max(1, int(round(1.0 / floor.resolution)))
+    r = floor.raster[::k, ::k]
+    img = np.broadcast_to(BARE_RGB, r.shape + (3,)).copy()
+    for c in range(3):
+        img[(r >> c) & 1 == 1] = TRAIL_RGB[c]
+    return img
+
+
+def draw_floor(ax, cfg: Config, tasks: bool = True, alpha: float = 1.0) -> None:
+    world = build_world(cfg)
+    size = world.floor.size
+    ax.imshow(floor_image(world.floor), origin="lower", extent=(0, size, 0, size), alpha=alpha,
+              interpolation="nearest")
+    if tasks:
+        for t in world.tasks:
+            (sx, sy), (tx, ty) = t.start, t.target
+            ax.annotate("", xy=(tx, ty), xytext=(sx, sy),
+                        arrowprops={"arrowstyle": "->", "lw": 1.2, "color": "black"})
+            ax.plot(sx, sy, "x", color="black", ms=8, mew=2)
+            ax.plot(tx, ty, "o", mfc="none", mec="black", ms=10, mew=1.5)
+            ax.text(sx + 3, sy + 3, t.name, fontsize=8)
+    ax.set_xlim(0, size)
+    ax.set_ylim(0, size)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (cm)")
+    ax.set_ylabel("y (cm)")
+
+
+def fig_floor(cfg: Config):
+    """Fig. 1: the floor and the tasks (cross = start, circle = target)."""
+    fig, ax = plt.subplots(figsize=(6, 6))
+    draw_floor(ax, cfg)
+    ax.set_title(f"Floor '{cfg.world.floor}' and tasks '{cfg.world.tasks}'")
+    return fig
+
+
+def _draw_path(ax, rows: np.ndarray, n_experts: int, robot_radius: float | None = None) -> None:
+    ax.plot(rows[:, K.T_X], rows[:, K.T_Y], "-", color="0.4", lw=0.6)
+    for k in range(n_experts):
+        sel = rows[:, K.T_EXPERT] == k
+        if sel.any():
+            ax.scatter(rows[sel, K.T_X], rows[sel, K.T_Y], s=14, linewidths=0.9,
+                       **expert_style(k))
+    if robot_radius and len(rows):
+        x, y, h = rows[-1, K.T_X], rows[-1, K.T_Y], rows[-1, K.T_HEADING]
+        ax.add_patch(plt.Circle((x, y), robot_radius, fill=False, color="black", lw=1))
+        c, s = math.cos(h), math.sin(h)
+        corners = [(15, 12), (23, 12), (23, -12), (15, -12), (15, 12)]
+        ax.plot([x + a * c - b * s for a, b in corners], [y + a * s + b * c for a, b in corners],
+                "-", color="black", lw=1)
+
+
+def childhood_windows(result: LifetimeResult, steps: int = 300) -> tuple[np.ndarray, np.ndarray]:
+    """Trace rows of the first and the last ``steps`` steps of childhood."""
+    tr = result.trace
+    child = tr[tr[:, K.T_PHASE] == -1]
+    first = child[child[:, K.T_STEP] < steps]
+    last = child[child[:, K.T_STEP] >= child[-1, K.T_STEP] - steps] if len(child) else child
+    return first, last
+
+
+def fig_childhood(cfg: Config, result: LifetimeResult, steps: int = 300):
+    """Fig. 3a-b: about ``steps`` steps at the start and at the end of childhood."""
+    first, last = childhood_windows(result, steps)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.5))
+    for ax, rows, title in ((axes[0], first, "start of childhood"),
+                            (axes[1], last, "end of childhood")):
+        draw_floor(ax, cfg, tasks=False, alpha=0.55)
+        _draw_path(ax, rows, cfg.experts.n_experts, cfg.robot.diameter / 2)
+        ax.set_title(f"{title} ({len(rows)} samples)")
+    axes[1].legend(loc="upper right", fontsize=8)
+    return fig
+
+
+def last_trial(result: LifetimeResult, task: int) -> np.ndarray:
+    """Trace rows of the last complete trial (start to target) of a task; if the robot never
+    succeeded, its last 100 samples. Column ``T_SUCCESS`` counts the successes before each
+    step, so trial c is the rows where it equals c, and the last one is still running."""
+    tr = result.trace
+    rows = tr[tr[:, K.T_PHASE] == task]
+    if len(rows) == 0:
+        return rows
+    running = rows[-1, K.T_SUCCESS]
+    if running == 0:
+        return rows[-100:]
+    return rows[rows[:, K.T_SUCCESS] == running - 1]
+
+
+def fig_adult_trials(cfg: Config, result: LifetimeResult):
+    """Fig. 3c-h: one trial per task at the end of adulthood, markers per chosen expert."""
+    tasks = build_world(cfg).tasks
+    cols = 3
+    rows_n = math.ceil(len(tasks) / cols)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.2 * rows_n), squeeze=False)
+    for i, t in enumerate(tasks):
+        ax = axes[i // cols][i % cols]
+        draw_floor(ax, cfg, tasks=False, alpha=0.55)
+        trial = last_trial(result, i)
+        _draw_path(ax, trial, cfg.experts.n_experts)
+        (sx, sy), (tx, ty) = t.start, t.target
+        ax.plot(sx, sy, "x", color="black", ms=9, mew=2)
+        ax.plot(tx, ty, "o", mfc="none", mec="black", ms=12, mew=1.5)
+        ax.set_title(f"{t.name}: {int(result.successes[i])}/{int(result.max_successes[i])} "
+                     f"successes", fontsize=10)
+    for j in range(len(tasks), rows_n * cols):
+        axes[j // cols][j % cols].axis("off")
+    axes[0][0].legend(loc="upper left", fontsize=7)
+    return fig
+
+
+def fig_fitness(tables: list[dict[str, np.ndarray]], labels: list[str] | None = None):
+    """Best and mean fitness per generation; with several runs, their mean and min-max band."""
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    gens = min(len(t["best"]) for t in tables)
+    x = np.arange(gens)
+    best = np.array([t["best"][:gens] for t in tables])
+    mean = np.array([t["mean"][:gens] for t in tables])
+    if len(tables) == 1:
+        ax.plot(x, best[0], "-o", ms=3, color="black", label="best")
+        ax.plot(x, mean[0], "-", color="0.5", label="mean")
+    else:
+        for arr, name, col in ((best, "best", "black"), (mean, "mean", "0.5")):
+            ax.plot(x, arr.mean(0), "-", color=col, label=f"{name} (mean of {len(tables)} runs)")
+            ax.fill_between(x, arr.min(0), arr.max(0), color=col, alpha=0.2)
+    ax.axhspan(0.6, 0.8, color="#2ca02c", alpha=0.08, label="paper: 0.6-0.8")
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=8)
+    ax.set_title("Fitness per generation")
+    return fig
+
+
+def reinforcer_verdict(w: np.ndarray, margin: float = 1.0) -> str:
+    """The colour a reinforcer rewards seeing: the colour whose mean receptor weight is
+    highest, if it exceeds the other two by ``margin``; otherwise "mixed"."""
+    means = np.array([w[c:-1:3].mean() for c in range(3)])
+    order = np.argsort(means)[::-1]
+    if means[order[0]] - means[order[1]] >= margin and means[order[0]] > 0:
+        return COLOUR_NAMES[order[0]]
+    return "mixed"
+
+
+def fig_reinforcers(cfg: Config, genome: np.ndarray):
+    """What each reinforcer rewards: its weights as a 2 x 6 map per colour, and a verdict."""
+    n = genome.shape[0]
+    rows, cols = len(cfg.robot.retina_rows), len(cfg.robot.retina_columns)
+    fig, axes = plt.subplots(n, 3, figsize=(9, 1.9 * n + 0.6), squeeze=False)
+    lim = float(np.abs(genome[:, :-1]).max()) or 1.0
+    for k in range(n):
+        for c in range(3):
+            ax = axes[k][c]
+            m = genome[k, c:-1:3].reshape(rows, cols)[::-1]  # far row on top
+            im = ax.imshow(m, cmap="RdBu_r", vmin=-lim, vmax=lim)
+            ax.set_xticks(range(cols), [f"{v:+.0f}" for v in cfg.robot.retina_columns],
+                          fontsize=7)
+            ax.set_yticks(range(rows), [f"{v:.0f}" for v in cfg.robot.retina_rows[::-1]],
+                          fontsize=7)
+            if k == 0:
+                ax.set_title(COLOUR_NAMES[c], color=TRAIL[COLOUR_NAMES[c]])
+            if c == 0:
+                ax.set_ylabel(f"expert {k}: '{reinforcer_verdict(genome[k])}'\n"
+                              f"bias {genome[k, -1]:+.2f}\nahead (cm)", fontsize=8)
+            if k == n - 1:
+                ax.set_xlabel("lateral (cm, + = left)", fontsize=7)
+    fig.colorbar(im, ax=axes, shrink=0.6, label="weight")
+    fig.suptitle("Reinforcer weights (receptor of each colour at each sampling point)")
+    return fig
+
+
+def save(fig, out_dir: Path, name: str, formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for fmt in formats:
+        p = out_dir / f"{name}.{fmt}"
+        fig.savefig(p, dpi=120, bbox_inches="tight")
+        paths.append(p)
+    plt.close(fig)
+    return paths
+
+
+def fig_selector(cfg: Config, result: LifetimeResult):
+    """The selector's choice probabilities along the last trial of the last task: the
+    probabilities of the final selector (the weights at the end of adulthood), recomputed on
+    the retina at each sampled pose, with the expert chosen at that step."""
+    from evoimrl.learners.selector import choice_probabilities
+    from evoimrl.world.robot import read_retina
+
+    world = build_world(cfg)
+    ti = len(world.tasks) - 1
+    trial = last_trial(result, ti)
+    probs = np.array([choice_probabilities(result.selector,
+                                           read_retina(world.floor, cfg.robot, r[K.T_X],
+                                                       r[K.T_Y], r[K.T_HEADING]),
+                                           cfg.selector.policy)[1] for r in trial])
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5),
+                                  gridspec_kw={"width_ratios": [1.6, 1]})
+    steps = trial[:, K.T_STEP] - (trial[0, K.T_STEP] if len(trial) else 0)
+    for k in range(cfg.experts.n_experts):
+        col = EXPERT_COLOURS[k % len(EXPERT_COLOURS)]
+        if len(trial):
+            ax.plot(steps, probs[:, k], "-", color=col, label=f"P(expert {k})")
+            chosen = trial[:, K.T_EXPERT] == k
+            ax.scatter(steps[chosen], np.full(chosen.sum(), 1.04 + 0.03 * k), s=10,
+                       **{**expert_style(k), "label": None})
+    ax.set_ylim(0, 1.04 + 0.03 * cfg.experts.n_experts + 0.03)
+    ax.set_xlabel("step of the trial")
+    ax.set_ylabel("choice probability")
+    ax.set_title(f"{world.tasks[ti].name}, last trial: final selector's probabilities "
+                 "(markers: expert chosen)", fontsize=9)
+    ax.legend(fontsize=8, loc="lower right")
+    draw_floor(ax2, cfg, tasks=False, alpha=0.55)
+    _draw_path(ax2, trial, cfg.experts.n_experts)
+    ax2.set_title("the trial", fontsize=9)
+    return fig

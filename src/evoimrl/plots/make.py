@@ -1,0 +1,65 @@
+"""``evoimrl figures``: every figure of a run directory or of one genome."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from evoimrl.config import Config, ConfigError, config_from_dict
+
+FIGURES = ("floor", "childhood", "adult_trials", "reinforcers", "selector", "fitness")
+
+
+def read_generations(run_dir: Path) -> dict[str, np.ndarray]:
+    f = run_dir / "generations.csv"
+    if not f.is_file():
+        raise ConfigError(f"{run_dir}: no generations.csv (not a run directory?)")
+    with f.open() as fh:
+        rows = list(csv.DictReader(fh))
+    return {k: np.array([float(r[k]) for r in rows]) for k in ("best", "mean", "median", "std")}
+
+
+def load_run(run_dir: Path) -> tuple[Config, np.ndarray, int]:
+    """(config, best genome, its lifetime seed) of a run directory."""
+    try:
+        cfg = config_from_dict(tomllib.loads((run_dir / "config.toml").read_text()))
+        best = json.loads((run_dir / "best.json").read_text())
+        return cfg, np.asarray(best["genome"], dtype=np.float64), int(best["seed"])
+    except FileNotFoundError as e:
+        raise ConfigError(f"{run_dir}: missing {Path(e.filename).name} (not a run "
+                          "directory, or no generation finished yet)") from None
+    except (KeyError, ValueError, tomllib.TOMLDecodeError) as e:
+        raise ConfigError(f"{run_dir}: unreadable run files ({type(e).__name__}: {e})") from None
+
+
+def draw_all(cfg: Config, genome: np.ndarray, seed: int, out_dir: Path,
+             generations: list[dict[str, np.ndarray]] | None = None,
+             formats: tuple[str, ...] = ("png", "svg"), quiet: bool = False) -> list[Path]:
+    """Replay the genome's lifetime (sampled every 5 steps, as the paper's Fig. 3) and draw."""
+    from evoimrl.lifetime.run import run_lifetime
+    from evoimrl.plots import figures as F
+
+    def say(msg: str) -> None:
+        if not quiet:
+            print(msg, file=sys.stderr, flush=True)
+
+    say(f"replaying the lifetime (seed {seed}) ...")
+    res = run_lifetime(cfg, genome, seed, trace_every=5)
+    say(f"  fitness {res.fitness:.4f}")
+    jobs = [("floor", lambda: F.fig_floor(cfg)),
+            ("childhood", lambda: F.fig_childhood(cfg, res)),
+            ("adult_trials", lambda: F.fig_adult_trials(cfg, res)),
+            ("reinforcers", lambda: F.fig_reinforcers(cfg, genome)),
+            ("selector", lambda: F.fig_selector(cfg, res))]
+    if generations:
+        jobs.append(("fitness", lambda: F.fig_fitness(generations)))
+    paths: list[Path] = []
+    for i, (name, make) in enumerate(jobs, 1):
+        say(f"[{i}/{len(jobs)}] {name}")
+        paths += F.save(make(), out_dir, name, formats)
+    return paths

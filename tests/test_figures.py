@@ -1,0 +1,112 @@
+"""Figures and the HTML report of a smoke run: files exist and are not trivial; the report
+renders in headless Chromium with every figure loaded and no console errors."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from evoimrl.config import load_config  # noqa: E402
+from evoimrl.evolution.evaluate import InlineExecutor  # noqa: E402
+from evoimrl.evolution.rundir import RunDir  # noqa: E402
+from evoimrl.evolution.runner import evolve  # noqa: E402
+from evoimrl.learners.reinforcer import handcoded_genome  # noqa: E402
+from evoimrl.lifetime import kernels as K  # noqa: E402
+from evoimrl.lifetime.run import run_lifetime  # noqa: E402
+from evoimrl.plots import figures as F  # noqa: E402
+
+EVOIMRL = [sys.executable, "-m", "evoimrl.cli"]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fig") / "run"
+    evolve(load_config("smoke"), RunDir(out), 3, InlineExecutor(), quiet=True)
+    return out
+
+
+def png_size(path: Path) -> tuple[int, int]:
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+
+
+def test_figures_command_writes_every_figure(run_dir):
+    r = subprocess.run([*EVOIMRL, "figures", str(run_dir)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "[6/6]" in r.stderr  # progress shown
+    for name in ("floor", "childhood", "adult_trials", "reinforcers", "selector", "fitness"):
+        png, svg = run_dir / "figures" / f"{name}.png", run_dir / "figures" / f"{name}.svg"
+        w, h = png_size(png)
+        assert w > 400 and h > 300, name
+        assert png.stat().st_size > 10_000 and svg.stat().st_size > 10_000, name
+
+
+def test_figures_for_a_single_genome(tmp_path):
+    from evoimrl.genomes import save_genome
+    cfg = load_config("smoke")
+    g = tmp_path / "g.npz"
+    save_genome(g, handcoded_genome(cfg))
+    r = subprocess.run([*EVOIMRL, "figures", "--genome", str(g), "--preset", "smoke", "--out",
+                        str(tmp_path / "figs"), "--format", "png", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert len(list((tmp_path / "figs").glob("*.png"))) == 5  # no fitness without a run
+
+
+def test_trajectory_windows_hold_the_expected_points():
+    cfg = load_config("smoke")
+    res = run_lifetime(cfg, handcoded_genome(cfg), 1, trace_every=5)
+    first, last = F.childhood_windows(res, 300)
+    assert len(first) == 60 and 59 <= len(last) <= 61  # one sample every 5 steps
+    assert first[0, K.T_STEP] == 0 and last[-1, K.T_STEP] == cfg.childhood_steps - 5
+    for ti in range(len(res.successes)):
+        trial = F.last_trial(res, ti)
+        assert len(trial) > 0
+        if res.curves[ti].sum() >= 2:  # a complete trial starts at the start pose
+            start = np.array(cfg and res and __import__("evoimrl.lifetime.run",
+                             fromlist=["build_world"]).build_world(cfg).tasks[ti].start)
+            np.testing.assert_allclose(trial[0, [K.T_X, K.T_Y]], start, atol=2.5)
+
+
+def test_reinforcer_verdicts():
+    cfg = load_config("smoke")
+    g = handcoded_genome(cfg)
+    assert [F.reinforcer_verdict(w) for w in g] == ["red", "green", "blue"]
+    assert F.reinforcer_verdict(np.zeros(37)) == "mixed"
+
+
+def test_bad_format_and_missing_run_are_clear(tmp_path, run_dir):
+    r = subprocess.run([*EVOIMRL, "figures", str(run_dir), "--format", "gif"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "--format" in r.stderr
+    r = subprocess.run([*EVOIMRL, "figures", str(tmp_path)], capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def test_report_renders_in_headless_chromium(run_dir, tmp_path):
+    r = subprocess.run([*EVOIMRL, "report", str(run_dir), "--quiet"], capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    page = run_dir / "report.html"
+    text = page.read_text()
+    assert text.count("data:image/png;base64,") == 6 and "<h2>Per generation</h2>" in text
+    if CHROMIUM is None:
+        pytest.skip("Chromium is not installed (apt-get install chromium; .ci/run does this)")
+    out = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--disable-quic", "--no-first-run", "--disable-background-networking",
+                          "--disable-component-update", "--disable-sync",
+                          f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr",
+                          "--v=0", "--virtual-time-budget=5000", "--dump-dom", page.as_uri()],
+                         capture_output=True, text=True, timeout=120)
+    assert 'data-images-loaded="6/6"' in out.stdout, out.stderr[-2000:]
+    console = [ln for ln in out.stderr.splitlines() if "CONSOLE" in ln]
+    assert not console, console
