@@ -17,7 +17,7 @@ from evoimrl.evolution.rundir import RunDir  # noqa: E402
 from evoimrl.evolution.runner import evolve  # noqa: E402
 from evoimrl.learners.reinforcer import handcoded_genome  # noqa: E402
 from evoimrl.lifetime import kernels as K  # noqa: E402
-from evoimrl.lifetime.run import run_lifetime  # noqa: E402
+from evoimrl.lifetime.run import build_world, run_lifetime  # noqa: E402
 from evoimrl.plots import figures as F  # noqa: E402
 
 EVOIMRL = [sys.executable, "-m", "evoimrl.cli"]
@@ -69,8 +69,7 @@ def test_trajectory_windows_hold_the_expected_points():
         trial = F.last_trial(res, ti)
         assert len(trial) > 0
         if res.curves[ti].sum() >= 2:  # a complete trial starts at the start pose
-            start = np.array(cfg and res and __import__("evoimrl.lifetime.run",
-                             fromlist=["build_world"]).build_world(cfg).tasks[ti].start)
+            start = np.array(build_world(cfg).tasks[ti].start)
             np.testing.assert_allclose(trial[0, [K.T_X, K.T_Y]], start, atol=2.5)
 
 
@@ -110,3 +109,21 @@ def test_report_renders_in_headless_chromium(run_dir, tmp_path):
     assert 'data-images-loaded="6/6"' in out.stdout, out.stderr[-2000:]
     console = [ln for ln in out.stderr.splitlines() if "CONSOLE" in ln]
     assert not console, console
+
+
+def test_animate_writes_a_gif_with_one_frame_per_sample(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "robot.gif"
+    r = subprocess.run([*EVOIMRL, "animate", "--reinforcers", "handcoded", "--preset", "smoke",
+                        "--phase", "child-end", "--steps", "300", "--every", "5", "--out",
+                        str(out), "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    with Image.open(out) as im:
+        assert im.n_frames == 60 and im.size == (480, 480)
+    r = subprocess.run([*EVOIMRL, "animate", "--reinforcers", "handcoded", "--preset", "smoke",
+                        "--out", str(tmp_path / "x.avi")], capture_output=True, text=True)
+    assert r.returncode == 2 and ".gif or .mp4" in r.stderr
+    r = subprocess.run([*EVOIMRL, "animate", "--reinforcers", "handcoded", "--preset", "smoke",
+                        "--phase", "T9", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 2 and "--phase" in r.stderr

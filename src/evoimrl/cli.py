@@ -208,6 +208,24 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_animate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from evoimrl.plots.animate import animate
+
+    if args.genome or args.reinforcers:
+        cfg, genome, seed = _config(args), None, args.seed
+        genome = _genome(args, cfg)
+    elif args.run_dir:
+        from evoimrl.plots.make import load_run
+        cfg, genome, seed = load_run(Path(args.run_dir))
+    else:
+        raise ConfigError("animate: give RUN_DIR, --genome FILE or --reinforcers")
+    animate(cfg, genome, seed, Path(args.out), args.phase, args.steps, args.every, args.fps,
+            args.quiet)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="evoimrl", description="Evolved internal reinforcers for an intrinsically "
                 "motivated RL robot (Schembri, Mirolli & Baldassarre, ICDL 2007).")
@@ -279,6 +297,24 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", metavar="FILE.html", help="default RUN_DIR/report.html")
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=cmd_report)
+
+    a = sub.add_parser("animate", help="a GIF or MP4 of the robot with its retina",
+                       description="Replay a lifetime and animate the robot, its retina "
+                       "points and the chosen expert's colour.")
+    a.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="animate the run's best genome")
+    src2 = a.add_mutually_exclusive_group()
+    src2.add_argument("--genome", metavar="FILE")
+    src2.add_argument("--reinforcers", choices=["handcoded", "random"])
+    a.add_argument("--seed", type=_seed, default=0, help="lifetime seed with --genome")
+    _add_config_args(a)
+    a.add_argument("--phase", default="child-end",
+                   help="child-start, child-end, or a task name such as T0 (default child-end)")
+    a.add_argument("--steps", type=_positive, default=600, help="steps shown (default 600)")
+    a.add_argument("--every", type=_positive, default=3, help="steps per frame (default 3)")
+    a.add_argument("--fps", type=_positive, default=20)
+    a.add_argument("--out", default="robot.gif", help="FILE.gif or FILE.mp4")
+    a.add_argument("--quiet", action="store_true")
+    a.set_defaults(func=cmd_animate)
     return p
 
 

@@ -1,0 +1,98 @@
+"""``evoimrl animate``: a GIF (or MP4) of the robot, its retina patch and the chosen expert."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from evoimrl.config import Config, ConfigError
+from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime.run import build_world, run_lifetime
+
+EXPERT_RGB = np.array([[0, 0, 0], [127, 63, 191], [224, 128, 0], [0, 128, 128],
+                       [191, 63, 127], [96, 96, 96], [63, 127, 191], [127, 127, 0]],
+                      dtype=np.uint8)
+
+
+def _disc(img, x, y, r, colour, ring=False):
+    h, w = img.shape[:2]
+    y0, y1 = max(0, int(y - r - 1)), min(h, int(y + r) + 2)
+    x0, x1 = max(0, int(x - r - 1)), min(w, int(x + r) + 2)
+    if y0 >= y1 or x0 >= x1:
+        return
+    yy, xx = np.mgrid[y0:y1, x0:x1]
+    d2 = (xx + 0.5 - x) ** 2 + (yy + 0.5 - y) ** 2
+    mask = (d2 <= r * r) & ((d2 >= (r - 2) ** 2) if ring else True)
+    img[y0:y1, x0:x1][mask] = colour
+
+
+def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
+    """One RGB frame per trace row: floor, robot ring in the chosen expert's colour, the retina
+    sampling points, and the path so far."""
+    from evoimrl.plots.figures import floor_image
+
+    world = build_world(cfg)
+    base = np.kron(floor_image(world.floor), np.ones((scale, scale, 1), dtype=np.uint8))
+    path = base.copy()
+    out = []
+    r = cfg.robot.diameter / 2
+    for row in rows:
+        x, y, h, k = row[K.T_X], row[K.T_Y], row[K.T_HEADING], int(row[K.T_EXPERT])
+        col = EXPERT_RGB[k % len(EXPERT_RGB)]
+        _disc(path, x * scale, y * scale, 1.0 * scale, col)
+        img = path.copy()
+        _disc(img, x * scale, y * scale, r * scale, col, ring=True)
+        c, s = math.cos(h), math.sin(h)
+        for a, lat in zip(world.ahead, world.lateral, strict=True):
+            _disc(img, (x + a * c - lat * s) * scale, (y + a * s + lat * c) * scale,
+                  1.3 * scale, col)
+        out.append(np.ascontiguousarray(img[::-1]))
+    return out
+
+
+def write_animation(images: list[np.ndarray], out: Path, fps: int) -> None:
+    if out.suffix == ".gif":
+        from PIL import Image
+
+        pil = [Image.fromarray(f) for f in images]
+        pil[0].save(out, save_all=True, append_images=pil[1:], duration=int(1000 / fps), loop=0,
+                    optimize=False)
+    elif out.suffix == ".mp4":
+        try:
+            import imageio.v2 as imageio
+        except ImportError:
+            raise ConfigError("--out .mp4 needs imageio and imageio-ffmpeg: "
+                              "pip install 'evoimrl[video]' imageio-ffmpeg") from None
+        imageio.mimwrite(out, images, fps=fps)
+    else:
+        raise ConfigError(f"--out {out}: must end in .gif or .mp4")
+
+
+def animate(cfg: Config, genome: np.ndarray, seed: int, out: Path, phase: str, steps: int,
+            every: int, fps: int, quiet: bool = False) -> Path:
+    """Replay the lifetime and animate ``steps`` steps of ``phase``: "child-start",
+    "child-end", or a task name (its last ``steps`` steps of adulthood)."""
+    if out.suffix not in (".gif", ".mp4"):
+        raise ConfigError(f"--out {out}: must end in .gif or .mp4")
+    names = [t.name for t in build_world(cfg).tasks]
+    if phase not in ("child-start", "child-end", *names):
+        raise ConfigError(f"--phase: must be child-start, child-end or one of {names}, "
+                          f"got {phase!r}")
+    if not quiet:
+        print("replaying the lifetime ...", file=sys.stderr, flush=True)
+    res = run_lifetime(cfg, genome, seed, trace_every=every)
+    tr = res.trace
+    if phase.startswith("child"):
+        rows = tr[tr[:, K.T_PHASE] == -1]
+        rows = rows[: steps // every] if phase == "child-start" else rows[-(steps // every):]
+    else:
+        rows = tr[tr[:, K.T_PHASE] == names.index(phase)][-(steps // every):]
+    if not quiet:
+        print(f"drawing {len(rows)} frames ...", file=sys.stderr, flush=True)
+    write_animation(frames(cfg, rows), out, fps)
+    if not quiet:
+        print(f"wrote {out}", file=sys.stderr)
+    return out
