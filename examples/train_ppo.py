@@ -41,8 +41,12 @@ def main() -> None:
     trained = successes(env, lambda o: model.predict(o, deterministic=True)[0], 5000, a.seed)
     rng = np.random.default_rng(a.seed)
     random = successes(env, lambda o: rng.random(2), 5000, a.seed)
+    from evoimrl.world.tasks import max_successes
+
+    w = env.unwrapped
+    best = max_successes(w.task, 5000, w.cfg.world.target_radius, w.cfg.robot.max_speed)
     print(f"task {a.task}, {a.steps:,} PPO steps: {trained} successes per 5,000 steps "
-          f"(random policy: {random}; straight-line maximum: {5000 // 65})")
+          f"(random policy: {random}; straight-line maximum: {best})")
 
 
 if __name__ == "__main__":

@@ -226,6 +226,57 @@ def cmd_animate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_diagnose(args: argparse.Namespace) -> int:
+    from evoimrl.lifetime.diagnostics import skill_table
+    from evoimrl.lifetime.run import build_world, run_lifetime
+    from evoimrl.world.floor import COLOUR_NAMES
+
+    cfg = _config(args)
+    genome = _genome(args, cfg)
+    tasks = build_world(cfg).tasks
+    res = run_lifetime(cfg, genome, args.seed)
+    skills = skill_table(cfg, res)
+    n = cfg.experts.n_experts
+    if args.json:
+        print(json.dumps({
+            "fitness": res.fitness, "successes": res.successes.astype(int).tolist(),
+            "max_successes": res.max_successes.astype(int).tolist(),
+            "skills": [{COLOUR_NAMES[c]: {"on_colour": skills[k, c, 0],
+                                          "speed": skills[k, c, 1]} for c in range(3)}
+                       for k in range(n)],
+            "childhood": [{"choices": int(res.stats[k, 0]), "learning_steps": int(res.stats[k, 1]),
+                           "mean_surprise": res.stats[k, 2] / max(1.0, res.stats[k, 1])}
+                          for k in range(n)],
+            "curve_bin": cfg.lifetime.curve_bin,
+            "curves": {t.name: res.curves[i].astype(int).tolist() for i, t in enumerate(tasks)},
+        }))
+        return 0
+    print(f"fitness {res.fitness:.4f} (seed {args.seed}, preset {cfg.preset})\n")
+    print("Each expert driving alone after childhood, on the trails of each colour:")
+    print("  on-colour fraction / mean speed (cm/step); targets for a follower: >= 0.8, >= 1.5")
+    print("            " + "".join(f"{c:>16}" for c in COLOUR_NAMES))
+    for k in range(n):
+        cells = "".join(f"{skills[k, c, 0]:9.2f} / {skills[k, c, 1]:4.2f}" for c in range(3))
+        best = COLOUR_NAMES[int(np.argmax(skills[k, :, 0] * skills[k, :, 1]))]
+        print(f"  expert {k}  {cells}   follows {best}")
+    print("\nChildhood: choices, learning steps (same expert twice in a row), mean surprise")
+    for k in range(n):
+        ls = res.stats[k, 1]
+        print(f"  expert {k}  {int(res.stats[k, 0]):9,d} {int(ls):9,d} "
+              f"{res.stats[k, 2] / max(1.0, ls):+9.4f}")
+    from evoimrl.world.tasks import max_successes
+    bin_max = max_successes(tasks[0], cfg.lifetime.curve_bin, cfg.world.target_radius,
+                            cfg.robot.max_speed)
+    print(f"\nAdulthood: successes per {cfg.lifetime.curve_bin:,} steps "
+          f"(straight-line maximum {bin_max} for {tasks[0].name})")
+    for i, t in enumerate(tasks):
+        c = res.curves[i].astype(int)
+        shown = c if len(c) <= 10 else c[np.linspace(0, len(c) - 1, 10).astype(int)]
+        print(f"  {t.name}  " + " ".join(f"{v:4d}" for v in shown)
+              + f"   last window {int(res.successes[i])}/{int(res.max_successes[i])}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="evoimrl", description="Evolved internal reinforcers for an intrinsically "
                 "motivated RL robot (Schembri, Mirolli & Baldassarre, ICDL 2007).")
@@ -246,6 +297,18 @@ def build_parser() -> argparse.ArgumentParser:
                     help="record the pose, chosen expert and surprise every K steps")
     lt.add_argument("--trace-out", metavar="FILE.csv", help="write the trace as CSV")
     lt.set_defaults(func=cmd_lifetime)
+
+    dg = sub.add_parser("diagnose", help="why a lifetime fails: expert skills, learning curves",
+                        description="Run one lifetime and print each expert's skill at "
+                        "following each colour alone after childhood, childhood statistics, "
+                        "and each task's learning curve.")
+    src3 = dg.add_mutually_exclusive_group(required=True)
+    src3.add_argument("--reinforcers", choices=["handcoded", "random"])
+    src3.add_argument("--genome", metavar="FILE", help="reinforcer weights (.npz or .json)")
+    dg.add_argument("--seed", type=_seed, default=0, help="lifetime seed (default 0)")
+    _add_config_args(dg)
+    dg.add_argument("--json", action="store_true", help="print one JSON object")
+    dg.set_defaults(func=cmd_diagnose)
 
     b = sub.add_parser("bench", help="time the compiled lifetime kernel (ns per step)",
                        description="Time the default lifetime on a reduced number of steps: "
