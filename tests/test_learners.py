@@ -129,12 +129,22 @@ def test_kernel_selector_learn_matches_reference(policy, lam):
     out = np.array([0.6, 0.3, 0.1])
     name = ["literal", "softmax"][policy]
     Uk, uk, EUk, euk = U.T.copy(), u.reshape(d, 1).copy(), EU.T.copy(), eu.reshape(d, 1).copy()
-    dk = K.selector_learn(Uk, uk, EUk, euk, prev, 3, cur, 2, out, 1, 0.3, False, 0.99, 0.05, 0.2,
-                          lam, lam, policy, np.zeros(n))
-    dr = selector_update(U, u, EU, eu, xp, xc, out, 1, 0.3, False, 0.99, 0.05, 0.2, lam, lam, name)
-    assert math.isclose(dk, dr)
+    ts = np.array([1.0, 0.0, 1.0, 0.0])  # lazy traces: scale c, coefficient beta
+    for step in range(3):  # several steps, so that the lazy trace bookkeeping is exercised
+        dk = K.selector_learn(Uk, uk, EUk, euk, ts, prev, 3, cur, 2, out, 1, 0.3, False, 0.99,
+                              0.05, 0.2, lam, lam, policy, np.zeros(n + 5))
+        dr = selector_update(U, u, EU, eu, xp, xc, out, 1, 0.3, False, 0.99, 0.05, 0.2, lam,
+                             lam, name)
+        assert math.isclose(dk, dr), step
+        # true weights W + beta E, true traces c E
+        np.testing.assert_allclose((Uk + ts[1] * EUk).T, U, atol=1e-12)
+        np.testing.assert_allclose(uk[:, 0] + ts[3] * euk[:, 0], u, atol=1e-12)
+        if lam > 0:
+            np.testing.assert_allclose(ts[0] * EUk.T, EU, atol=1e-12)
+            np.testing.assert_allclose(ts[2] * euk[:, 0], eu, atol=1e-12)
+    K.traces_end(Uk, uk, EUk, euk, ts)  # folding makes the weights explicit
     np.testing.assert_allclose(Uk.T, U, atol=1e-12)
-    np.testing.assert_allclose(uk[:, 0], u, atol=1e-12)
+    assert ts.tolist() == [1.0, 0.0, 1.0, 0.0]
 
 
 def test_selector_learns_to_prefer_a_rewarded_expert():

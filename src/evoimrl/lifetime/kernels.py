@@ -62,6 +62,13 @@ I_ADULT_REQUIRES_REPEAT = 7
 I_TRACE_EVERY = 8  # 0: no trace
 N_I = 9
 
+# --- lazy eligibility-trace scalars ts[...] (see trace_step) ---
+TS_C_A = 0  # scale of the selector actor's trace
+TS_BETA_A = 1  # coefficient of the actor's trace in its weights
+TS_C_V = 2  # the same for the selector evaluator
+TS_BETA_V = 3
+N_TS = 4
+
 # --- trace columns ---
 T_PHASE = 0  # -1 childhood, task index in adulthood
 T_STEP = 1
@@ -78,7 +85,9 @@ T_COLUMNS = ("phase", "step", "x", "y", "heading", "expert", "surprise", "succes
 def workspace(n_experts, n_weights):
     """Scratch arrays for :func:`lifetime_kernel`: (iwork, fwork, EU, eu)."""
     # active-index buffers get 3 spare slots for the branch-free writes of sense()
-    return (np.zeros((2, n_weights + 3), dtype=np.int64), np.zeros((8, max(n_experts, 5))),
+    # fwork rows: probabilities, previous probabilities, gradient (+ scratch), y, a, y_prev,
+    # a_prev, pose (x, y, heading, cos, sin), lazy-trace scalars (TS_*)
+    return (np.zeros((2, n_weights + 3), dtype=np.int64), np.zeros((9, n_experts + 5)),
             np.zeros((n_weights, n_experts)), np.zeros((n_weights, 1)))
 
 
@@ -190,13 +199,23 @@ def move(pose, turn, dist, size, margin, rng):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def select(SU, active, n, policy, probs, rng):
+def select(SU, EU, ts, active, n, policy, probs, rng):
     """Choose an expert from the selector's outputs on the current input (one uniform).
 
     policy 0 (literal): p_k = sigmoid(U_k x~), chosen with probability p_k / sum p; ``probs``
-    receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi."""
+    receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi.
+    The weights are U = SU + beta EU while an eligibility trace is active (see
+    :func:`selector_learn`; beta = ``ts[TS_BETA_A]``)."""
     ne = SU.shape[1]
     _nets(SU, 0, ne, active, n, probs)
+    beta = ts[TS_BETA_A]
+    if beta != 0.0:
+        b = EU.shape[0] - 1
+        for j in range(ne):
+            z = EU[b, j]
+            for i in range(n):
+                z += EU[active[i], j]
+            probs[j] += beta * z
     total = 0.0
     if policy == 0:
         for k in range(ne):
@@ -240,55 +259,93 @@ def selector_actor_grad(probs, k, ne, policy, grad):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k, reward, terminal,
-                   gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, grad):
+def trace_fold(W, E, ts, ic, ib, clear):
+    """Make a lazily traced weight matrix explicit: W <- W + beta E, then E <- c E (the true
+    trace) or 0 (``clear``), c <- 1, beta <- 0 (``ts[ic]`` = c, ``ts[ib]`` = beta)."""
+    beta, c = ts[ib], ts[ic]
+    for i in range(W.shape[0]):
+        for j in range(W.shape[1]):
+            W[i, j] += beta * E[i, j]
+            E[i, j] = 0.0 if clear else c * E[i, j]
+    ts[ic] = 1.0
+    ts[ib] = 0.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def trace_step(W, E, ts, ic, ib, prev, n_prev, grad, col0, m, decay, step):
+    """Accumulating eligibility trace, O(active inputs) per step.
+
+    The plain rule (``learners.selector.selector_update``) is e <- decay e + g x~, then
+    W <- W + step e, for every weight. Here the true trace is c E and the true weights are
+    W + beta E: decaying is c <- c decay; adding g x~ to the true trace adds g x~ / c to E and
+    subtracts beta g x~ / c from W (so that W + beta E does not move); the update is
+    beta <- beta + step c. Columns col0 .. col0 + m - 1 get factors grad[0 .. m - 1]."""
+    c = ts[ic] * decay
+    if c < 1e-3:  # keep E within range: fold and restart the scale
+        ts[ic] = c
+        trace_fold(W, E, ts, ic, ib, False)
+        c = 1.0
+    ts[ic] = c
+    beta = ts[ib]
+    inv = 1.0 / c
+    b = W.shape[0] - 1
+    for j in range(m):
+        g = grad[j] * inv
+        E[b, col0 + j] += g
+        W[b, col0 + j] -= beta * g
+    for i in range(n_prev):
+        r = prev[i]
+        for j in range(m):
+            g = grad[j] * inv
+            E[r, col0 + j] += g
+            W[r, col0 + j] -= beta * g
+    ts[ib] = beta + step * c
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _value(su, eu, ts, active, n):
+    v = _net1(su, 0, active, n)
+    if ts[TS_BETA_V] != 0.0:
+        v += ts[TS_BETA_V] * _net1(eu, 0, active, n)
+    return v
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k, reward,
+                   terminal, gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, grad):
     """One actor-critic update of the selector for the transition prev -> cur after choosing k
     with probabilities ``probs_prev``. ``SU``, ``EU`` (D, N) and ``su``, ``eu`` (D, 1) are
-    input-major. Returns the TD error delta."""
-    v_next = 0.0 if terminal else _net1(su, 0, cur, n_cur)
-    delta = reward + gamma * v_next - _net1(su, 0, prev, n_prev)
+    input-major. With eligibility traces (lambda > 0) the weights are kept lazily as
+    SU + beta EU (see :func:`trace_step`; fold them with :func:`trace_fold`).
+    Returns the TD error delta."""
+    v_next = 0.0 if terminal else _value(su, eu, ts, cur, n_cur)
+    delta = reward + gamma * v_next - _value(su, eu, ts, prev, n_prev)
     ne = SU.shape[1]
     selector_actor_grad(probs_prev, k, ne, policy, grad)
-    d = SU.shape[0]
+    one = grad[ne:ne + 1]  # scratch slot for the evaluator's factor
+    one[0] = 1.0
     if lam_critic > 0.0:  # evaluator
-        decay = gamma * lam_critic
-        for i in range(d):
-            eu[i, 0] *= decay
-        _add1(eu, 0, prev, n_prev, 1.0)
-        for i in range(d):
-            su[i, 0] += lr_critic * delta * eu[i, 0]
+        trace_step(su, eu, ts, TS_C_V, TS_BETA_V, prev, n_prev, one, 0, 1, gamma * lam_critic,
+                   lr_critic * delta)
     elif not (lam_actor == 0.0 and policy == 0):  # (else fused with the actor below)
         _add1(su, 0, prev, n_prev, lr_critic * delta)
     if lam_actor > 0.0:  # actor
-        decay = gamma * lam_actor
-        for i in range(d):
-            for j in range(ne):
-                EU[i, j] *= decay
-        b = d - 1
-        for j in range(ne):
-            EU[b, j] += grad[j]
-        for i in range(n_prev):
-            r = prev[i]
-            for j in range(ne):
-                EU[r, j] += grad[j]
-        step = lr_actor * delta
-        for i in range(d):
-            for j in range(ne):
-                SU[i, j] += step * EU[i, j]
+        trace_step(SU, EU, ts, TS_C_A, TS_BETA_A, prev, n_prev, grad, 0, ne, gamma * lam_actor,
+                   lr_actor * delta)
     elif policy == 0 and lam_critic == 0.0:  # one pass updates evaluator and chosen unit
         step_v = lr_critic * delta
         step_u = lr_actor * delta * grad[k]
+        d = SU.shape[0]
         su[d - 1, 0] += step_v
         SU[d - 1, k] += step_u
         for i in range(n_prev):
             r = prev[i]
             su[r, 0] += step_v
             SU[r, k] += step_u
-        return delta
     elif policy == 0:
         _add1(SU, k, prev, n_prev, lr_actor * delta * grad[k])
     else:
-        b = d - 1
+        b = SU.shape[0] - 1
         for j in range(ne):
             grad[j] *= lr_actor * delta
             SU[b, j] += grad[j]
@@ -297,6 +354,25 @@ def selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k, rewa
             for j in range(ne):
                 SU[r, j] += grad[j]
     return delta
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _clear_traces(EU, eu, ts):
+    EU[:, :] = 0.0
+    eu[:, :] = 0.0
+    ts[TS_C_A] = 1.0
+    ts[TS_BETA_A] = 0.0
+    ts[TS_C_V] = 1.0
+    ts[TS_BETA_V] = 0.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def traces_end(SU, su, EU, eu, ts):
+    """End of an episode (or of a phase): fold the lazy weights and clear the traces."""
+    if ts[TS_BETA_A] != 0.0 or ts[TS_C_A] != 1.0:
+        trace_fold(SU, EU, ts, TS_C_A, TS_BETA_A, True)
+    if ts[TS_BETA_V] != 0.0 or ts[TS_C_V] != 1.0:
+        trace_fold(su, eu, ts, TS_C_V, TS_BETA_V, True)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -359,8 +435,8 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
     cur, prev = iwork[0], iwork[1]
     probs, probs_prev, grad = fwork[0], fwork[1], fwork[2]
     y, a, y_prev, a_prev = fwork[3], fwork[4], fwork[5], fwork[6]
-    EU[:, :] = 0.0
-    eu[:, :] = 0.0
+    ts = fwork[8]
+    _clear_traces(EU, eu, ts)
     n_prev = 0
     k_prev = -1
     sigma0 = P[P_NOISE_START]
@@ -368,12 +444,12 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
     for t in range(steps):
         n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
                       P[P_SENSOR_NOISE], rng)
-        k = select(SU, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
+        k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
         s = np.nan
         if k == k_prev:
             s = expert_learn(R, A, V, k, prev, n_prev, cur, n_cur, a_prev, y_prev,
                              P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR], I[I_ACTOR_RULE])
-            selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k,
+            selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k,
                            P[P_CHILD_REWARD_SCALE] * s, False, P[P_S_GAMMA], P[P_S_LR_CRITIC],
                            P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE], P[P_S_CRITIC_TRACE],
                            I[I_SELECTOR_POLICY], grad)
@@ -404,6 +480,7 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
         for j in range(ne):
             probs_prev[j] = probs[j]
         k_prev = k
+    traces_end(SU, su, EU, eu, ts)
     return trace_row
 
 
@@ -433,9 +510,8 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     requires_repeat = I[I_ADULT_REQUIRES_REPEAT] != 0
     d = SU.shape[0]
     cur, nxt = iwork[0], iwork[1]
-    probs, grad, y, a, pose = fwork[0], fwork[2], fwork[3], fwork[4], fwork[7]
-    EU[:, :] = 0.0
-    eu[:, :] = 0.0
+    probs, grad, y, a, pose, ts = fwork[0], fwork[2], fwork[3], fwork[4], fwork[7], fwork[8]
+    _clear_traces(EU, eu, ts)
     reset_selector(SU, su, P[P_S_INIT], rng)
     pose[0] = task[0]
     pose[1] = task[1]
@@ -449,7 +525,7 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     total = 0
     k_prev = -1
     for t in range(steps):
-        k = select(SU, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
+        k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
         expert_act(A, k, cur, n_cur, 0.0, y, a, rng)
         if every > 0 and t % every == 0:
             trace[trace_row, T_PHASE] = task_index
@@ -480,19 +556,17 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
         n_nxt = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt,
                       P[P_SENSOR_NOISE], rng)
         if (not requires_repeat) or k == k_prev:
-            selector_learn(SU, su, EU, eu, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
+            selector_learn(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
                            P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE],
                            P[P_S_CRITIC_TRACE], I[I_SELECTOR_POLICY], grad)
         if done:
-            for i in range(d):
-                for j in range(ne):
-                    EU[i, j] = 0.0
-                eu[i, 0] = 0.0
+            traces_end(SU, su, EU, eu, ts)
             k_prev = -1
         else:
             k_prev = k
         cur, nxt = nxt, cur
         n_cur = n_nxt
+    traces_end(SU, su, EU, eu, ts)
     return successes, trace_row
 
 
@@ -501,7 +575,7 @@ def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU
                     successes, curves, trace, stats, iwork, fwork, EU, eu):
     """A whole life: childhood from ``start_pose``, then each task in order. Weights are
     updated in place (SU, su hold the last task's selector). Returns the number of trace rows
-    written. ``iwork`` (2, D) ints, ``fwork`` (8, max(N, 5)) floats, ``EU`` (D, N) and ``eu``
+    written. ``iwork`` (2, D + 3) ints, ``fwork`` (9, N + 5) floats, ``EU`` (D, N) and ``eu``
     (D, 1) are scratch space (see :func:`workspace`): the kernel allocates nothing, so it runs
     without reference counting."""
     pose = fwork[7]
