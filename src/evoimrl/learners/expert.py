@@ -55,3 +55,27 @@ def expert_update(R_k: np.ndarray, A_k: np.ndarray, v_k: np.ndarray, x_prev: np.
         g = g * y_prev * (1.0 - y_prev)
     A_k += lr_actor * s * np.outer(g, xt)
     return s
+
+
+def linear_follower(cfg, colour: int, gain: float = 3.0, search: float = 3.0,
+                    speed: float = 3.0) -> np.ndarray:
+    """Hand-built linear follower of ``colour`` (assumption, SPEC §11: the "ideal experts"),
+    actor weights (2, D). Turn unit: colour receptors weigh ``gain * lateral / max|lateral|``
+    (colour on the left turns left), and a bias ``search`` that turns left when the colour is
+    out of view, cancelled by -search / 4 on each of the 4 central receptors, so a robot
+    centred on the trail goes straight; at a segment's end it turns back onto it. Speed unit:
+    bias ``speed`` (sigmoid(3) * 2 = 1.9 cm per step)."""
+    ahead = np.repeat(np.asarray(cfg.robot.retina_rows), len(cfg.robot.retina_columns))
+    lateral = np.tile(np.asarray(cfg.robot.retina_columns), len(cfg.robot.retina_rows))
+    d = cfg.robot.n_inputs + 1
+    W = np.zeros((2, d))
+    central = np.abs(lateral) <= np.sort(np.abs(np.unique(lateral)))[0]
+    n_central = max(1, int(central.sum()))
+    for j, lat in enumerate(lateral):
+        W[0, 3 * j + colour] = gain * lat / np.max(np.abs(lateral))
+        if central[j]:
+            W[0, 3 * j + colour] -= search / n_central
+    W[0, -1] = search
+    W[1, -1] = speed
+    del ahead
+    return W

@@ -1,0 +1,149 @@
+"""Expert-skill diagnostics: how well one expert, driving alone, follows one colour.
+
+Definitions (assumption; the paper only says "each expert has specialized to follow one
+color", Sec. IV, Fig. 3b):
+
+- trials: every floor segment of colour c whose two ends lie at least ``robot.wall_margin``
+  + 20 cm inside the arena, in both directions; the robot's centre starts at the segment's
+  first end (a junction), heading along it or ``offset_deg`` (25) to either side, so its
+  retina looks at the segment but a robot that does not steer drives off it;
+- the expert drives alone, frozen, without action noise, for ``steps`` steps (walls as in the
+  lifetime: no translation and a random turn);
+- a trial's *traversal* lasts until the robot's centre has progressed, along the segment,
+  to where its far retina row reaches the segment's end (length minus the farthest retina
+  row), or until ``steps`` steps have passed;
+- ``on_colour``: fraction of the traversal steps at which at least one receptor of colour c
+  is active;
+- ``speed``: mean translation per traversal step, cm (a robot that stalls or wanders off
+  uses up the ``steps`` budget, which lowers both);
+- ``patrol_on_colour``, ``patrol_speed``: the same over all ``steps`` steps, whatever
+  happens after the segment's end.
+
+On the hexagon floor every segment of a colour is an isolated 40 cm trail joined at its ends to
+the two other colours, so there is no colour-c trail to continue on at a segment's end. What to
+do there is the selector's business (Sec. IV: "when a color trail ends and the robot arrives
+at junctions, the selector needs only to learn to select the expert that is best suited to
+follow the trail which leads to the target"): a good follower tracks its segment at speed
+(``on_colour``, ``speed``). ``patrol_*`` shows what it does afterwards: turning back onto
+the segment (patrolling) scores at most ~0.7 at speed with linear followers, because a U-turn
+takes the 17-21 cm-ahead retina off a 40 cm trail for many steps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from evoimrl.config import Config
+from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime.run import LifetimeResult, build_world, kernel_params
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def _drive_alone(P, raster, ahead, lateral, starts, A, k, colour, steps, rng, active, fwork,
+                 out):
+    """For each start (x, y, heading, segment direction, exit progress) let expert k drive
+    ``steps`` steps; out[i] = (traversal steps, of which with ``colour`` in view, traversal
+    distance, steps with ``colour`` in view, distance), the traversal ending when the progress
+    along the segment direction reaches the exit progress."""
+    y, a, pose = fwork[3], fwork[4], fwork[7]
+    for i in range(starts.shape[0]):
+        pose[0] = starts[i, 0]
+        pose[1] = starts[i, 1]
+        K.set_heading(pose, starts[i, 2])
+        ux = math.cos(starts[i, 3])
+        uy = math.sin(starts[i, 3])
+        seen = 0.0
+        dist_sum = 0.0
+        traversing = True
+        for t in range(steps):
+            if traversing and ((pose[0] - starts[i, 0]) * ux + (pose[1] - starts[i, 1]) * uy
+                               >= starts[i, 4]):
+                traversing = False
+                out[i, 0] = t
+                out[i, 1] = seen
+                out[i, 2] = dist_sum
+            n = K.sense(pose, raster, P[K.P_INV_RES], P[K.P_PAD], ahead, lateral, active,
+                        0.0, rng)
+            for j in range(n):
+                if active[j] % 3 == colour:
+                    seen += 1.0
+                    break
+            K.expert_act(A, k, active, n, 0.0, y, a, rng)
+            turn = (2.0 * a[0] - 1.0) * P[K.P_MAX_TURN]
+            d = a[1] * P[K.P_MAX_SPEED]
+            x0 = pose[0]
+            y0 = pose[1]
+            K.move(pose, turn, d, P[K.P_ARENA], P[K.P_MARGIN], rng)
+            dist_sum += math.hypot(pose[0] - x0, pose[1] - y0)
+        if traversing:
+            out[i, 0] = steps
+            out[i, 1] = seen
+            out[i, 2] = dist_sum
+        out[i, 3] = seen
+        out[i, 4] = dist_sum
+
+
+def trial_starts(cfg: Config, colour: int, inset: float = 20.0,
+                 offset_deg: float = 25.0) -> np.ndarray:
+    """Starts (x, y, heading rad, segment direction rad, exit progress cm) of :func:`expert_skill`: each segment of
+    ``colour`` well inside the arena, from either end, heading along it and +-``offset_deg``
+    off it; the traversal ends at progress (along the segment) = segment length - farthest
+    retina row."""
+    floor = build_world(cfg).floor
+    lo, hi = cfg.robot.wall_margin + inset, floor.size - cfg.robot.wall_margin - inset
+    reach = max(cfg.robot.retina_rows)
+    rows = []
+    for (x0, y0, x1, y1), c in zip(floor.segments, floor.colours, strict=True):
+        if c != colour or min(x0, y0, x1, y1) < lo or max(x0, y0, x1, y1) > hi:
+            continue
+        h = math.atan2(y1 - y0, x1 - x0)
+        exit_at = math.hypot(x1 - x0, y1 - y0) - reach
+        for off in (-offset_deg, 0.0, offset_deg):
+            o = math.radians(off)
+            rows.append((x0, y0, (h + o) % (2 * math.pi), h, exit_at))
+            rows.append((x1, y1, (h + math.pi + o) % (2 * math.pi), h + math.pi, exit_at))
+    return np.array(rows, dtype=np.float64).reshape(-1, 5)
+
+
+def _actor_array(cfg: Config, actors: LifetimeResult | np.ndarray) -> np.ndarray:
+    A = actors.actors if isinstance(actors, LifetimeResult) else np.asarray(actors, float)
+    n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
+    if A.shape != (n, 2, d):
+        raise ValueError(f"actors: shape must be {(n, 2, d)}, got {A.shape}")
+    return np.ascontiguousarray(A.transpose(2, 0, 1).reshape(d, 2 * n))
+
+
+def expert_skill(cfg: Config, actors: LifetimeResult | np.ndarray, expert: int, colour: int,
+                 steps: int = 200, seed: int = 0) -> dict[str, float]:
+    """Expert ``expert`` driving alone on the trails of ``colour`` (0 red, 1 green, 2 blue).
+
+    ``actors`` is a :class:`LifetimeResult` (its post-childhood actors) or an (N, 2, D)
+    array. Returns ``on_colour``, ``speed``, ``patrol_on_colour``, ``patrol_speed`` and
+    ``trials`` (the number of start poses); definitions in the module docstring."""
+    world = build_world(cfg)
+    P, _ = kernel_params(cfg)
+    starts = trial_starts(cfg, colour)
+    iwork, fwork, _, _ = K.workspace(cfg.experts.n_experts, cfg.robot.n_inputs + 1)
+    out = np.zeros((starts.shape[0], 5))
+    _drive_alone(P, world.raster, world.ahead, world.lateral, starts, _actor_array(cfg, actors),
+                 expert, colour, steps, np.random.default_rng(seed), iwork[0], fwork, out)
+    trav = max(1.0, float(out[:, 0].sum()))
+    total = steps * max(1, starts.shape[0])
+    return {"on_colour": float(out[:, 1].sum() / trav), "speed": float(out[:, 2].sum() / trav),
+            "patrol_on_colour": float(out[:, 3].sum() / total),
+            "patrol_speed": float(out[:, 4].sum() / total), "trials": int(starts.shape[0])}
+
+
+def skill_table(cfg: Config, actors: LifetimeResult | np.ndarray,
+                steps: int = 200) -> np.ndarray:
+    """(N, 3, 2) array: [expert, colour] -> (on_colour, speed) of :func:`expert_skill`."""
+    n = cfg.experts.n_experts
+    tab = np.zeros((n, 3, 2))
+    for k in range(n):
+        for c in range(3):
+            r = expert_skill(cfg, actors, k, c, steps)
+            tab[k, c] = (r["on_colour"], r["speed"])
+    return tab
