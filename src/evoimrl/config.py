@@ -162,6 +162,8 @@ class SelectorConfig:
     critic_trace: float = 0.0  # eligibility-trace decay (lambda) of the critic; 0 = none (literal)
     adult_reward: float = 1.0  # Sec. III-B: reward on reaching the target
     child_reward_scale: float = 1.0  # multiplier on the expert surprise used as reward
+    entropy: float = 0.0  # assumption (exploration): entropy-bonus weight of the softmax actor,
+    # U_j += lr_actor * entropy * dH/dz_j * x~ each learning step; 0 = none (literal)
 
     def validate(self) -> None:
         _require(0 <= self.discount < 1, "selector.discount", "must be in [0, 1)", self.discount)
@@ -177,6 +179,9 @@ class SelectorConfig:
         _require(self.adult_reward > 0, "selector.adult_reward", "must be > 0", self.adult_reward)
         _require(self.child_reward_scale >= 0, "selector.child_reward_scale", "must be >= 0",
                  self.child_reward_scale)
+        _require(self.entropy >= 0, "selector.entropy", "must be >= 0", self.entropy)
+        _require(self.entropy == 0 or self.policy == "softmax", "selector.entropy",
+                 "needs selector.policy = softmax", self.entropy)
 
 
 @dataclass(frozen=True)
@@ -189,6 +194,9 @@ class LifetimeConfig:
     curve_bin: int = 10_000  # learning curves: successes per this many adult steps
     adult_requires_repeat: bool = False  # assumption: adult learning is not restricted to two
     # succeeding choices of one expert (that rule exists for the surprise, Sec. III-C)
+    adult_timeout: int = 0  # assumption: adult steps without success after which the robot is
+    # put back at the start pose, without reward or learning on that jump; 0 = never (the paper
+    # only mentions the return after a success)
 
     def validate(self) -> None:
         _require(self.childhood_steps_per_expert >= 0, "lifetime.childhood_steps_per_expert",
@@ -199,6 +207,8 @@ class LifetimeConfig:
                  "lifetime.fitness_window", "must be in [1, lifetime.adulthood_steps_per_task]",
                  self.fitness_window)
         _require(self.curve_bin >= 1, "lifetime.curve_bin", "must be >= 1", self.curve_bin)
+        _require(self.adult_timeout >= 0, "lifetime.adult_timeout", "must be >= 0",
+                 self.adult_timeout)
 
 
 @dataclass(frozen=True)

@@ -48,7 +48,8 @@ P_S_CRITIC_TRACE = 19
 P_ADULT_REWARD = 20
 P_CHILD_REWARD_SCALE = 21
 P_PAD = 22  # empty border of the raster, cells
-N_P = 23
+P_S_ENTROPY = 23  # entropy bonus of the softmax selector actor
+N_P = 24
 
 # --- integer parameters I[...] ---
 I_N_EXPERTS = 0
@@ -60,7 +61,8 @@ I_ACTOR_RULE = 5  # 0 literal (sigmoid derivative), 1 gaussian
 I_SELECTOR_POLICY = 6  # 0 literal pseudo-probabilities, 1 softmax
 I_ADULT_REQUIRES_REPEAT = 7
 I_TRACE_EVERY = 8  # 0: no trace
-N_I = 9
+I_ADULT_TIMEOUT = 9  # adult steps without success before the robot is put back; 0: never
+N_I = 10
 
 # --- trace columns ---
 T_PHASE = 0  # -1 childhood, task index in adulthood
@@ -239,11 +241,31 @@ def selector_actor_grad(probs, k, ne, policy, grad):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def selector_entropy_step(SU, prev, n_prev, probs, ne, step, grad):
+    """Assumption (exploration): U_j += step * dH/dz_j * x~ with H = -sum pi log pi the
+    entropy of the softmax choice, dH/dz_j = -pi_j (log pi_j + H). Keeps the choice from
+    collapsing onto one expert before any extrinsic reward has been found."""
+    h = 0.0
+    for j in range(ne):
+        h -= probs[j] * math.log(max(probs[j], 1e-300))
+    for j in range(ne):
+        grad[j] = -step * probs[j] * (math.log(max(probs[j], 1e-300)) + h)
+    b = SU.shape[0] - 1
+    for j in range(ne):
+        SU[b, j] += grad[j]
+    for i in range(n_prev):
+        r = prev[i]
+        for j in range(ne):
+            SU[r, j] += grad[j]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k, reward, terminal,
-                   gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, grad):
+                   gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy, grad):
     """One actor-critic update of the selector for the transition prev -> cur after choosing k
     with probabilities ``probs_prev``. ``SU``, ``EU`` (D, N) and ``su``, ``eu`` (D, 1) are
-    input-major. Returns the TD error delta."""
+    input-major. With the softmax policy and ``entropy`` > 0, an entropy-bonus step follows
+    the actor update. Returns the TD error delta."""
     v_next = 0.0 if terminal else _net1(su, 0, cur, n_cur)
     delta = reward + gamma * v_next - _net1(su, 0, prev, n_prev)
     ne = SU.shape[1]
@@ -295,6 +317,8 @@ def selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k, rewa
             r = prev[i]
             for j in range(ne):
                 SU[r, j] += grad[j]
+    if policy == 1 and entropy > 0.0:
+        selector_entropy_step(SU, prev, n_prev, probs_prev, ne, lr_actor * entropy, grad)
     return delta
 
 
@@ -374,7 +398,7 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
             selector_learn(SU, su, EU, eu, prev, n_prev, cur, n_cur, probs_prev, k,
                            P[P_CHILD_REWARD_SCALE] * s, False, P[P_S_GAMMA], P[P_S_LR_CRITIC],
                            P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE], P[P_S_CRITIC_TRACE],
-                           I[I_SELECTOR_POLICY], grad)
+                           I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad)
             stats[k, 1] += 1.0
             stats[k, 2] += s
         stats[k, 0] += 1.0
@@ -422,6 +446,9 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     """Sec. III-C adulthood on one task. Experts are frozen and act without noise. Each step:
     choose an expert on x (one uniform), act, move; reward on reaching the target, then back to
     the start (the value after a success is 0); the selector learns from x -> x'.
+    Assumption (``I_ADULT_TIMEOUT`` > 0): after that many steps without success the robot is
+    also put back at the start; that transition is not learned from (the trial was cut, not
+    ended) and the traces are cleared.
     Returns (successes in the fitness window, next free trace row)."""
     ne = I[I_N_EXPERTS]
     steps = I[I_ADULT_STEPS]
@@ -445,6 +472,8 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     successes = 0
     total = 0
     k_prev = -1
+    timeout = I[I_ADULT_TIMEOUT]
+    since = 0
     for t in range(steps):
         k = select(SU, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
         expert_act(A, k, cur, n_cur, 0.0, y, a, rng)
@@ -471,15 +500,19 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
             if t >= window_start:
                 successes += 1
             curve[t // cbin] += 1.0
+        since += 1
+        cut = (not done) and timeout > 0 and since >= timeout
+        if done or cut:
+            since = 0
             pose[0] = task[0]
             pose[1] = task[1]
             set_heading(pose, task[2])
         n_nxt = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt, P[P_SENSOR_NOISE], rng)
-        if (not requires_repeat) or k == k_prev:
+        if ((not requires_repeat) or k == k_prev) and not cut:
             selector_learn(SU, su, EU, eu, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
                            P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE],
-                           P[P_S_CRITIC_TRACE], I[I_SELECTOR_POLICY], grad)
-        if done:
+                           P[P_S_CRITIC_TRACE], I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad)
+        if done or cut:
             for i in range(d):
                 for j in range(ne):
                     EU[i, j] = 0.0

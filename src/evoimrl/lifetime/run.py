@@ -81,6 +81,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     P[K.P_S_CRITIC_TRACE] = cfg.selector.critic_trace
     P[K.P_ADULT_REWARD] = cfg.selector.adult_reward
     P[K.P_CHILD_REWARD_SCALE] = cfg.selector.child_reward_scale
+    P[K.P_S_ENTROPY] = cfg.selector.entropy
     I = np.zeros(K.N_I, dtype=np.int64)  # noqa: E741
     I[K.I_N_EXPERTS] = cfg.experts.n_experts
     I[K.I_CHILD_STEPS] = cfg.childhood_steps
@@ -90,6 +91,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     I[K.I_ACTOR_RULE] = ACTOR_RULES[cfg.experts.actor_rule]
     I[K.I_SELECTOR_POLICY] = SELECTOR_POLICIES[cfg.selector.policy]
     I[K.I_ADULT_REQUIRES_REPEAT] = int(cfg.lifetime.adult_requires_repeat)
+    I[K.I_ADULT_TIMEOUT] = cfg.lifetime.adult_timeout
     return P, I
 
 
@@ -146,12 +148,21 @@ def as_generator(seed: int | np.random.SeedSequence | np.random.Generator) -> np
 
 def run_lifetime(cfg: Config, genome: np.ndarray,
                  seed: int | np.random.SeedSequence | np.random.Generator = 0,
-                 trace_every: int = 0) -> LifetimeResult:
-    """One full life (childhood then every task) of a robot with reinforcers ``genome``."""
+                 trace_every: int = 0, actors: np.ndarray | None = None) -> LifetimeResult:
+    """One full life (childhood then every task) of a robot with reinforcers ``genome``.
+
+    ``actors`` (N, 2, D), if given, replace the drawn initial actor weights (the draws are
+    still made, so the rest of the run sees the same random stream); with
+    ``lifetime.childhood_steps_per_expert = 0`` this runs adulthood with given experts."""
     R = check_genome(cfg, genome)
     world = build_world(cfg)
     rng = as_generator(seed)
     st = initial_state(cfg, rng)
+    if actors is not None:
+        given = np.asarray(actors, dtype=np.float64)
+        if given.shape != st.A.shape:
+            raise ValueError(f"actors: shape must be {st.A.shape}, got {given.shape}")
+        st.A[:] = given
     P, I = kernel_params(cfg)
     I[K.I_TRACE_EVERY] = trace_every
     n_tasks = len(world.tasks)
