@@ -128,6 +128,8 @@ class ExpertConfig:
     noise_start: float = 0.3  # Sec. III-C: initial std of the action noise
     noise_end: float = 0.0  # Sec. III-C: noise reduced to zero during childhood (linearly: assumption)
     init_weight: float = 0.1  # assumption: actor and evaluator weights start U[-a, a]
+    init_speed_bias: float = 0.0  # assumption: added to the drawn bias of every actor's
+    # translation unit (sigmoid(b) * max_speed is the initial speed); 0 = half speed (literal)
     actor_rule: str = "literal"  # "literal": delta rule through the sigmoid derivative (Sec. III-C)
     # "gaussian": the Gaussian policy-gradient (a - y) without the sigmoid derivative
 
@@ -140,6 +142,8 @@ class ExpertConfig:
         _require(self.noise_start >= 0, "experts.noise_start", "must be >= 0", self.noise_start)
         _require(self.noise_end >= 0, "experts.noise_end", "must be >= 0", self.noise_end)
         _require(self.init_weight >= 0, "experts.init_weight", "must be >= 0", self.init_weight)
+        _require(abs(self.init_speed_bias) <= 20, "experts.init_speed_bias",
+                 "must be in [-20, 20]", self.init_speed_bias)
         _require(self.actor_rule in ACTOR_RULES, "experts.actor_rule",
                  f"must be one of {list(ACTOR_RULES)}", self.actor_rule)
 

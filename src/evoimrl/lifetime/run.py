@@ -105,12 +105,14 @@ class InitialState:
 
 
 def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
-    """Lifetime-learned weights U[-a, a] (SPEC §3 assumption), drawn actors, evaluators,
+    """Lifetime-learned weights U[-a, a] (SPEC §3 assumption; the actors' translation bias
+    shifted by ``experts.init_speed_bias``), drawn actors, evaluators,
     selector actor, selector evaluator; then the childhood start pose, uniform over the
     arena clear of the walls (assumption: the paper does not say where childhood starts)."""
     n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
     ae, asel = cfg.experts.init_weight, cfg.selector.init_weight
     A = rng.uniform(-ae, ae, size=(n, 2, d))
+    A[:, 1, -1] += cfg.experts.init_speed_bias  # translation unit's bias (assumption)
     V = rng.uniform(-ae, ae, size=(n, d))
     SU = rng.uniform(-asel, asel, size=(n, d))
     su = rng.uniform(-asel, asel, size=d)
