@@ -48,13 +48,23 @@ def actor_factor(out: np.ndarray, k: int, policy: str) -> np.ndarray:
     return g
 
 
+def entropy_gradient(pi: np.ndarray) -> np.ndarray:
+    """dH/dz_j = -pi_j (log pi_j + H) of the softmax entropy H = -sum pi log pi (assumption:
+    exploration bonus, ``selector.entropy``)."""
+    logp = np.log(np.maximum(pi, 1e-300))
+    h = -float(np.sum(pi * logp))
+    return -pi * (logp + h)
+
+
 def selector_update(U: np.ndarray, u_w: np.ndarray, EU: np.ndarray, eu: np.ndarray,
                     x_prev: np.ndarray, x: np.ndarray, out_prev: np.ndarray, k: int,
                     reward: float, terminal: bool, gamma: float, lr_critic: float,
-                    lr_actor: float, lam_actor: float, lam_critic: float, policy: str) -> float:
+                    lr_actor: float, lam_actor: float, lam_critic: float, policy: str,
+                    entropy: float = 0.0) -> float:
     """TD error delta = reward + gamma V_s(x) - V_s(x_prev) (V_s(x) = 0 after a success);
     evaluator u += lr delta x~_prev and actor U_j += lr delta g_j x~_prev, or with
-    accumulating eligibility traces (decay gamma * lambda) when lambda > 0. In place."""
+    accumulating eligibility traces (decay gamma * lambda) when lambda > 0; then, for the
+    softmax policy with ``entropy`` > 0, U_j += lr_actor entropy dH/dz_j x~_prev. In place."""
     xt = with_bias(x_prev)
     v_next = 0.0 if terminal else float(u_w @ with_bias(x))
     delta = reward + gamma * v_next - float(u_w @ xt)
@@ -71,4 +81,6 @@ def selector_update(U: np.ndarray, u_w: np.ndarray, EU: np.ndarray, eu: np.ndarr
         U += lr_actor * delta * EU
     else:
         U += lr_actor * delta * np.outer(g, xt)
+    if policy == "softmax" and entropy > 0:
+        U += lr_actor * entropy * np.outer(entropy_gradient(out_prev), xt)
     return delta

@@ -36,6 +36,7 @@ class ReferenceState:
     out_prev: np.ndarray | None = None
     a_prev: np.ndarray | None = None
     y_prev: np.ndarray | None = None
+    since: int = 0  # adult steps since the last return to the start pose
 
     def __post_init__(self) -> None:
         if self.EU is None:
@@ -87,7 +88,7 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
                           ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule)
         selector_update(st.SU, st.su, st.EU, st.eu, st.x_prev, x, st.out_prev, k,
                         sel.child_reward_scale * s, False, sel.discount, sel.lr_critic,
-                        sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy)
+                        sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy, sel.entropy)
     steps = cfg.childhood_steps
     sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps
     y = actor_output(st.A[k], x)  # 3. act with noise and move
@@ -111,28 +112,34 @@ def start_task(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
     st.pose[:] = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
     st.x_prev = _sense(cfg, floor, st.pose, rng)
     st.k_prev = -1
+    st.since = 0
 
 
 def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
                    rng: np.random.Generator) -> tuple[int, bool]:
     """One adult step on ``task`` (SPEC §5); ``st.x_prev`` holds the current reading.
-    Returns (chosen expert, reached the target)."""
-    sel = cfg.selector
+    After a success, or (assumption) ``lifetime.adult_timeout`` steps without one, the robot
+    is put back at the start; a timeout's jump is not learned from. Returns (chosen expert,
+    reached the target)."""
+    sel, timeout = cfg.selector, cfg.lifetime.adult_timeout
     x = st.x_prev
     k, out = choose(st.SU, x, sel.policy, rng.random())
     y = actor_output(st.A[k], x)  # frozen expert, no noise
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done = math.dist(st.pose[:2], task.target) <= cfg.world.target_radius
-    if done:  # reward, then back to the start pose
+    st.since += 1
+    cut = not done and timeout > 0 and st.since >= timeout
+    if done or cut:  # (reward,) then back to the start pose
+        st.since = 0
         st.pose[:] = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
     x_next = _sense(cfg, floor, st.pose, rng)
-    if not cfg.lifetime.adult_requires_repeat or k == st.k_prev:
+    if (not cfg.lifetime.adult_requires_repeat or k == st.k_prev) and not cut:
         selector_update(st.SU, st.su, st.EU, st.eu, x, x_next, out, k,
                         sel.adult_reward if done else 0.0, done, sel.discount, sel.lr_critic,
-                        sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy)
-    if done:
+                        sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy, sel.entropy)
+    if done or cut:
         st.EU[:] = 0.0
         st.eu[:] = 0.0
-    st.k_prev = -1 if done else k
+    st.k_prev = -1 if done or cut else k
     st.x_prev = x_next
     return k, done
