@@ -17,6 +17,12 @@ VARIANTS = {
     "literal": [],
     "softmax+traces": ["selector.policy=softmax", "selector.actor_trace=0.9",
                        "selector.critic_trace=0.5", "experts.actor_rule=gaussian"],
+    # long traces (the lazy trace rescales itself) with the other levers of the paper preset
+    "paper-levers": ["selector.policy=softmax", "selector.actor_trace=0.99",
+                     "selector.critic_trace=0.99", "selector.entropy=0.01",
+                     "selector.child_reward_scale=0.1", "experts.init_speed_bias=3.0",
+                     "experts.init_value_bias=-2.0", "lifetime.adult_timeout=150"],
+    "paper-preset": ["preset-paper"],
     "noise": ["robot.sensor_noise=0.05", "robot.motor_noise_turn_deg=3.0",
               "robot.motor_noise_speed=0.2"],
     "repeat-rule": ["lifetime.adult_requires_repeat=true", "world.tasks=star6"],
@@ -27,7 +33,11 @@ VARIANTS = {
 @pytest.mark.parametrize("variant", list(VARIANTS))
 @pytest.mark.parametrize("genome_kind", ["handcoded", "random"])
 def test_kernel_matches_reference_step_by_step(variant, genome_kind):
-    cfg = load_config("literal", overrides=SHORT + VARIANTS[variant])
+    overrides = VARIANTS[variant]
+    preset = "paper" if overrides == ["preset-paper"] else "literal"
+    if preset == "paper":
+        overrides = []
+    cfg = load_config(preset, overrides=SHORT + overrides)
     genome = (handcoded_genome(cfg) if genome_kind == "handcoded"
               else random_genome(cfg, np.random.default_rng(7)))
     fast = run_lifetime(cfg, genome, seed=11, trace_every=1)

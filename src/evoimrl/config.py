@@ -129,6 +129,8 @@ class ExpertConfig:
     noise_start: float = 0.3  # Sec. III-C: initial std of the action noise
     noise_end: float = 0.0  # Sec. III-C: reduced to zero during childhood (linearly: assumption)
     init_weight: float = 0.1  # assumption: actor and evaluator weights start U[-a, a]
+    init_speed_bias: float = 0.0  # assumption: added to the drawn bias of every actor's
+    # translation unit (sigmoid(b) * max_speed is the initial speed); 0 = half speed (literal)
     actor_rule: str = "literal"  # "literal": delta rule through the sigmoid derivative (Sec. III-C)
     # "gaussian": the Gaussian policy-gradient (a - y) without the sigmoid derivative
 
@@ -141,6 +143,8 @@ class ExpertConfig:
         _require(self.noise_start >= 0, "experts.noise_start", "must be >= 0", self.noise_start)
         _require(self.noise_end >= 0, "experts.noise_end", "must be >= 0", self.noise_end)
         _require(self.init_weight >= 0, "experts.init_weight", "must be >= 0", self.init_weight)
+        _require(abs(self.init_speed_bias) <= 20, "experts.init_speed_bias",
+                 "must be in [-20, 20]", self.init_speed_bias)
         _require(self.actor_rule in ACTOR_RULES, "experts.actor_rule",
                  f"must be one of {list(ACTOR_RULES)}", self.actor_rule)
 
@@ -163,6 +167,8 @@ class SelectorConfig:
     critic_trace: float = 0.0  # eligibility-trace decay (lambda) of the critic; 0 = none (literal)
     adult_reward: float = 1.0  # Sec. III-B: reward on reaching the target
     child_reward_scale: float = 1.0  # multiplier on the expert surprise used as reward
+    entropy: float = 0.0  # assumption (exploration): entropy-bonus weight of the softmax actor,
+    # U_j += lr_actor * entropy * dH/dz_j * x~ each learning step; 0 = none (literal)
 
     def validate(self) -> None:
         _require(0 <= self.discount < 1, "selector.discount", "must be in [0, 1)", self.discount)
@@ -178,6 +184,9 @@ class SelectorConfig:
         _require(self.adult_reward > 0, "selector.adult_reward", "must be > 0", self.adult_reward)
         _require(self.child_reward_scale >= 0, "selector.child_reward_scale", "must be >= 0",
                  self.child_reward_scale)
+        _require(self.entropy >= 0, "selector.entropy", "must be >= 0", self.entropy)
+        _require(self.entropy == 0 or self.policy == "softmax", "selector.entropy",
+                 "needs selector.policy = softmax", self.entropy)
 
 
 @dataclass(frozen=True)
@@ -190,6 +199,9 @@ class LifetimeConfig:
     curve_bin: int = 10_000  # learning curves: successes per this many adult steps
     adult_requires_repeat: bool = False  # assumption: adult learning is not restricted to two
     # succeeding choices of one expert (that rule exists for the surprise, Sec. III-C)
+    adult_timeout: int = 0  # assumption: adult steps without success after which the robot is
+    # put back at the start pose, without reward or learning on that jump; 0 = never (the paper
+    # only mentions the return after a success)
 
     def validate(self) -> None:
         _require(self.childhood_steps_per_expert >= 0, "lifetime.childhood_steps_per_expert",
@@ -200,6 +212,8 @@ class LifetimeConfig:
                  "lifetime.fitness_window", "must be in [1, lifetime.adulthood_steps_per_task]",
                  self.fitness_window)
         _require(self.curve_bin >= 1, "lifetime.curve_bin", "must be >= 1", self.curve_bin)
+        _require(self.adult_timeout >= 0, "lifetime.adult_timeout", "must be >= 0",
+                 self.adult_timeout)
 
 
 @dataclass(frozen=True)
