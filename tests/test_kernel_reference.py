@@ -21,7 +21,7 @@ VARIANTS = {
     "paper-levers": ["selector.policy=softmax", "selector.actor_trace=0.99",
                      "selector.critic_trace=0.99", "selector.entropy=0.01",
                      "selector.child_reward_scale=0.1", "experts.init_speed_bias=3.0",
-                     "experts.init_value_bias=-2.0", "lifetime.adult_timeout=150"],
+                     "lifetime.adult_timeout=150"],
     "paper-preset": ["preset-paper"],
     "noise": ["robot.sensor_noise=0.05", "robot.motor_noise_turn_deg=3.0",
               "robot.motor_noise_speed=0.2"],
