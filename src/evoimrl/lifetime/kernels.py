@@ -311,9 +311,10 @@ def selector_entropy_step(SU, prev, n_prev, probs, ne, step, grad):
     collapsing onto one expert before any extrinsic reward has been found."""
     h = 0.0
     for j in range(ne):
-        h -= probs[j] * math.log(max(probs[j], 1e-300))
+        grad[j] = math.log(max(probs[j], 1e-300))  # log pi_j, one log per expert
+        h -= probs[j] * grad[j]
     for j in range(ne):
-        grad[j] = -step * probs[j] * (math.log(max(probs[j], 1e-300)) + h)
+        grad[j] = -step * probs[j] * (grad[j] + h)
     b = SU.shape[0] - 1
     for j in range(ne):
         SU[b, j] += grad[j]
