@@ -89,7 +89,7 @@ def workspace(n_experts, n_weights):
     # active-index buffers get 3 spare slots for the branch-free writes of sense()
     # fwork rows: probabilities, previous probabilities, gradient (+ scratch), y, a, y_prev,
     # a_prev, pose (x, y, heading, cos, sin), lazy-trace scalars (TS_*)
-    return (np.zeros((2, n_weights + 3), dtype=np.int64), np.zeros((9, n_experts + 5)),
+    return (np.zeros((2, n_weights + 3), dtype=np.int64), np.zeros((9, 2 * n_experts + 5)),
             np.zeros((n_weights, n_experts)), np.zeros((n_weights, 1)))
 
 
@@ -205,19 +205,23 @@ def select(SU, EU, ts, active, n, policy, probs, rng):
     """Choose an expert from the selector's outputs on the current input (one uniform).
 
     policy 0 (literal): p_k = sigmoid(U_k x~), chosen with probability p_k / sum p; ``probs``
-    receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi.
+    receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi, then
+    the logits z (``probs[N:2N]``), max z and sum exp(z - max z) (``probs[2N]``,
+    ``probs[2N + 1]``), from which the entropy bonus gets log pi without a log per expert.
     The weights are U = SU + beta EU while an eligibility trace is active (see
     :func:`selector_learn`; beta = ``ts[TS_BETA_A]``)."""
     ne = SU.shape[1]
-    _nets(SU, 0, ne, active, n, probs)
     beta = ts[TS_BETA_A]
-    if beta != 0.0:
-        b = EU.shape[0] - 1
+    if beta == 0.0:
+        _nets(SU, 0, ne, active, n, probs)
+    else:  # one pass over the active inputs for both parts of the lazy weights
+        b = SU.shape[0] - 1
         for j in range(ne):
-            z = EU[b, j]
-            for i in range(n):
-                z += EU[active[i], j]
-            probs[j] += beta * z
+            probs[j] = SU[b, j] + beta * EU[b, j]
+        for i in range(n):
+            r = active[i]
+            for j in range(ne):
+                probs[j] += SU[r, j] + beta * EU[r, j]
     total = 0.0
     if policy == 0:
         for k in range(ne):
@@ -228,10 +232,13 @@ def select(SU, EU, ts, active, n, policy, probs, rng):
         for k in range(1, ne):
             zmax = max(zmax, probs[k])
         for k in range(ne):
+            probs[ne + k] = probs[k]
             probs[k] = math.exp(probs[k] - zmax)
             total += probs[k]
         for k in range(ne):
             probs[k] /= total
+        probs[2 * ne] = zmax
+        probs[2 * ne + 1] = total
         total = 1.0
     u = rng.random() * total
     acc = 0.0
@@ -308,13 +315,9 @@ def trace_step(W, E, ts, ic, ib, prev, n_prev, grad, col0, m, decay, step):
 def selector_entropy_step(SU, prev, n_prev, probs, ne, step, grad):
     """Assumption (exploration): U_j += step * dH/dz_j * x~ with H = -sum pi log pi the
     entropy of the softmax choice, dH/dz_j = -pi_j (log pi_j + H). Keeps the choice from
-    collapsing onto one expert before any extrinsic reward has been found."""
-    h = 0.0
-    for j in range(ne):
-        grad[j] = math.log(max(probs[j], 1e-300))  # log pi_j, one log per expert
-        h -= probs[j] * grad[j]
-    for j in range(ne):
-        grad[j] = -step * probs[j] * (grad[j] + h)
+    collapsing onto one expert before any extrinsic reward has been found. ``probs`` as left
+    by :func:`select`: log pi_j = z_j - max z - log sum exp(z - max z)."""
+    _entropy_factors(probs, ne, step, grad)
     b = SU.shape[0] - 1
     for j in range(ne):
         SU[b, j] += grad[j]
@@ -326,10 +329,77 @@ def selector_entropy_step(SU, prev, n_prev, probs, ne, step, grad):
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _value(su, eu, ts, active, n):
-    v = _net1(su, 0, active, n)
-    if ts[TS_BETA_V] != 0.0:
-        v += ts[TS_BETA_V] * _net1(eu, 0, active, n)
+    """The selector's evaluation V(x) with the lazy weights su + beta eu (one pass)."""
+    beta = ts[TS_BETA_V]
+    if beta == 0.0:
+        return _net1(su, 0, active, n)
+    b = su.shape[0] - 1
+    v = su[b, 0] + beta * eu[b, 0]
+    for i in range(n):
+        r = active[i]
+        v += su[r, 0] + beta * eu[r, 0]
     return v
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _entropy_factors(probs, ne, step, out):
+    """out[j] = step * dH/dz_j = -step pi_j (log pi_j + H) for the softmax choice (see
+    :func:`selector_entropy_step`)."""
+    lse = probs[2 * ne] + math.log(probs[2 * ne + 1])
+    h = 0.0
+    for j in range(ne):
+        out[j] = probs[ne + j] - lse  # log pi_j
+        h -= probs[j] * out[j]
+    for j in range(ne):
+        out[j] = -step * probs[j] * (out[j] + h)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _learn_both_traced(SU, su, EU, eu, ts, prev, n_prev, probs, grad, ne, decay_a, decay_v,
+                       step_a, step_v, entropy_step):
+    """:func:`trace_step` for the actor and the evaluator, and the entropy bonus, fused into
+    one pass over the active inputs (the same arithmetic, in one loop)."""
+    ca = ts[TS_C_A] * decay_a
+    if ca < 1e-3:
+        ts[TS_C_A] = ca
+        trace_fold(SU, EU, ts, TS_C_A, TS_BETA_A, False)
+        ca = 1.0
+    cv = ts[TS_C_V] * decay_v
+    if cv < 1e-3:
+        ts[TS_C_V] = cv
+        trace_fold(su, eu, ts, TS_C_V, TS_BETA_V, False)
+        cv = 1.0
+    ba = ts[TS_BETA_A]
+    bv = ts[TS_BETA_V]
+    ent = grad[ne:2 * ne]  # scratch
+    if entropy_step > 0.0:
+        _entropy_factors(probs, ne, entropy_step, ent)
+    else:
+        for j in range(ne):
+            ent[j] = 0.0
+    ia = 1.0 / ca
+    for j in range(ne):
+        grad[j] *= ia  # added to E
+        ent[j] -= ba * grad[j]  # added to SU: compensation plus the entropy step
+    gv = 1.0 / cv
+    wv = -bv * gv
+    b = SU.shape[0] - 1
+    eu[b, 0] += gv
+    su[b, 0] += wv
+    for j in range(ne):
+        EU[b, j] += grad[j]
+        SU[b, j] += ent[j]
+    for i in range(n_prev):
+        r = prev[i]
+        eu[r, 0] += gv
+        su[r, 0] += wv
+        for j in range(ne):
+            EU[r, j] += grad[j]
+            SU[r, j] += ent[j]
+    ts[TS_C_A] = ca
+    ts[TS_C_V] = cv
+    ts[TS_BETA_A] = ba + step_a * ca
+    ts[TS_BETA_V] = bv + step_v * cv
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -346,6 +416,11 @@ def selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k, 
     delta = reward + gamma * v_next - _value(su, eu, ts, prev, n_prev)
     ne = SU.shape[1]
     selector_actor_grad(probs_prev, k, ne, policy, grad)
+    if lam_actor > 0.0 and lam_critic > 0.0:  # the paper preset's case, in one pass
+        _learn_both_traced(SU, su, EU, eu, ts, prev, n_prev, probs_prev, grad, ne,
+                           gamma * lam_actor, gamma * lam_critic, lr_actor * delta,
+                           lr_critic * delta, lr_actor * entropy if policy == 1 else 0.0)
+        return delta
     one = grad[ne:ne + 1]  # scratch slot for the evaluator's factor
     one[0] = 1.0
     if lam_critic > 0.0:  # evaluator
@@ -505,6 +580,8 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
             a_prev[o] = a[o]
         for j in range(ne):
             probs_prev[j] = probs[j]
+        for j in range(ne, 2 * ne + 2):
+            probs_prev[j] = probs[j]
         k_prev = k
     traces_end(SU, su, EU, eu, ts)
     return trace_row
@@ -555,9 +632,14 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     k_prev = -1
     timeout = I[I_ADULT_TIMEOUT]
     since = 0
+    allact = fwork[5]
     for t in range(steps):
+        # every frozen expert's action first: independent of the choice, so the processor
+        # computes them while the selection's chain (logits, exp, draw) is in flight
+        _nets(A, 0, 2 * ne, cur, n_cur, allact)
         k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
-        expert_act(A, k, cur, n_cur, 0.0, y, a, rng)
+        a[0] = _sigmoid(allact[2 * k])
+        a[1] = _sigmoid(allact[2 * k + 1])
         if every > 0 and t % every == 0:
             trace[trace_row, T_PHASE] = task_index
             trace[trace_row, T_STEP] = t
@@ -610,7 +692,7 @@ def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU
                     successes, curves, trace, stats, iwork, fwork, EU, eu):
     """A whole life: childhood from ``start_pose``, then each task in order. Weights are
     updated in place (SU, su hold the last task's selector). Returns the number of trace rows
-    written. ``iwork`` (2, D + 3) ints, ``fwork`` (9, N + 5) floats, ``EU`` (D, N) and ``eu``
+    written. ``iwork`` (2, D + 3) ints, ``fwork`` (9, 2 N + 5) floats, ``EU`` (D, N) and ``eu``
     (D, 1) are scratch space (see :func:`workspace`): the kernel allocates nothing, so it runs
     without reference counting."""
     pose = fwork[7]
