@@ -614,9 +614,8 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     cbin = I[I_CURVE_BIN]
     every = I[I_TRACE_EVERY]
     requires_repeat = I[I_ADULT_REQUIRES_REPEAT] != 0
-    d = SU.shape[0]
     cur, nxt = iwork[0], iwork[1]
-    probs, grad, y, a, pose, ts = fwork[0], fwork[2], fwork[3], fwork[4], fwork[7], fwork[8]
+    probs, grad, a, pose, ts = fwork[0], fwork[2], fwork[4], fwork[7], fwork[8]
     _clear_traces(EU, eu, ts)
     reset_selector(SU, su, P[P_S_INIT], rng)
     pose[0] = task[0]
