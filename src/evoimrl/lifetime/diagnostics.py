@@ -90,8 +90,8 @@ def trial_starts(cfg: Config, colour: int, inset: float = 20.0,
                  offset_deg: float = 25.0) -> np.ndarray:
     """Starts (x, y, heading rad, segment direction rad, exit progress cm) of
     :func:`expert_skill`: each segment of ``colour`` well inside the arena, from either end,
-    heading along it and +-``offset_deg`` off it; the traversal ends at progress (along the segment) = segment length - farthest
-    retina row."""
+    heading along it and +-``offset_deg`` off it; the traversal ends at progress (along the
+    segment) = segment length - farthest retina row."""
     floor = build_world(cfg).floor
     lo, hi = cfg.robot.wall_margin + inset, floor.size - cfg.robot.wall_margin - inset
     reach = max(cfg.robot.retina_rows)
