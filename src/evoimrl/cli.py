@@ -257,8 +257,9 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     print("            " + "".join(f"{c:>16}" for c in COLOUR_NAMES))
     for k in range(n):
         cells = "".join(f"{skills[k, c, 0]:9.2f} / {skills[k, c, 1]:4.2f}" for c in range(3))
-        best = COLOUR_NAMES[int(np.argmax(skills[k, :, 0] * skills[k, :, 1]))]
-        print(f"  expert {k}  {cells}   follows {best}")
+        good = [COLOUR_NAMES[c] for c in range(3)
+                if skills[k, c, 0] >= 0.8 and skills[k, c, 1] >= 1.5]
+        print(f"  expert {k}  {cells}   follows: {', '.join(good) or 'none'}")
     print("\nChildhood: choices, learning steps (same expert twice in a row), mean surprise")
     for k in range(n):
         ls = res.stats[k, 1]
