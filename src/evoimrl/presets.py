@@ -19,8 +19,8 @@ PAPER_DEVIATIONS: dict[str, dict[str, Any]] = {
         # linear critic on the aliased retina cannot carry it back: eligibility traces do.
         "actor_trace": 0.99,
         "critic_trace": 0.99,
-        # rates for the traced updates (each step touches ~10 active inputs + bias)
-        "lr_actor": 0.2,
+        # the traced critic's updates are ~1 / (1 - 0.99^2) ~ 50 times larger and touch ~10
+        # active inputs + bias each step: a smaller rate (the actor keeps the paper's 0.05)
         "lr_critic": 0.005,
         # a little entropy keeps the softmax from freezing on a wrong choice before the target
         # has been found
