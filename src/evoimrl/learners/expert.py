@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from evoimrl.config import Config
 from evoimrl.learners.reinforcer import reinforcer_output
 
 
@@ -57,25 +58,24 @@ def expert_update(R_k: np.ndarray, A_k: np.ndarray, v_k: np.ndarray, x_prev: np.
     return s
 
 
-def linear_follower(cfg, colour: int, gain: float = 3.0, search: float = 3.0,
+
+def linear_follower(cfg: Config, colour: int, gain: float = 3.0, search: float = 0.0,
                     speed: float = 3.0) -> np.ndarray:
-    """Hand-built linear follower of ``colour`` (assumption, SPEC §11: the "ideal experts"),
-    actor weights (2, D). Turn unit: colour receptors weigh ``gain * lateral / max|lateral|``
-    (colour on the left turns left), and a bias ``search`` that turns left when the colour is
-    out of view, cancelled by -search / 4 on each of the 4 central receptors, so a robot
-    centred on the trail goes straight; at a segment's end it turns back onto it. Speed unit:
-    bias ``speed`` (sigmoid(3) * 2 = 1.9 cm per step)."""
-    ahead = np.repeat(np.asarray(cfg.robot.retina_rows), len(cfg.robot.retina_columns))
-    lateral = np.tile(np.asarray(cfg.robot.retina_columns), len(cfg.robot.retina_rows))
-    d = cfg.robot.n_inputs + 1
-    W = np.zeros((2, d))
-    central = np.abs(lateral) <= np.sort(np.abs(np.unique(lateral)))[0]
-    n_central = max(1, int(central.sum()))
+    """Hand-built linear follower of ``colour``, actor weights (2, D) (assumption: the "ideal
+    experts" of SPEC §11, used to test adulthood alone).
+
+    Turn unit: each ``colour`` receptor weighs ``gain * lateral / max|lateral|`` (colour on
+    the left turns left); ``search`` > 0 adds a bias that turns left when the colour is out of
+    view, cancelled by -search / n on the n central receptors so that a robot centred on the
+    trail goes straight. Speed unit: bias ``speed`` (sigmoid(3) * 2 cm = 1.9 cm per step)."""
+    lateral = np.tile(np.asarray(cfg.robot.retina_columns, dtype=np.float64),
+                      len(cfg.robot.retina_rows))
+    W = np.zeros((2, cfg.robot.n_inputs + 1))
+    central = np.isclose(np.abs(lateral), np.min(np.abs(lateral)))
     for j, lat in enumerate(lateral):
         W[0, 3 * j + colour] = gain * lat / np.max(np.abs(lateral))
         if central[j]:
-            W[0, 3 * j + colour] -= search / n_central
+            W[0, 3 * j + colour] -= search / int(central.sum())
     W[0, -1] = search
     W[1, -1] = speed
-    del ahead
     return W

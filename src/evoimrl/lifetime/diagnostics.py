@@ -24,9 +24,13 @@ the two other colours, so there is no colour-c trail to continue on at a segment
 do there is the selector's business (Sec. IV: "when a color trail ends and the robot arrives
 at junctions, the selector needs only to learn to select the expert that is best suited to
 follow the trail which leads to the target"): a good follower tracks its segment at speed
-(``on_colour``, ``speed``). ``patrol_*`` shows what it does afterwards: turning back onto
-the segment (patrolling) scores at most ~0.7 at speed with linear followers, because a U-turn
-takes the 17-21 cm-ahead retina off a 40 cm trail for many steps.
+(``on_colour``, ``speed``). ``patrol_*`` shows what it does afterwards: hand-built linear
+followers that turn back onto the segment score ~0.5 at full speed (~0.7 if they stop to
+turn, at ~0.75 cm/step), because a U-turn takes the 17-21 cm-ahead retina off the trail.
+
+Calibration (measured): a traversal is short (~10 steps at full speed), so ``on_colour`` is
+lenient: a frozen straight-ahead driver scores 0.69, a hand-built follower 1.0 on its colour
+and 0.66 on another. Compare an expert's own colour with the other colours.
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ import numba
 import numpy as np
 
 from evoimrl.config import Config
-from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime import kernels as K  # noqa: N812
 from evoimrl.lifetime.run import LifetimeResult, build_world, kernel_params
 
 
@@ -88,10 +92,10 @@ def _drive_alone(P, raster, ahead, lateral, starts, A, k, colour, steps, rng, ac
 
 def trial_starts(cfg: Config, colour: int, inset: float = 20.0,
                  offset_deg: float = 25.0) -> np.ndarray:
-    """Starts (x, y, heading rad, segment direction rad, exit progress cm) of :func:`expert_skill`: each segment of
-    ``colour`` well inside the arena, from either end, heading along it and +-``offset_deg``
-    off it; the traversal ends at progress (along the segment) = segment length - farthest
-    retina row."""
+    """Starts (x, y, heading rad, segment direction rad, exit progress cm) of
+    :func:`expert_skill`: each segment of ``colour`` well inside the arena, from either end,
+    heading along it and +-``offset_deg`` off it; the traversal ends at progress (along the
+    segment) = segment length - farthest retina row."""
     floor = build_world(cfg).floor
     lo, hi = cfg.robot.wall_margin + inset, floor.size - cfg.robot.wall_margin - inset
     reach = max(cfg.robot.retina_rows)
