@@ -70,7 +70,12 @@ def test_trajectory_windows_hold_the_expected_points():
         assert len(trial) > 0
         if res.curves[ti].sum() >= 2:  # a complete trial starts at the start pose
             start = np.array(build_world(cfg).tasks[ti].start)
-            np.testing.assert_allclose(trial[0, [K.T_X, K.T_Y]], start, atol=2.5)
+            # sampled every 5 steps: the first sample is within 4 steps of 2 cm of the start
+            assert np.hypot(*(trial[0, [K.T_X, K.T_Y]] - start)) <= 8.0 + 1e-9
+            # and the last within 5 steps of the target
+            target = np.array(build_world(cfg).tasks[ti].target)
+            dist = np.hypot(*(trial[-1, [K.T_X, K.T_Y]] - target))
+            assert dist <= cfg.world.target_radius + 10.0 + 1e-9
 
 
 def test_reinforcer_verdicts():

@@ -114,10 +114,12 @@ def fig_childhood(cfg: Config, result: LifetimeResult, steps: int = 300):
     return fig
 
 
-def last_trial(result: LifetimeResult, task: int) -> np.ndarray:
+def last_trial(result: LifetimeResult, task: int, max_speed: float = 2.0) -> np.ndarray:
     """Trace rows of the last complete trial (start to target) of a task; if the robot never
     succeeded, its last 100 samples. Column ``T_SUCCESS`` counts the successes before each
-    step, so trial c is the rows where it equals c, and the last one is still running."""
+    step, so the rows where it equals c run from success c to success c + 1; a return to the
+    start without success (``lifetime.adult_timeout``) shows as a jump of the position, and
+    the trial is the part after the last such jump."""
     tr = result.trace
     rows = tr[tr[:, K.T_PHASE] == task]
     if len(rows) == 0:
@@ -125,7 +127,14 @@ def last_trial(result: LifetimeResult, task: int) -> np.ndarray:
     running = rows[-1, K.T_SUCCESS]
     if running == 0:
         return rows[-100:]
-    return rows[rows[:, K.T_SUCCESS] == running - 1]
+    trial = rows[rows[:, K.T_SUCCESS] == running - 1]
+    if len(trial) > 1:
+        every = float(trial[1, K.T_STEP] - trial[0, K.T_STEP])
+        step = np.hypot(np.diff(trial[:, K.T_X]), np.diff(trial[:, K.T_Y]))
+        jumps = np.flatnonzero(step > every * max_speed + 1e-6)
+        if len(jumps):
+            trial = trial[jumps[-1] + 1:]
+    return trial
 
 
 def fig_adult_trials(cfg: Config, result: LifetimeResult):
@@ -137,7 +146,7 @@ def fig_adult_trials(cfg: Config, result: LifetimeResult):
     for i, t in enumerate(tasks):
         ax = axes[i // cols][i % cols]
         draw_floor(ax, cfg, tasks=False, alpha=0.55)
-        trial = last_trial(result, i)
+        trial = last_trial(result, i, cfg.robot.max_speed)
         _draw_path(ax, trial, cfg.experts.n_experts)
         (sx, sy), (tx, ty) = t.start, t.target
         ax.plot(sx, sy, "x", color="black", ms=9, mew=2)
@@ -230,7 +239,7 @@ def fig_selector(cfg: Config, result: LifetimeResult):
 
     world = build_world(cfg)
     ti = len(world.tasks) - 1
-    trial = last_trial(result, ti)
+    trial = last_trial(result, ti, cfg.robot.max_speed)
     probs = np.array([choice_probabilities(result.selector,
                                            read_retina(world.floor, cfg.robot, r[K.T_X],
                                                        r[K.T_Y], r[K.T_HEADING]),
