@@ -206,8 +206,7 @@ def select(SU, EU, ts, active, n, policy, probs, rng):
 
     policy 0 (literal): p_k = sigmoid(U_k x~), chosen with probability p_k / sum p; ``probs``
     receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi, then
-    the logits z (``probs[N:2N]``), max z and sum exp(z - max z) (``probs[2N]``,
-    ``probs[2N + 1]``), from which the entropy bonus gets log pi without a log per expert.
+    the logits z (``probs[N:2N]``) for the entropy bonus.
     The weights are U = SU + beta EU while an eligibility trace is active (see
     :func:`selector_learn`; beta = ``ts[TS_BETA_A]``)."""
     ne = SU.shape[1]
@@ -237,8 +236,6 @@ def select(SU, EU, ts, active, n, policy, probs, rng):
             total += probs[k]
         for k in range(ne):
             probs[k] /= total
-        probs[2 * ne] = zmax
-        probs[2 * ne + 1] = total
         total = 1.0
     u = rng.random() * total
     acc = 0.0
@@ -316,7 +313,7 @@ def selector_entropy_step(SU, prev, n_prev, probs, ne, step, grad):
     """Assumption (exploration): U_j += step * dH/dz_j * x~ with H = -sum pi log pi the
     entropy of the softmax choice, dH/dz_j = -pi_j (log pi_j + H). Keeps the choice from
     collapsing onto one expert before any extrinsic reward has been found. ``probs`` as left
-    by :func:`select`: log pi_j = z_j - max z - log sum exp(z - max z)."""
+    by :func:`select` (see :func:`_entropy_factors`)."""
     _entropy_factors(probs, ne, step, grad)
     b = SU.shape[0] - 1
     for j in range(ne):
@@ -343,15 +340,16 @@ def _value(su, eu, ts, active, n):
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _entropy_factors(probs, ne, step, out):
-    """out[j] = step * dH/dz_j = -step pi_j (log pi_j + H) for the softmax choice (see
-    :func:`selector_entropy_step`)."""
-    lse = probs[2 * ne] + math.log(probs[2 * ne + 1])
-    h = 0.0
+    """out[j] = step * dH/dz_j for the softmax choice, H = -sum pi log pi.
+
+    With log pi_j = z_j - logsumexp(z), H = logsumexp(z) - zbar where zbar = sum pi_k z_k, so
+    dH/dz_j = -pi_j (log pi_j + H) = -pi_j (z_j - zbar): no logarithm needed. ``probs`` as
+    left by :func:`select` (pi, then the logits z)."""
+    zbar = 0.0
     for j in range(ne):
-        out[j] = probs[ne + j] - lse  # log pi_j
-        h -= probs[j] * out[j]
+        zbar += probs[j] * probs[ne + j]
     for j in range(ne):
-        out[j] = -step * probs[j] * (out[j] + h)
+        out[j] = -step * probs[j] * (probs[ne + j] - zbar)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -580,7 +578,7 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
             a_prev[o] = a[o]
         for j in range(ne):
             probs_prev[j] = probs[j]
-        for j in range(ne, 2 * ne + 2):
+        for j in range(ne, 2 * ne):
             probs_prev[j] = probs[j]
         k_prev = k
     traces_end(SU, su, EU, eu, ts)
@@ -636,9 +634,11 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
         # every frozen expert's action first: independent of the choice, so the processor
         # computes them while the selection's chain (logits, exp, draw) is in flight
         _nets(A, 0, 2 * ne, cur, n_cur, allact)
+        for j in range(2 * ne):
+            allact[j] = _sigmoid(allact[j])
         k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
-        a[0] = _sigmoid(allact[2 * k])
-        a[1] = _sigmoid(allact[2 * k + 1])
+        a[0] = allact[2 * k]
+        a[1] = allact[2 * k + 1]
         if every > 0 and t % every == 0:
             trace[trace_row, T_PHASE] = task_index
             trace[trace_row, T_STEP] = t
