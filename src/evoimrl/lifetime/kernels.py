@@ -629,16 +629,10 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     k_prev = -1
     timeout = I[I_ADULT_TIMEOUT]
     since = 0
-    allact = fwork[5]
+    y = fwork[3]
     for t in range(steps):
-        # every frozen expert's action first: independent of the choice, so the processor
-        # computes them while the selection's chain (logits, exp, draw) is in flight
-        _nets(A, 0, 2 * ne, cur, n_cur, allact)
-        for j in range(2 * ne):
-            allact[j] = _sigmoid(allact[j])
         k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
-        a[0] = allact[2 * k]
-        a[1] = allact[2 * k + 1]
+        expert_act(A, k, cur, n_cur, 0.0, y, a, rng)
         if every > 0 and t % every == 0:
             trace[trace_row, T_PHASE] = task_index
             trace[trace_row, T_STEP] = t
