@@ -22,8 +22,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"evoimrl: error: {message}\n")
 
 
-def _add_config_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--preset", default="paper", choices=list(PRESETS),
+def _add_config_args(p: argparse.ArgumentParser, preset_default: str | None = "paper") -> None:
+    """--preset, --config, --set. ``preset_default=None`` lets a command tell whether the
+    user gave a preset (evolve --resume takes the run's own)."""
+    p.add_argument("--preset", default=preset_default, choices=list(PRESETS),
                    help="parameter preset (default: paper)")
     p.add_argument("--config", metavar="FILE.toml", help="TOML file of [section] key = value")
     p.add_argument("--set", dest="overrides", action="append", default=[],
@@ -325,11 +327,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run the genetic algorithm over the reinforcer weights, "
                        "evaluating lifetimes on local cores or a Dask cluster. The run "
                        "directory is resumable after a crash.")
-    e.add_argument("--preset", default=None, choices=list(PRESETS),
-                   help="parameter preset (default: paper)")
-    e.add_argument("--config", metavar="FILE.toml", help="TOML file of [section] key = value")
-    e.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="SECTION.KEY=VALUE", help="override one field (repeatable)")
+    _add_config_args(e, preset_default=None)
     e.add_argument("--out", metavar="DIR", help="new run directory (default runs/PRESET-seedS)")
     e.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
     e.add_argument("--seed", type=_seed, default=None, help="run seed (default 0)")

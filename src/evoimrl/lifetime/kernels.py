@@ -606,7 +606,6 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     also put back at the start; that transition is not learned from (the trial was cut, not
     ended) and the traces are cleared.
     Returns (successes in the fitness window, next free trace row)."""
-    ne = I[I_N_EXPERTS]
     steps = I[I_ADULT_STEPS]
     window_start = steps - I[I_FITNESS_WINDOW]
     cbin = I[I_CURVE_BIN]
