@@ -157,8 +157,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
               f"individuals (preset {cfg.preset}, seed {seed}) on {where} -> {run.path}",
               file=sys.stderr)
     try:
-        out = evolve(cfg, run, seed, executor, resume=bool(args.resume), restart=restart,
-                     quiet=args.quiet)
+        evolve(cfg, run, seed, executor, resume=bool(args.resume), restart=restart,
+               quiet=args.quiet)
     finally:
         try:
             executor.shutdown(wait=False, cancel_futures=True)
@@ -170,7 +170,6 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         best = _json.loads((run.path / "best.json").read_text())
         print(f"done: best fitness {best['fitness']:.4f} (generation {best['generation']}, "
               f"index {best['index']}); results in {run.path}", file=sys.stderr)
-    del out
     return 0
 
 

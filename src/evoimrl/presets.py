@@ -1,8 +1,8 @@
 """The deviations of the default ``paper`` preset from the ``literal`` reading.
 
 Each entry changes one named config field; docs/model.md gives for each the paper's statement,
-the choice made here, the reason and the measured effect (ablation: experiments/e08_ablation.py
-on the research branch). ``quick`` and ``smoke`` build on these.
+the choice made here, the reason and the measured effect (ablation:
+experiments/e08_ablation.py). ``quick`` and ``smoke`` build on these.
 """
 
 from __future__ import annotations
