@@ -10,7 +10,7 @@ gym = pytest.importorskip("gymnasium")
 import evoimrl  # noqa: E402,F401  (registers the ids)
 from evoimrl.envs import ENV_IDS  # noqa: E402
 from evoimrl.envs.hexfloor import HexFloorEnv  # noqa: E402
-from evoimrl.world.robot import motor_command, move, read_retina  # noqa: E402
+from evoimrl.world.robot import hits_wall, motor_command, move, read_retina  # noqa: E402
 
 
 @pytest.mark.parametrize("env_id", list(ENV_IDS))
@@ -49,10 +49,8 @@ def test_env_steps_like_the_reference_world():
     for a in actions:
         obs, reward, *_ , info = env.step(a)
         turn, dist = motor_command(a, cfg.robot)
-        h1 = (h + turn) % (2 * math.pi)
-        nx, ny = x + dist * math.cos(h1), y + dist * math.sin(h1)
         m = cfg.robot.wall_margin
-        hit = nx < m or nx > floor.size - m or ny < m or ny > floor.size - m
+        hit = hits_wall(x, y, h, turn, dist, floor.size, m)
         x, y, h, _ = move(x, y, h, turn, dist, floor.size, m, ref_rng.random() if hit else 0.0)
         walls += hit
         if math.dist((x, y), env.task.target) <= cfg.world.target_radius:

@@ -16,7 +16,7 @@ from evoimrl.config import Config
 from evoimrl.learners.expert import actor_output, expert_update
 from evoimrl.learners.selector import choose, selector_update
 from evoimrl.world.floor import Floor
-from evoimrl.world.robot import motor_command, move, read_retina
+from evoimrl.world.robot import hits_wall, motor_command, move, read_retina
 from evoimrl.world.tasks import Task
 
 
@@ -68,10 +68,7 @@ def _act_and_move(cfg: Config, floor: Floor, st: ReferenceState, y: np.ndarray,
     x, y_, h = float(st.pose[0]), float(st.pose[1]), float(st.pose[2])
     size, margin = floor.size, cfg.robot.wall_margin
     # the wall's random turn is drawn only when the wall is hit
-    heading = (h + turn) % (2 * math.pi)
-    nx, ny = x + dist * math.cos(heading), y_ + dist * math.sin(heading)
-    hit = nx < margin or nx > size - margin or ny < margin or ny > size - margin
-    u_wall = rng.random() if hit else 0.0
+    u_wall = rng.random() if hits_wall(x, y_, h, turn, dist, size, margin) else 0.0
     st.pose[:] = move(x, y_, h, turn, dist, size, margin, u_wall)[:3]
     return a
 

@@ -45,15 +45,23 @@ def motor_command(a: np.ndarray, robot: RobotConfig) -> tuple[float, float]:
     return turn, float(a[1]) * robot.max_speed
 
 
+def hits_wall(x: float, y: float, heading: float, turn: float, dist: float, size: float,
+               margin: float) -> bool:
+    """Would rotating by ``turn`` and translating by ``dist`` bring the centre within
+    ``margin`` of a wall? (The random turn is drawn only then.)"""
+    h = (heading + turn) % (2.0 * math.pi)
+    nx, ny = x + dist * math.cos(h), y + dist * math.sin(h)
+    return nx < margin or nx > size - margin or ny < margin or ny > size - margin
+
+
 def move(x: float, y: float, heading: float, turn: float, dist: float, size: float,
          margin: float, u_wall: float) -> tuple[float, float, float, bool]:
     """Rotate, then translate. A translation that would bring the centre within ``margin`` of
     a wall is not made; the robot turns by ``2*pi*u_wall - pi`` instead (Sec. III-B: "if the
     robot hits the wall it turns of a random angle"). Returns (x, y, heading, hit_wall)."""
+    hit = hits_wall(x, y, heading, turn, dist, size, margin)
     heading = (heading + turn) % (2.0 * math.pi)
-    nx = x + dist * math.cos(heading)
-    ny = y + dist * math.sin(heading)
-    if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
+    if hit:
         heading = (heading + 2.0 * math.pi * u_wall - math.pi) % (2.0 * math.pi)
         return x, y, heading, True
-    return nx, ny, heading, False
+    return x + dist * math.cos(heading), y + dist * math.sin(heading), heading, False
