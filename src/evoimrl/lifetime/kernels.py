@@ -62,7 +62,8 @@ I_SELECTOR_POLICY = 6  # 0 literal pseudo-probabilities, 1 softmax
 I_ADULT_REQUIRES_REPEAT = 7
 I_TRACE_EVERY = 8  # 0: no trace
 I_ADULT_TIMEOUT = 9  # adult steps without success before the robot is put back; 0: never
-N_I = 10
+I_ACTOR_CACHE = 10  # 1: adult actor commands looked up by input pattern (see adult_commands)
+N_I = 11
 
 # --- lazy eligibility-trace scalars ts[...] (see trace_step) ---
 TS_C_A = 0  # scale of the selector actor's trace
@@ -130,8 +131,10 @@ def _add1(W, col, active, n, step):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def sense(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng):
-    """Write the indices of the active receptors into ``active``; return their number.
+def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng):
+    """Write the indices of the active receptors into ``active``; return (their number, the
+    input pattern as a bit mask: bit i set when input i is active, meaningful for up to 63
+    inputs).
 
     ``pose`` is (x, y, heading, cos heading, sin heading). Input ``3 * j + c`` is colour c at
     sampling point j (near row first, left to right). ``raster`` is the floor with a border of
@@ -144,6 +147,7 @@ def sense(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng)
     c = pose[3]
     s = pose[4]
     n = 0
+    key = 0
     for j in range(ahead.shape[0]):
         ix = int((x + ahead[j] * c - lateral[j] * s) * inv_res + pad)
         iy = int((y + ahead[j] * s + lateral[j] * c) * inv_res + pad)
@@ -156,6 +160,7 @@ def sense(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng)
                 if on:
                     active[n] = 3 * j + col
                     n += 1
+                    key |= 1 << (3 * j + col)
         else:  # branch-free: write each candidate, advance only over the lit ones
             active[n] = 3 * j
             n += b & 1
@@ -163,6 +168,14 @@ def sense(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng)
             n += (b >> 1) & 1
             active[n] = 3 * j + 2
             n += (b >> 2) & 1
+            key |= (b & 7) << (3 * j)
+    return n, key
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def sense(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng):
+    """:func:`sense_key` without the bit mask: the number of active inputs."""
+    n, _ = sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng)
     return n
 
 
@@ -198,6 +211,67 @@ def move(pose, turn, dist, size, margin, rng):
     pose[0] = nx
     pose[1] = ny
     return False
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def move_turned(pose, turn, cos_turn, sin_turn, dist, size, margin, rng):
+    """:func:`move` with the cosine and sine of ``turn`` given: the new heading's cosine and
+    sine come from rotating the old ones (four products) instead of from ``cos`` and ``sin``.
+    Mathematically the same; in floating point they differ from ``cos(heading)`` by rounding
+    (about 1e-16 per step); every reset to a start pose and every wall hit recomputes them."""
+    h = _wrap(pose[2] + turn)
+    c = pose[3] * cos_turn - pose[4] * sin_turn
+    s = pose[4] * cos_turn + pose[3] * sin_turn
+    nx = pose[0] + dist * c
+    ny = pose[1] + dist * s
+    if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
+        set_heading(pose, _wrap(h + 2.0 * math.pi * rng.random() - math.pi))
+        return True
+    pose[0] = nx
+    pose[1] = ny
+    pose[2] = h
+    pose[3] = c
+    pose[4] = s
+    return False
+
+
+CACHE_SLOTS = 1 << 14  # size of the adult actor cache (a power of 2); 3/4 of it is filled
+
+
+def actor_cache(n_experts):
+    """Scratch arrays of the adult actor cache: keys (slots,) and commands (slots, 4 N)."""
+    return np.full(CACHE_SLOTS, -1, dtype=np.int64), np.zeros((CACHE_SLOTS, 4 * n_experts))
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def adult_commands(P, A, ckeys, cvals, fill, key, active, n, y, a, rng):
+    """The slot of ``cvals`` holding every expert's motor command for input pattern ``key``:
+    (turn, distance, cos turn, sin turn) of expert k in columns 4 k .. 4 k + 3.
+
+    In adulthood the experts are frozen and act without noise, so a command depends only on
+    the input pattern, and a lifetime meets a few thousand distinct patterns (about 8,000 in
+    3 x 10^6 adult steps, 98 % of the steps among the 1,000 most frequent): the commands of a
+    pattern are computed once, with the same arithmetic as :func:`expert_act` and
+    :func:`motor`, and looked up afterwards (open addressing, linear probing). Returns
+    (slot, patterns stored); slot -1 when the table is full and the pattern is not in it
+    (the caller then computes the command itself). Draws no random numbers."""
+    mask = ckeys.shape[0] - 1
+    i = ((key * -7046029254386353131) >> 48) & mask  # multiplicative (Fibonacci) hashing
+    while ckeys[i] != key:
+        if ckeys[i] == -1:  # a new pattern
+            if 4 * fill >= 3 * ckeys.shape[0]:
+                return -1, fill
+            ckeys[i] = key
+            for k in range(A.shape[1] // 2):
+                expert_act(A, k, active, n, 0.0, y, a, rng)
+                turn, dist = motor(P, a, rng)
+                cvals[i, 4 * k] = turn
+                cvals[i, 4 * k + 1] = dist
+                cvals[i, 4 * k + 2] = math.cos(turn)
+                cvals[i, 4 * k + 3] = math.sin(turn)
+            return i, fill + 1
+        i = (i + 1) & mask
+    return i, fill
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -598,14 +672,17 @@ def reset_selector(SU, su, init, rng):
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, trace,
-                   trace_row, task_index, iwork, fwork, EU, eu):
+                   trace_row, task_index, iwork, fwork, EU, eu, ckeys, cvals, fill):
     """Sec. III-C adulthood on one task. Experts are frozen and act without noise. Each step:
     choose an expert on x (one uniform), act, move; reward on reaching the target, then back to
     the start (the value after a success is 0); the selector learns from x -> x'.
     Assumption (``I_ADULT_TIMEOUT`` > 0): after that many steps without success the robot is
     also put back at the start; that transition is not learned from (the trial was cut, not
     ended) and the traces are cleared.
-    Returns (successes in the fitness window, next free trace row)."""
+    With ``I_ACTOR_CACHE`` the motor commands come from :func:`adult_commands` (``ckeys``,
+    ``cvals``: the cache, holding ``fill`` patterns) and the heading turns by rotation
+    (:func:`move_turned`).
+    Returns (successes in the fitness window, next free trace row, patterns cached)."""
     steps = I[I_ADULT_STEPS]
     window_start = steps - I[I_FITNESS_WINDOW]
     cbin = I[I_CURVE_BIN]
@@ -621,8 +698,9 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     tx = task[3]
     ty = task[4]
     r2 = P[P_TARGET_R] * P[P_TARGET_R]
-    n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
-                      P[P_SENSOR_NOISE], rng)
+    n_cur, key_cur = sense_key(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
+                               P[P_SENSOR_NOISE], rng)
+    cached = I[I_ACTOR_CACHE] != 0
     successes = 0
     total = 0
     k_prev = -1
@@ -630,8 +708,10 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     since = 0
     y = fwork[3]
     for t in range(steps):
+        slot = -1
+        if cached:  # (independent of the choice: overlaps with it)
+            slot, fill = adult_commands(P, A, ckeys, cvals, fill, key_cur, cur, n_cur, y, a, rng)
         k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
-        expert_act(A, k, cur, n_cur, 0.0, y, a, rng)
         if every > 0 and t % every == 0:
             trace[trace_row, T_PHASE] = task_index
             trace[trace_row, T_STEP] = t
@@ -642,8 +722,14 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
             trace[trace_row, T_SURPRISE] = np.nan
             trace[trace_row, T_SUCCESS] = total
             trace_row += 1
-        turn, dist = motor(P, a, rng)
-        move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
+        if slot >= 0:
+            move_turned(pose, cvals[slot, 4 * k], cvals[slot, 4 * k + 2],
+                        cvals[slot, 4 * k + 3], cvals[slot, 4 * k + 1], P[P_ARENA],
+                        P[P_MARGIN], rng)
+        else:
+            expert_act(A, k, cur, n_cur, 0.0, y, a, rng)
+            turn, dist = motor(P, a, rng)
+            move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
         reward = 0.0
         done = False
         dx = pose[0] - tx
@@ -662,8 +748,8 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
             pose[0] = task[0]
             pose[1] = task[1]
             set_heading(pose, task[2])
-        n_nxt = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt,
-                      P[P_SENSOR_NOISE], rng)
+        n_nxt, key_nxt = sense_key(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt,
+                                   P[P_SENSOR_NOISE], rng)
         if ((not requires_repeat) or k == k_prev) and not cut:
             selector_learn(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
                            P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE],
@@ -675,26 +761,31 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
             k_prev = k
         cur, nxt = nxt, cur
         n_cur = n_nxt
+        key_cur = key_nxt
     traces_end(SU, su, EU, eu, ts)
-    return successes, trace_row
+    return successes, trace_row, fill
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU, su, rng,
-                    successes, curves, trace, stats, iwork, fwork, EU, eu):
+                    successes, curves, trace, stats, iwork, fwork, EU, eu, ckeys, cvals):
     """A whole life: childhood from ``start_pose``, then each task in order. Weights are
     updated in place (SU, su hold the last task's selector). Returns the number of trace rows
     written. ``iwork`` (2, D + 3) ints, ``fwork`` (9, 2 N + 5) floats, ``EU`` (D, N) and ``eu``
-    (D, 1) are scratch space (see :func:`workspace`): the kernel allocates nothing, so it runs
-    without reference counting."""
+    (D, 1) are scratch space (see :func:`workspace`), ``ckeys`` and ``cvals`` the adult actor
+    cache (see :func:`actor_cache`; used with ``I_ACTOR_CACHE``): the kernel allocates
+    nothing, so it runs without reference counting."""
     pose = fwork[7]
     pose[0] = start_pose[0]
     pose[1] = start_pose[1]
     set_heading(pose, start_pose[2])
     row = childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, 0, stats,
                     iwork, fwork, EU, eu)
+    ckeys[:] = -1  # the experts are frozen from here on
+    fill = 0
     for ti in range(tasks.shape[0]):
-        s, row = adulthood_task(P, I, raster, ahead, lateral, tasks[ti], A, SU, su, rng,
-                                curves[ti], trace, row, ti, iwork, fwork, EU, eu)
+        s, row, fill = adulthood_task(P, I, raster, ahead, lateral, tasks[ti], A, SU, su, rng,
+                                      curves[ti], trace, row, ti, iwork, fwork, EU, eu, ckeys,
+                                      cvals, fill)
         successes[ti] = s
     return row

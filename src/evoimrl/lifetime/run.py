@@ -92,6 +92,10 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     I[K.I_SELECTOR_POLICY] = SELECTOR_POLICIES[cfg.selector.policy]
     I[K.I_ADULT_REQUIRES_REPEAT] = int(cfg.lifetime.adult_requires_repeat)
     I[K.I_ADULT_TIMEOUT] = cfg.lifetime.adult_timeout
+    # noise-free adult commands depend on the input pattern alone (a bit mask of the inputs)
+    I[K.I_ACTOR_CACHE] = int(cfg.robot.n_inputs <= 62 and cfg.robot.sensor_noise == 0
+                             and cfg.robot.motor_noise_turn_deg == 0
+                             and cfg.robot.motor_noise_speed == 0)
     return P, I
 
 
@@ -188,7 +192,8 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     sut = np.ascontiguousarray(st.su.reshape(d, 1))
     used = K.lifetime_kernel(P, I, world.raster, world.ahead, world.lateral, st.pose,
                              world.task_array, Rt, At, Vt, SUt, sut, rng, successes, curves,
-                             trace, stats, *K.workspace(n, d))
+                             trace, stats, *K.workspace(n, d),
+                             *K.actor_cache(n))
     A = At.reshape(d, n, 2).transpose(1, 2, 0).copy()
     V = Vt.T.copy()
     SU = SUt.T.copy()
