@@ -275,26 +275,12 @@ def adult_commands(P, A, ckeys, cvals, fill, key, active, n, y, a, rng):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def select(SU, EU, ts, active, n, policy, probs, rng):
-    """Choose an expert from the selector's outputs on the current input (one uniform).
+def choose(policy, ne, probs, rng):
+    """Choose an expert from the selector's outputs ``probs[:ne]`` (one uniform).
 
     policy 0 (literal): p_k = sigmoid(U_k x~), chosen with probability p_k / sum p; ``probs``
     receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi, then
-    the logits z (``probs[N:2N]``) for the entropy bonus.
-    The weights are U = SU + beta EU while an eligibility trace is active (see
-    :func:`selector_learn`; beta = ``ts[TS_BETA_A]``)."""
-    ne = SU.shape[1]
-    beta = ts[TS_BETA_A]
-    if beta == 0.0:
-        _nets(SU, 0, ne, active, n, probs)
-    else:  # one pass over the active inputs for both parts of the lazy weights
-        b = SU.shape[0] - 1
-        for j in range(ne):
-            probs[j] = SU[b, j] + beta * EU[b, j]
-        for i in range(n):
-            r = active[i]
-            for j in range(ne):
-                probs[j] += SU[r, j] + beta * EU[r, j]
+    the logits z (``probs[N:2N]``) for the entropy bonus."""
     total = 0.0
     if policy == 0:
         for k in range(ne):
@@ -318,6 +304,26 @@ def select(SU, EU, ts, active, n, policy, probs, rng):
         if u < acc:
             return k
     return ne - 1
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def select(SU, EU, ts, active, n, policy, probs, rng):
+    """Choose an expert from the selector's outputs on the current input (one uniform; see
+    :func:`choose`). The weights are U = SU + beta EU while an eligibility trace is active
+    (see :func:`selector_learn`; beta = ``ts[TS_BETA_A]``)."""
+    ne = SU.shape[1]
+    beta = ts[TS_BETA_A]
+    if beta == 0.0:
+        _nets(SU, 0, ne, active, n, probs)
+    else:  # one pass over the active inputs for both parts of the lazy weights
+        b = SU.shape[0] - 1
+        for j in range(ne):
+            probs[j] = SU[b, j] + beta * EU[b, j]
+        for i in range(n):
+            r = active[i]
+            for j in range(ne):
+                probs[j] += SU[r, j] + beta * EU[r, j]
+    return choose(policy, ne, probs, rng)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -472,6 +478,108 @@ def _learn_both_traced(SU, su, EU, eu, ts, prev, n_prev, probs, grad, ne, decay_
     ts[TS_C_V] = cv
     ts[TS_BETA_A] = ba + step_a * ca
     ts[TS_BETA_V] = bv + step_v * cv
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _sums(SU, su, EU, eu, active, n, S):
+    """One pass over the active inputs (and the bias) of every part of the selector's lazy
+    weights: S[j] = SU_j x~, S[N + j] = EU_j x~; returns (su x~, eu x~)."""
+    ne = SU.shape[1]
+    b = SU.shape[0] - 1
+    sw = su[b, 0]
+    se = eu[b, 0]
+    for j in range(ne):
+        S[j] = SU[b, j]
+        S[ne + j] = EU[b, j]
+    for i in range(n):
+        r = active[i]
+        sw += su[r, 0]
+        se += eu[r, 0]
+        for j in range(ne):
+            S[j] += SU[r, j]
+            S[ne + j] += EU[r, j]
+    return sw, se
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def scores(SU, su, EU, eu, ts, active, n, probs, S):
+    """The selector's logits (into ``probs[:N]``, for :func:`choose`) and its evaluation
+    V(x) (returned) on the input, with the lazy weights, in one pass (``S``: 2 N scratch)."""
+    ne = SU.shape[1]
+    sw, se = _sums(SU, su, EU, eu, active, n, S)
+    ba = ts[TS_BETA_A]
+    for j in range(ne):
+        probs[j] = S[j] + ba * S[ne + j]
+    return sw + ts[TS_BETA_V] * se
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, terminal,
+                    v_cur, gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy,
+                    grad):
+    """:func:`selector_learn` for cur -> nxt when both traces are on (lambda > 0), fused with
+    :func:`scores` on nxt: the logits for the next choice go to ``probs[:N]`` and the
+    evaluation V(nxt) after the update is returned; ``v_cur`` is V(cur) before it.
+
+    In the lazy form the per-input changes do not depend on the TD error delta (adding the
+    trace increment to E is compensated in W; delta only moves the scalars beta), so the
+    inputs of cur are updated first and one pass over nxt then gives both V(nxt) before the
+    update (for delta, with the old beta) and every output after it (with the new beta).
+    The same arithmetic as :func:`selector_learn`, in another order: results agree to
+    rounding. ``probs`` holds the choice's (pi, z) on cur, as :func:`choose` left them."""
+    ne = SU.shape[1]
+    decay_a = gamma * lam_actor
+    decay_v = gamma * lam_critic
+    ca = ts[TS_C_A] * decay_a
+    if ca < 1e-3:
+        ts[TS_C_A] = ca
+        trace_fold(SU, EU, ts, TS_C_A, TS_BETA_A, False)
+        ca = 1.0
+    cv = ts[TS_C_V] * decay_v
+    if cv < 1e-3:
+        ts[TS_C_V] = cv
+        trace_fold(su, eu, ts, TS_C_V, TS_BETA_V, False)
+        cv = 1.0
+    ba = ts[TS_BETA_A]
+    bv = ts[TS_BETA_V]
+    selector_actor_grad(probs, k, ne, policy, grad)
+    ent = grad[ne:2 * ne]  # scratch
+    if policy == 1 and entropy > 0.0:
+        _entropy_factors(probs, ne, lr_actor * entropy, ent)
+    else:
+        for j in range(ne):
+            ent[j] = 0.0
+    ia = 1.0 / ca
+    for j in range(ne):
+        grad[j] *= ia  # added to E
+        ent[j] -= ba * grad[j]  # added to SU: compensation plus the entropy step
+    gv = 1.0 / cv
+    wv = -bv * gv
+    b = SU.shape[0] - 1
+    eu[b, 0] += gv
+    su[b, 0] += wv
+    for j in range(ne):
+        EU[b, j] += grad[j]
+        SU[b, j] += ent[j]
+    for i in range(n_cur):
+        r = cur[i]
+        eu[r, 0] += gv
+        su[r, 0] += wv
+        for j in range(ne):
+            EU[r, j] += grad[j]
+            SU[r, j] += ent[j]
+    sw, se = _sums(SU, su, EU, eu, nxt, n_nxt, grad)
+    v_next = 0.0 if terminal else sw + bv * se
+    delta = reward + gamma * v_next - v_cur
+    ba += lr_actor * delta * ca
+    bv += lr_critic * delta * cv
+    ts[TS_C_A] = ca
+    ts[TS_C_V] = cv
+    ts[TS_BETA_A] = ba
+    ts[TS_BETA_V] = bv
+    for j in range(ne):
+        probs[j] = grad[j] + ba * grad[ne + j]
+    return sw + bv * se
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -701,6 +809,13 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     n_cur, key_cur = sense_key(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
                                P[P_SENSOR_NOISE], rng)
     cached = I[I_ACTOR_CACHE] != 0
+    policy = I[I_SELECTOR_POLICY]
+    lam_a = P[P_S_ACTOR_TRACE]
+    lam_v = P[P_S_CRITIC_TRACE]
+    fused = lam_a > 0.0 and lam_v > 0.0  # learn_and_score: the paper preset's case
+    v_cur = 0.0
+    if fused:
+        v_cur = scores(SU, su, EU, eu, ts, cur, n_cur, probs, grad)
     successes = 0
     total = 0
     k_prev = -1
@@ -711,7 +826,10 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
         slot = -1
         if cached:  # (independent of the choice: overlaps with it)
             slot, fill = adult_commands(P, A, ckeys, cvals, fill, key_cur, cur, n_cur, y, a, rng)
-        k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
+        if fused:
+            k = choose(policy, SU.shape[1], probs, rng)
+        else:
+            k = select(SU, EU, ts, cur, n_cur, policy, probs, rng)
         if every > 0 and t % every == 0:
             trace[trace_row, T_PHASE] = task_index
             trace[trace_row, T_STEP] = t
@@ -750,11 +868,18 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
             set_heading(pose, task[2])
         n_nxt, key_nxt = sense_key(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt,
                                    P[P_SENSOR_NOISE], rng)
-        if ((not requires_repeat) or k == k_prev) and not cut:
+        learn = ((not requires_repeat) or k == k_prev) and not cut
+        if fused and learn:
+            v_cur = learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k,
+                                    reward, done, v_cur, P[P_S_GAMMA], P[P_S_LR_CRITIC],
+                                    P[P_S_LR_ACTOR], lam_a, lam_v, policy, P[P_S_ENTROPY], grad)
+        elif fused:
+            v_cur = scores(SU, su, EU, eu, ts, nxt, n_nxt, probs, grad)
+        elif learn:
             selector_learn(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
-                           P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE],
-                           P[P_S_CRITIC_TRACE], I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad)
-        if done or cut:
+                           P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a, lam_v,
+                           policy, P[P_S_ENTROPY], grad)
+        if done or cut:  # (folding the lazy weights leaves the outputs, v_cur, unchanged)
             traces_end(SU, su, EU, eu, ts)
             k_prev = -1
         else:
