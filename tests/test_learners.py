@@ -132,7 +132,7 @@ def test_kernel_selector_learn_matches_reference(policy, lam):
     ts = np.array([1.0, 0.0, 1.0, 0.0])  # lazy traces: scale c, coefficient beta
     for step in range(3):  # several steps, so that the lazy trace bookkeeping is exercised
         dk = K.selector_learn(Uk, uk, EUk, euk, ts, prev, 3, cur, 2, out, 1, 0.3, False, 0.99,
-                              0.05, 0.2, lam, lam, policy, 0.0, np.zeros(n + 5))
+                              0.05, 0.2, lam, lam, policy, 0.0, np.zeros(n + 5), n)
         dr = selector_update(U, u, EU, eu, xp, xc, out, 1, 0.3, False, 0.99, 0.05, 0.2, lam,
                              lam, name)
         assert math.isclose(dk, dr), step

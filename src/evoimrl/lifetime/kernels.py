@@ -238,13 +238,18 @@ def move_turned(pose, turn, cos_turn, sin_turn, dist, size, margin, rng):
 CACHE_SLOTS = 1 << 14  # size of the adult actor cache (a power of 2); 3/4 of it is filled
 
 
+def experts_tag(n_experts):
+    """The ``experts`` argument of :func:`lifetime_kernel` for N experts."""
+    return (0,) * n_experts
+
+
 def actor_cache(n_experts):
     """Scratch arrays of the adult actor cache: keys (slots,) and commands (slots, 4 N)."""
     return np.full(CACHE_SLOTS, -1, dtype=np.int64), np.zeros((CACHE_SLOTS, 4 * n_experts))
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def adult_commands(P, A, ckeys, cvals, fill, key, active, n, y, a, rng):
+def adult_commands(P, A, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
     """The slot of ``cvals`` holding every expert's motor command for input pattern ``key``:
     (turn, distance, cos turn, sin turn) of expert k in columns 4 k .. 4 k + 3.
 
@@ -262,7 +267,7 @@ def adult_commands(P, A, ckeys, cvals, fill, key, active, n, y, a, rng):
             if 4 * fill >= 3 * ckeys.shape[0]:
                 return -1, fill
             ckeys[i] = key
-            for k in range(A.shape[1] // 2):
+            for k in range(ne):
                 expert_act(A, k, active, n, 0.0, y, a, rng)
                 turn, dist = motor(P, a, rng)
                 cvals[i, 4 * k] = turn
@@ -307,11 +312,12 @@ def choose(policy, ne, probs, rng):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def select(SU, EU, ts, active, n, policy, probs, rng):
+def select(SU, EU, ts, active, n, policy, probs, rng, ne):
     """Choose an expert from the selector's outputs on the current input (one uniform; see
     :func:`choose`). The weights are U = SU + beta EU while an eligibility trace is active
-    (see :func:`selector_learn`; beta = ``ts[TS_BETA_A]``)."""
-    ne = SU.shape[1]
+    (see :func:`selector_learn`; beta = ``ts[TS_BETA_A]``). ``ne`` = N, the number of
+    experts, as a compile-time constant where the caller has one (see
+    :func:`lifetime_kernel`)."""
     beta = ts[TS_BETA_A]
     if beta == 0.0:
         _nets(SU, 0, ne, active, n, probs)
@@ -481,10 +487,9 @@ def _learn_both_traced(SU, su, EU, eu, ts, prev, n_prev, probs, grad, ne, decay_
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _sums(SU, su, EU, eu, active, n, S):
+def _sums(SU, su, EU, eu, active, n, S, ne):
     """One pass over the active inputs (and the bias) of every part of the selector's lazy
     weights: S[j] = SU_j x~, S[N + j] = EU_j x~; returns (su x~, eu x~)."""
-    ne = SU.shape[1]
     b = SU.shape[0] - 1
     sw = su[b, 0]
     se = eu[b, 0]
@@ -502,11 +507,10 @@ def _sums(SU, su, EU, eu, active, n, S):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def scores(SU, su, EU, eu, ts, active, n, probs, S):
+def scores(SU, su, EU, eu, ts, active, n, probs, S, ne):
     """The selector's logits (into ``probs[:N]``, for :func:`choose`) and its evaluation
     V(x) (returned) on the input, with the lazy weights, in one pass (``S``: 2 N scratch)."""
-    ne = SU.shape[1]
-    sw, se = _sums(SU, su, EU, eu, active, n, S)
+    sw, se = _sums(SU, su, EU, eu, active, n, S, ne)
     ba = ts[TS_BETA_A]
     for j in range(ne):
         probs[j] = S[j] + ba * S[ne + j]
@@ -516,7 +520,7 @@ def scores(SU, su, EU, eu, ts, active, n, probs, S):
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, terminal,
                     v_cur, gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy,
-                    grad):
+                    grad, ne):
     """:func:`selector_learn` for cur -> nxt when both traces are on (lambda > 0), fused with
     :func:`scores` on nxt: the logits for the next choice go to ``probs[:N]`` and the
     evaluation V(nxt) after the update is returned; ``v_cur`` is V(cur) before it.
@@ -527,7 +531,6 @@ def learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward
     update (for delta, with the old beta) and every output after it (with the new beta).
     The same arithmetic as :func:`selector_learn`, in another order: results agree to
     rounding. ``probs`` holds the choice's (pi, z) on cur, as :func:`choose` left them."""
-    ne = SU.shape[1]
     decay_a = gamma * lam_actor
     decay_v = gamma * lam_critic
     ca = ts[TS_C_A] * decay_a
@@ -568,7 +571,7 @@ def learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward
         for j in range(ne):
             EU[r, j] += grad[j]
             SU[r, j] += ent[j]
-    sw, se = _sums(SU, su, EU, eu, nxt, n_nxt, grad)
+    sw, se = _sums(SU, su, EU, eu, nxt, n_nxt, grad, ne)
     v_next = 0.0 if terminal else sw + bv * se
     delta = reward + gamma * v_next - v_cur
     ba += lr_actor * delta * ca
@@ -585,16 +588,15 @@ def learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k, reward,
                    terminal, gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy,
-                   grad):
+                   grad, ne):
     """One actor-critic update of the selector for the transition prev -> cur after choosing k
     with probabilities ``probs_prev``. ``SU``, ``EU`` (D, N) and ``su``, ``eu`` (D, 1) are
     input-major. With eligibility traces (lambda > 0) the weights are kept lazily as
     SU + beta EU (see :func:`trace_step`; fold them with :func:`trace_fold`). With the softmax
-    policy and ``entropy`` > 0, an entropy-bonus step follows the actor update.
+    policy and ``entropy`` > 0, an entropy-bonus step follows the actor update. ``ne`` = N.
     Returns the TD error delta."""
     v_next = 0.0 if terminal else _value(su, eu, ts, cur, n_cur)
     delta = reward + gamma * v_next - _value(su, eu, ts, prev, n_prev)
-    ne = SU.shape[1]
     selector_actor_grad(probs_prev, k, ne, policy, grad)
     if lam_actor > 0.0 and lam_critic > 0.0:  # the paper preset's case, in one pass
         _learn_both_traced(SU, su, EU, eu, ts, prev, n_prev, probs_prev, grad, ne,
@@ -699,7 +701,7 @@ def motor(P, a, rng):
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, trace_row,
-              stats, iwork, fwork, EU, eu):
+              stats, iwork, fwork, EU, eu, experts):
     """Sec. III-C childhood, steps 0..I_CHILD_STEPS-1, in the order of SPEC §4:
 
     1. x_t = retina; choose k_t from the selector on x_t (one uniform);
@@ -709,8 +711,8 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
        wall).
 
     ``stats[k]`` accumulates (choices, learning steps, sum of surprise) per expert.
-    Returns the next free trace row."""
-    ne = I[I_N_EXPERTS]
+    ``experts``: see :func:`lifetime_kernel`. Returns the next free trace row."""
+    ne = len(experts)
     steps = I[I_CHILD_STEPS]
     every = I[I_TRACE_EVERY]
     cur, prev = iwork[0], iwork[1]
@@ -725,7 +727,7 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
     for t in range(steps):
         n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
                       P[P_SENSOR_NOISE], rng)
-        k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng)
+        k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng, ne)
         s = np.nan
         if k == k_prev:
             s = expert_learn(R, A, V, k, prev, n_prev, cur, n_cur, a_prev, y_prev,
@@ -733,7 +735,7 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
             selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k,
                            P[P_CHILD_REWARD_SCALE] * s, False, P[P_S_GAMMA], P[P_S_LR_CRITIC],
                            P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE], P[P_S_CRITIC_TRACE],
-                           I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad)
+                           I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad, ne)
             stats[k, 1] += 1.0
             stats[k, 2] += s
         stats[k, 0] += 1.0
@@ -780,7 +782,7 @@ def reset_selector(SU, su, init, rng):
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, trace,
-                   trace_row, task_index, iwork, fwork, EU, eu, ckeys, cvals, fill):
+                   trace_row, task_index, iwork, fwork, EU, eu, ckeys, cvals, fill, experts):
     """Sec. III-C adulthood on one task. Experts are frozen and act without noise. Each step:
     choose an expert on x (one uniform), act, move; reward on reaching the target, then back to
     the start (the value after a success is 0); the selector learns from x -> x'.
@@ -790,7 +792,9 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     With ``I_ACTOR_CACHE`` the motor commands come from :func:`adult_commands` (``ckeys``,
     ``cvals``: the cache, holding ``fill`` patterns) and the heading turns by rotation
     (:func:`move_turned`).
+    ``experts``: see :func:`lifetime_kernel`.
     Returns (successes in the fitness window, next free trace row, patterns cached)."""
+    ne = len(experts)
     steps = I[I_ADULT_STEPS]
     window_start = steps - I[I_FITNESS_WINDOW]
     cbin = I[I_CURVE_BIN]
@@ -815,7 +819,7 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     fused = lam_a > 0.0 and lam_v > 0.0  # learn_and_score: the paper preset's case
     v_cur = 0.0
     if fused:
-        v_cur = scores(SU, su, EU, eu, ts, cur, n_cur, probs, grad)
+        v_cur = scores(SU, su, EU, eu, ts, cur, n_cur, probs, grad, ne)
     successes = 0
     total = 0
     k_prev = -1
@@ -825,11 +829,12 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     for t in range(steps):
         slot = -1
         if cached:  # (independent of the choice: overlaps with it)
-            slot, fill = adult_commands(P, A, ckeys, cvals, fill, key_cur, cur, n_cur, y, a, rng)
+            slot, fill = adult_commands(P, A, ckeys, cvals, fill, key_cur, cur, n_cur, y, a,
+                                        rng, ne)
         if fused:
-            k = choose(policy, SU.shape[1], probs, rng)
+            k = choose(policy, ne, probs, rng)
         else:
-            k = select(SU, EU, ts, cur, n_cur, policy, probs, rng)
+            k = select(SU, EU, ts, cur, n_cur, policy, probs, rng, ne)
         if every > 0 and t % every == 0:
             trace[trace_row, T_PHASE] = task_index
             trace[trace_row, T_STEP] = t
@@ -872,13 +877,14 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
         if fused and learn:
             v_cur = learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k,
                                     reward, done, v_cur, P[P_S_GAMMA], P[P_S_LR_CRITIC],
-                                    P[P_S_LR_ACTOR], lam_a, lam_v, policy, P[P_S_ENTROPY], grad)
+                                    P[P_S_LR_ACTOR], lam_a, lam_v, policy, P[P_S_ENTROPY], grad,
+                                    ne)
         elif fused:
-            v_cur = scores(SU, su, EU, eu, ts, nxt, n_nxt, probs, grad)
+            v_cur = scores(SU, su, EU, eu, ts, nxt, n_nxt, probs, grad, ne)
         elif learn:
             selector_learn(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
                            P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a, lam_v,
-                           policy, P[P_S_ENTROPY], grad)
+                           policy, P[P_S_ENTROPY], grad, ne)
         if done or cut:  # (folding the lazy weights leaves the outputs, v_cur, unchanged)
             traces_end(SU, su, EU, eu, ts)
             k_prev = -1
@@ -893,24 +899,29 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU, su, rng,
-                    successes, curves, trace, stats, iwork, fwork, EU, eu, ckeys, cvals):
+                    successes, curves, trace, stats, iwork, fwork, EU, eu, ckeys, cvals, experts):
     """A whole life: childhood from ``start_pose``, then each task in order. Weights are
     updated in place (SU, su hold the last task's selector). Returns the number of trace rows
     written. ``iwork`` (2, D + 3) ints, ``fwork`` (9, 2 N + 5) floats, ``EU`` (D, N) and ``eu``
     (D, 1) are scratch space (see :func:`workspace`), ``ckeys`` and ``cvals`` the adult actor
     cache (see :func:`actor_cache`; used with ``I_ACTOR_CACHE``): the kernel allocates
-    nothing, so it runs without reference counting."""
+    nothing, so it runs without reference counting.
+
+    ``experts`` is a tuple of N zeros (see :func:`experts_tag`): its length, the number of
+    experts, is part of its type, so each N gets its own compiled (and cached) kernel in which
+    N is a constant, and the loops over experts inside every loop over the active inputs are
+    unrolled."""
     pose = fwork[7]
     pose[0] = start_pose[0]
     pose[1] = start_pose[1]
     set_heading(pose, start_pose[2])
     row = childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, 0, stats,
-                    iwork, fwork, EU, eu)
+                    iwork, fwork, EU, eu, experts)
     ckeys[:] = -1  # the experts are frozen from here on
     fill = 0
     for ti in range(tasks.shape[0]):
         s, row, fill = adulthood_task(P, I, raster, ahead, lateral, tasks[ti], A, SU, su, rng,
                                       curves[ti], trace, row, ti, iwork, fwork, EU, eu, ckeys,
-                                      cvals, fill)
+                                      cvals, fill, experts)
         successes[ti] = s
     return row

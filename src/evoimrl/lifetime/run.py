@@ -193,7 +193,7 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     used = K.lifetime_kernel(P, I, world.raster, world.ahead, world.lateral, st.pose,
                              world.task_array, Rt, At, Vt, SUt, sut, rng, successes, curves,
                              trace, stats, *K.workspace(n, d),
-                             *K.actor_cache(n))
+                             *K.actor_cache(n), K.experts_tag(n))
     A = At.reshape(d, n, 2).transpose(1, 2, 0).copy()
     V = Vt.T.copy()
     SU = SUt.T.copy()
