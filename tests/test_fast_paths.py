@@ -1,0 +1,141 @@
+"""The kernel's fast paths agree with the plain functions they replace: the adult pattern cache,
+turning by rotation, the fused selector update, and the input bit mask."""
+
+import math
+
+import numpy as np
+import pytest
+
+from evoimrl.config import load_config
+from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime.run import build_world, kernel_params
+
+D = 37  # 36 inputs + bias
+
+
+def _active(rng, k):
+    idx = np.sort(rng.choice(D - 1, size=k, replace=False))
+    buf = np.zeros(D + 3, dtype=np.int64)
+    buf[:k] = idx
+    return buf, k
+
+
+def _key(active, n):
+    return int(sum(1 << int(i) for i in active[:n]))
+
+
+def test_sense_key_is_the_bit_mask_of_the_active_inputs():
+    cfg = load_config("paper")
+    world = build_world(cfg)
+    P, _ = kernel_params(cfg)
+    rng = np.random.default_rng(0)
+    active = np.zeros(D + 3, dtype=np.int64)
+    seen = set()
+    for _ in range(300):
+        h = rng.uniform(0, 2 * math.pi)
+        pose = np.array([rng.uniform(20, 220), rng.uniform(20, 220), h, math.cos(h), math.sin(h)])
+        n, key = K.sense_key(pose, world.raster, P[K.P_INV_RES], P[K.P_PAD], world.ahead,
+                             world.lateral, active, 0.0, rng)
+        assert key == _key(active, n)
+        assert n == K.sense(pose, world.raster, P[K.P_INV_RES], P[K.P_PAD], world.ahead,
+                            world.lateral, active, 0.0, rng)
+        seen.add(n)
+    assert max(seen) > 0  # the robot saw trails: the comparison is not vacuous
+
+
+@pytest.mark.parametrize("ne", [1, 3])
+def test_adult_commands_are_the_actors_commands_and_the_table_fills_safely(ne):
+    cfg = load_config("paper")
+    P, _ = kernel_params(cfg)
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(D, 2 * ne))
+    ckeys, cvals = K.actor_cache(ne)
+    y, a = np.zeros(2), np.zeros(2)
+    fill = 0
+    slots = {}
+    for _ in range(50):
+        act, n = _active(rng, int(rng.integers(0, 9)))
+        key = _key(act, n)
+        slot, fill = K.adult_commands(P, A, ckeys, cvals, fill, key, act, n, y, a, rng, ne)
+        assert slot >= 0 and ckeys[slot] == key
+        slots[key] = slot
+        for k in range(ne):
+            K.expert_act(A, k, act, n, 0.0, y, a, rng)
+            turn, dist = K.motor(P, a, rng)
+            np.testing.assert_array_equal(cvals[slot, 4 * k:4 * k + 4],
+                                          [turn, dist, math.cos(turn), math.sin(turn)])
+    assert fill == len(slots)
+    # a second lookup finds the same slot and stores nothing new
+    for key, slot in slots.items():
+        again, fill2 = K.adult_commands(P, A, ckeys, cvals, fill, key, act, 0, y, a, rng, ne)
+        assert (again, fill2) == (slot, fill)
+    # a small table stops storing at 3/4 and reports -1 for a new pattern
+    ckeys, cvals = np.full(8, -1, dtype=np.int64), np.zeros((8, 4 * ne))
+    fill = 0
+    for key in range(1, 7):
+        slot, fill = K.adult_commands(P, A, ckeys, cvals, fill, key, act, 0, y, a, rng, ne)
+        assert slot >= 0
+    assert fill == 6
+    assert K.adult_commands(P, A, ckeys, cvals, fill, 99, act, 0, y, a, rng, ne) == (-1, 6)
+    assert K.adult_commands(P, A, ckeys, cvals, fill, 3, act, 0, y, a, rng, ne)[0] >= 0
+
+
+@pytest.mark.parametrize("x", [100.0, 224.0])  # free move, wall hit
+def test_move_turned_matches_move(x):
+    rng = np.random.default_rng(2)
+    for _ in range(100):
+        h, turn, dist = rng.uniform(0, 2 * math.pi), rng.uniform(-0.5, 0.5), rng.uniform(0, 2)
+        p1 = np.array([x, 100.0, h, math.cos(h), math.sin(h)])
+        p2 = p1.copy()
+        r1, r2 = np.random.default_rng(3), np.random.default_rng(3)
+        hit1 = K.move(p1, turn, dist, 240.0, 15.0, r1)
+        hit2 = K.move_turned(p2, turn, math.cos(turn), math.sin(turn), dist, 240.0, 15.0, r2)
+        assert hit1 == hit2
+        np.testing.assert_allclose(p2, p1, atol=1e-12)
+        assert r1.random() == r2.random()  # the same draws were made
+
+
+def _values(W, E, beta, active, n):
+    rows = np.r_[active[:n], D - 1]
+    return (W[rows] + beta * E[rows]).sum(axis=0)
+
+
+@pytest.mark.parametrize("policy", [0, 1])
+@pytest.mark.parametrize("lam,entropy", [(0.7, 0.0), (0.3, 0.05), (0.99, 0.005)])
+def test_learn_and_score_matches_selector_learn(policy, lam, entropy):
+    """Ten transitions (one terminal; lambda 0.3 makes the lazy traces fold) give the same true
+    weights, next logits and next evaluation on both paths."""
+    ne, gamma, lr_c, lr_a = 3, 0.99, 0.05, 0.2
+    rng = np.random.default_rng(5)
+    SU, su = rng.normal(size=(D, ne)), rng.normal(size=(D, 1))
+    a = [SU.copy(), su.copy(), np.zeros((D, ne)), np.zeros((D, 1)), np.array([1.0, 0, 1, 0])]
+    b = [SU.copy(), su.copy(), np.zeros((D, ne)), np.zeros((D, 1)), np.array([1.0, 0, 1, 0])]
+    grad_a, grad_b = np.zeros(2 * ne + 5), np.zeros(2 * ne + 5)
+    probs_b = np.zeros(2 * ne + 5)
+    cur, n_cur = _active(rng, 4)
+    v_cur = K.scores(*b, cur, n_cur, probs_b, grad_b, ne)
+    for step in range(10):
+        nxt, n_nxt = _active(rng, int(rng.integers(0, 8)))
+        terminal = step == 6
+        reward = 1.0 if terminal else 0.1 * rng.normal()
+        # the choice on cur, the same on both paths
+        probs_a = np.zeros(2 * ne + 5)
+        K.select(a[0], a[2], a[4], cur, n_cur, policy, probs_a, np.random.default_rng(step), ne)
+        k = K.choose(policy, ne, probs_b, np.random.default_rng(step))
+        np.testing.assert_allclose(probs_b[:2 * ne], probs_a[:2 * ne], atol=1e-12)
+        K.selector_learn(*a, cur, n_cur, nxt, n_nxt, probs_a, k, reward, terminal, gamma, lr_c,
+                         lr_a, lam, lam, policy, entropy, grad_a, ne)
+        v_cur = K.learn_and_score(*b, cur, n_cur, nxt, n_nxt, probs_b, k, reward, terminal,
+                                  v_cur, gamma, lr_c, lr_a, lam, lam, policy, entropy, grad_b, ne)
+        # true weights agree
+        np.testing.assert_allclose(b[0] + b[4][1] * b[2], a[0] + a[4][1] * a[2], atol=1e-12)
+        np.testing.assert_allclose(b[1] + b[4][3] * b[3], a[1] + a[4][3] * a[3], atol=1e-12)
+        # the fused path's outputs on nxt are those of the updated weights
+        np.testing.assert_allclose(probs_b[:ne], _values(a[0], a[2], a[4][1], nxt, n_nxt),
+                                   atol=1e-12)
+        assert math.isclose(v_cur, _values(a[1], a[3], a[4][3], nxt, n_nxt)[0], abs_tol=1e-12)
+        if terminal:
+            K.traces_end(*a)
+            K.traces_end(*b)
+        cur, n_cur = nxt, n_nxt
+    assert np.abs(b[0] - SU).max() > 1e-3  # the weights moved
