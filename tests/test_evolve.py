@@ -206,3 +206,29 @@ def test_a_broken_local_pool_is_restarted(reference_run, tmp_path):
            restart=InlineExecutor, quiet=True)
     assert BreaksOnce.broke
     same_results(reference_run, tmp_path / "run")
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc").exists(), reason="needs /proc")
+def test_pool_workers_exit_when_their_parent_is_killed():
+    code = ("import os, sys\n"
+            "from evoimrl.evolution.executors import local_executor\n"
+            "ex = local_executor(2)\n"
+            "pids = {ex.submit(os.getpid).result() for _ in range(8)}\n"
+            "print(' '.join(map(str, pids)), flush=True)\n"
+            "os.kill(os.getpid(), 9)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120)
+    pids = [int(p) for p in out.stdout.split()]
+    assert pids, out.stderr
+    deadline = time.time() + 15
+    while time.time() < deadline and any(_alive(p) for p in pids):
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in pids)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
@@ -13,13 +15,28 @@ from evoimrl.config import ConfigError
 from evoimrl.evolution.evaluate import InlineExecutor, warm_up
 
 
+def _exit_with_parent(parent: int, every: float) -> None:
+    while True:
+        time.sleep(every)
+        if os.getppid() != parent:  # the parent died (killed, crashed): nobody wants our work
+            os._exit(0)
+
+
+def _pool_worker(parent: int) -> None:
+    """Initializer of a pool worker: leave when the parent process dies (a killed ``evolve``
+    would otherwise leave its workers waiting forever), then load the kernel."""
+    threading.Thread(target=_exit_with_parent, args=(parent, 1.0), daemon=True).start()
+    warm_up()
+
+
 def local_executor(workers: int) -> Executor:
     """``workers`` = 1: in this process; otherwise a pool of fresh (spawned) processes that
-    load the compiled kernel once each."""
+    load the compiled kernel once each and exit if this process dies."""
     if workers == 1:
         return InlineExecutor()
     ctx = multiprocessing.get_context("spawn")
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=warm_up)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker,
+                               initargs=(os.getpid(),))
 
 
 def dask_executor(address: str, timeout: float = 10.0) -> tuple[Executor, Any]:
