@@ -14,7 +14,13 @@ Design rules:
   selector actor ``SU`` as (D, N), actors ``A`` as (D, 2 N) with column ``2 k + o``, the
   selector evaluator ``su`` as (D, 1);
 - all randomness comes from one ``numpy.random.Generator`` passed in, drawn in a fixed order
-  (see :func:`lifetime_kernel`), so one seed determines the run.
+  (see :func:`lifetime_kernel`), so one seed determines the run;
+- the number of experts N is part of the argument types (:func:`experts_tag`), so each N is
+  compiled separately with N a constant and the loops over experts unrolled;
+- in adulthood the frozen, noise-free experts' motor commands are looked up by input pattern
+  (:func:`adult_commands`) and the selector's update is fused with its next choice
+  (:func:`learn_and_score`). Both give the plain functions' results to rounding; the tests
+  check them against those functions and the whole kernel against the reference.
 """
 
 from __future__ import annotations

@@ -1,0 +1,70 @@
+"""Cost of the operations a lifetime step is made of, compiled the way the kernel is.
+
+    python benchmarks/primitives.py
+
+Reports ns per call of: ``exp`` in a dependent chain (its latency, as on the kernel's chain
+of work from one step to the next), ``sin`` and ``cos`` of one angle in a dependent chain, and
+one uniform and one normal draw from the numpy generator the kernel uses (throughput: draws do
+not depend on the robot's state). Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import numba
+import numpy as np
+
+
+@numba.njit(_nrt=False, error_model="numpy")
+def _exp_chain(n):
+    x = 0.1
+    for _ in range(n):
+        x = math.exp(-x)
+    return x
+
+
+@numba.njit(_nrt=False, error_model="numpy")
+def _sincos_chain(n):
+    x = 0.1
+    for _ in range(n):
+        x = math.sin(x) + math.cos(x)
+    return x
+
+
+@numba.njit(_nrt=False, error_model="numpy")
+def _uniforms(rng, n):
+    s = 0.0
+    for _ in range(n):
+        s += rng.random()
+    return s
+
+
+@numba.njit(_nrt=False, error_model="numpy")
+def _normals(rng, n):
+    s = 0.0
+    for _ in range(n):
+        s += rng.normal()
+    return s
+
+
+def main(n: int = 10_000_000, repeats: int = 3) -> dict[str, float]:
+    rng = np.random.Generator(np.random.PCG64(1))
+    cases = {"exp_chain_ns": (_exp_chain, ()), "sin_plus_cos_chain_ns": (_sincos_chain, ()),
+             "uniform_draw_ns": (_uniforms, (rng,)), "normal_draw_ns": (_normals, (rng,))}
+    out = {}
+    for name, (fn, args) in cases.items():
+        fn(*args, 10)  # compile
+        best = math.inf
+        for _ in range(repeats):
+            t = time.perf_counter()
+            fn(*args, n)
+            best = min(best, time.perf_counter() - t)
+        out[name] = round(best / n * 1e9, 2)
+    return out
+
+
+if __name__ == "__main__":
+    print(json.dumps(main()))
