@@ -5,7 +5,9 @@ of steps with the paper's childhood : adulthood proportion:
 - ns per step and steps per second (best and median of several warm runs);
 - compile time of a fresh process with an empty numba cache (cold) and with the cache filled
   (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime;
-- the peak memory (max RSS) of a fresh process running one full-length lifetime.
+- the peak memory (max RSS) of a fresh process running one full-length lifetime, and the
+  part of it that is the process's own (anonymous) memory rather than pages of the shared
+  libraries it maps (most of the rest is LLVM, whose resident share depends on the page cache).
 """
 
 from __future__ import annotations
@@ -35,24 +37,30 @@ _FULL = (
     "from evoimrl.learners.reinforcer import handcoded_genome\n"
     "from evoimrl.lifetime.run import run_lifetime\n"
     "cfg = load_config(sys.argv[1]); run_lifetime(cfg, handcoded_genome(cfg), 0)\n"
-    "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0)\n"
+    "anon = -1.0\n"
+    "try:\n"
+    "    for line in open('/proc/self/smaps_rollup'):\n"
+    "        if line.startswith('Anonymous:'): anon = int(line.split()[1]) / 1024.0\n"
+    "except OSError: pass\n"
+    "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, anon)\n"
 )
 
 
-def _python(code: str, *args: str, env: dict[str, str] | None = None) -> float:
+def _python(code: str, *args: str, env: dict[str, str] | None = None) -> list[float]:
+    """Numbers on the last line printed by ``code`` run in a fresh interpreter."""
     out = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                          env=env, check=False)
     if out.returncode != 0:
         raise RuntimeError(f"bench subprocess failed: {out.stderr.strip().splitlines()[-1:]}")
-    return float(out.stdout.strip().splitlines()[-1])
+    return [float(x) for x in out.stdout.strip().splitlines()[-1].split()]
 
 
 def compile_times() -> tuple[float, float]:
     """(cold, cached) start-up seconds of a fresh process running a tiny lifetime."""
     with tempfile.TemporaryDirectory(prefix="evoimrl-numba-") as d:
         env = dict(os.environ, NUMBA_CACHE_DIR=d)
-        cold = _python(_WARM, env=env)
-        cached = _python(_WARM, env=env)
+        cold = _python(_WARM, env=env)[0]
+        cached = _python(_WARM, env=env)[0]
     return cold, cached
 
 
@@ -89,7 +97,10 @@ def run_bench(preset: str = "paper", overrides: tuple[str, ...] = (), repeats: i
     if compile:
         out["compile_cold_s"], out["compile_cached_s"] = compile_times()
     if memory:
-        out["full_lifetime_max_rss_mb"] = _python(_FULL, preset)
+        rss, anon = _python(_FULL, preset)
+        out["full_lifetime_max_rss_mb"] = rss
+        if anon >= 0:
+            out["full_lifetime_anonymous_mb"] = anon
     return out
 
 
@@ -106,4 +117,7 @@ def format_bench(r: dict[str, Any]) -> str:
     if "full_lifetime_max_rss_mb" in r:
         lines.append(f"  full lifetime RSS  {r['full_lifetime_max_rss_mb']:8.1f} MB (max, whole "
                      "process)")
+    if "full_lifetime_anonymous_mb" in r:
+        lines.append(f"    of which own     {r['full_lifetime_anonymous_mb']:8.1f} MB (anonymous; "
+                     "the rest is shared-library pages)")
     return "\n".join(lines)
