@@ -232,3 +232,12 @@ def test_pool_workers_exit_when_their_parent_is_killed():
     while time.time() < deadline and any(_alive(p) for p in pids):
         time.sleep(0.1)
     assert not any(_alive(p) for p in pids)
+
+
+def test_run_files_get_the_permissions_of_ordinary_files(tmp_path):
+    from evoimrl.evolution.rundir import atomic_write
+
+    atomic_write(tmp_path / "a.json", "{}")
+    (tmp_path / "b.json").write_text("{}")
+    mode = [(tmp_path / n).stat().st_mode & 0o777 for n in ("a.json", "b.json")]
+    assert mode[0] == mode[1]

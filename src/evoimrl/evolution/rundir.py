@@ -34,11 +34,25 @@ from evoimrl.config import ConfigError
 CHECKPOINT = "checkpoint.json"
 
 
+def _file_mode() -> int:
+    """Permissions of a newly created file under the process's umask (what ``open`` gives)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_FILE_MODE = _file_mode()
+
+
 def atomic_write(path: Path, data: bytes | str) -> None:
-    """Write to a temporary file in the same directory, fsync, then rename over ``path``."""
+    """Write to a temporary file in the same directory, fsync, then rename over ``path``.
+    The file gets the permissions ``open`` would give it (not the temporary file's 0600), so a
+    run directory can be shared like any other."""
     raw = data.encode() if isinstance(data, str) else data
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        if hasattr(os, "fchmod"):
+            os.fchmod(fd, _FILE_MODE)
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
             f.flush()
