@@ -1,5 +1,6 @@
 """The kernel's fast paths agree with the plain functions they replace: the adult pattern cache,
-turning by rotation, the fused selector update, and the input bit mask."""
+turning by rotation, the fused selector update on the packed selector, and the input bit
+mask."""
 
 import math
 
@@ -104,16 +105,18 @@ def _values(W, E, beta, active, n):
 @pytest.mark.parametrize("lam,entropy", [(0.7, 0.0), (0.3, 0.05), (0.99, 0.005)])
 def test_learn_and_score_matches_selector_learn(policy, lam, entropy):
     """Ten transitions (one terminal; lambda 0.3 makes the lazy traces fold) give the same true
-    weights, next logits and next evaluation on both paths."""
+    weights, next logits and next evaluation on both paths: the plain one on SU, su, EU, eu,
+    the fused one on the packed selector."""
     ne, gamma, lr_c, lr_a = 3, 0.99, 0.05, 0.2
     rng = np.random.default_rng(5)
     SU, su = rng.normal(size=(D, ne)), rng.normal(size=(D, 1))
     a = [SU.copy(), su.copy(), np.zeros((D, ne)), np.zeros((D, 1)), np.array([1.0, 0, 1, 0])]
-    b = [SU.copy(), su.copy(), np.zeros((D, ne)), np.zeros((D, 1)), np.array([1.0, 0, 1, 0])]
-    grad_a, grad_b = np.zeros(2 * ne + 5), np.zeros(2 * ne + 5)
+    G, ts = K.packed_selector(ne, D), np.array([1.0, 0, 1, 0])
+    K.pack_selector(SU, su, G, ne)
+    grad_a, grad_b, U = np.zeros(2 * ne + 5), np.zeros(2 * ne + 5), np.zeros(2 * ne + 5)
     probs_b = np.zeros(2 * ne + 5)
     cur, n_cur = _active(rng, 4)
-    v_cur = K.scores(*b, cur, n_cur, probs_b, grad_b, ne)
+    v_cur = K.scores(G, ts, cur, n_cur, probs_b, grad_b, ne)
     for step in range(10):
         nxt, n_nxt = _active(rng, int(rng.integers(0, 8)))
         terminal = step == 6
@@ -125,17 +128,39 @@ def test_learn_and_score_matches_selector_learn(policy, lam, entropy):
         np.testing.assert_allclose(probs_b[:2 * ne], probs_a[:2 * ne], atol=1e-12)
         K.selector_learn(*a, cur, n_cur, nxt, n_nxt, probs_a, k, reward, terminal, gamma, lr_c,
                          lr_a, lam, lam, policy, entropy, grad_a, ne)
-        v_cur = K.learn_and_score(*b, cur, n_cur, nxt, n_nxt, probs_b, k, reward, terminal,
-                                  v_cur, gamma, lr_c, lr_a, lam, lam, policy, entropy, grad_b, ne)
+        v_cur = K.learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs_b, k, reward, terminal,
+                                  v_cur, gamma, lr_c, lr_a, lam, lam, policy, entropy, grad_b, U,
+                                  ne)
         # true weights agree
-        np.testing.assert_allclose(b[0] + b[4][1] * b[2], a[0] + a[4][1] * a[2], atol=1e-12)
-        np.testing.assert_allclose(b[1] + b[4][3] * b[3], a[1] + a[4][3] * a[3], atol=1e-12)
+        np.testing.assert_allclose(G[:, :ne] + ts[1] * G[:, ne:2 * ne], a[0] + a[4][1] * a[2],
+                                   atol=1e-12)
+        np.testing.assert_allclose(G[:, 2 * ne] + ts[3] * G[:, 2 * ne + 1],
+                                   (a[1] + a[4][3] * a[3])[:, 0], atol=1e-12)
         # the fused path's outputs on nxt are those of the updated weights
         np.testing.assert_allclose(probs_b[:ne], _values(a[0], a[2], a[4][1], nxt, n_nxt),
                                    atol=1e-12)
         assert math.isclose(v_cur, _values(a[1], a[3], a[4][3], nxt, n_nxt)[0], abs_tol=1e-12)
         if terminal:
             K.traces_end(*a)
-            K.traces_end(*b)
+            K.traces_end_packed(G, ts, ne)
+            assert not G[:, ne:2 * ne].any() and not G[:, 2 * ne + 1].any()
         cur, n_cur = nxt, n_nxt
-    assert np.abs(b[0] - SU).max() > 1e-3  # the weights moved
+    K.traces_end(*a)
+    K.traces_end_packed(G, ts, ne)
+    SU_b, su_b = np.zeros((D, ne)), np.zeros((D, 1))
+    K.unpack_selector(G, SU_b, su_b, ne)
+    np.testing.assert_allclose(SU_b, a[0], atol=1e-12)
+    np.testing.assert_allclose(su_b, a[1], atol=1e-12)
+    assert np.abs(SU_b - SU).max() > 1e-3  # the weights moved
+
+
+def test_pack_and_unpack_are_inverse_and_clear_the_traces():
+    ne = 4
+    rng = np.random.default_rng(0)
+    SU, su = rng.normal(size=(D, ne)), rng.normal(size=(D, 1))
+    G = rng.normal(size=(D, 2 * ne + 2))  # stale content is overwritten
+    K.pack_selector(SU, su, G, ne)
+    assert not G[:, ne:2 * ne].any() and not G[:, 2 * ne + 1].any()
+    SU2, su2 = np.zeros_like(SU), np.zeros_like(su)
+    K.unpack_selector(G, SU2, su2, ne)
+    assert np.array_equal(SU2, SU) and np.array_equal(su2, su)

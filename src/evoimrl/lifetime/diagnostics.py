@@ -130,7 +130,7 @@ def expert_skill(cfg: Config, actors: LifetimeResult | np.ndarray, expert: int, 
     world = build_world(cfg)
     P, _ = kernel_params(cfg)
     starts = trial_starts(cfg, colour)
-    iwork, fwork, _, _ = K.workspace(cfg.experts.n_experts, cfg.robot.n_inputs + 1)
+    iwork, fwork, *_ = K.workspace(cfg.experts.n_experts, cfg.robot.n_inputs + 1)
     out = np.zeros((starts.shape[0], 5))
     _drive_alone(P, world.raster, world.ahead, world.lateral, starts, _actor_array(cfg, actors),
                  expert, colour, steps, np.random.default_rng(seed), iwork[0], fwork, out)

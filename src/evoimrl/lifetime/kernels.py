@@ -19,8 +19,9 @@ Design rules:
   compiled separately with N a constant and the loops over experts unrolled;
 - in adulthood the frozen, noise-free experts' motor commands are looked up by input pattern
   (:func:`adult_commands`) and the selector's update is fused with its next choice
-  (:func:`learn_and_score`). Both give the plain functions' results to rounding; the tests
-  check them against those functions and the whole kernel against the reference.
+  (:func:`learn_and_score`) on a packed copy of the selector, one row of 2 N + 2 numbers
+  per input (:func:`pack_selector`). Both give the plain functions' results to rounding;
+  the tests check them against those functions and the whole kernel against the reference.
 """
 
 from __future__ import annotations
@@ -92,12 +93,13 @@ T_COLUMNS = ("phase", "step", "x", "y", "heading", "expert", "surprise", "succes
 
 
 def workspace(n_experts, n_weights):
-    """Scratch arrays for :func:`lifetime_kernel`: (iwork, fwork, EU, eu)."""
+    """Scratch arrays for :func:`lifetime_kernel`: (iwork, fwork, EU, eu, G)."""
     # active-index buffers get 3 spare slots for the branch-free writes of sense()
     # fwork rows: probabilities, previous probabilities, gradient (+ scratch), y, a, y_prev,
     # a_prev, pose (x, y, heading, cos, sin), lazy-trace scalars (TS_*)
     return (np.zeros((2, n_weights + 3), dtype=np.int64), np.zeros((9, 2 * n_experts + 5)),
-            np.zeros((n_weights, n_experts)), np.zeros((n_weights, 1)))
+            np.zeros((n_weights, n_experts)), np.zeros((n_weights, 1)),
+            packed_selector(n_experts, n_weights))
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -492,62 +494,108 @@ def _learn_both_traced(SU, su, EU, eu, ts, prev, n_prev, probs, grad, ne, decay_
     ts[TS_BETA_V] = bv + step_v * cv
 
 
+def packed_selector(n_experts, n_weights):
+    """The adult selector's weights packed one input per row, (D, 2 N + 2): columns 0 .. N-1
+    the actor SU, N .. 2N-1 its lazy trace EU, 2 N the evaluator su, 2 N + 1 its trace eu
+    (see :func:`pack_selector`)."""
+    return np.zeros((n_weights, 2 * n_experts + 2))
+
+
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _sums(SU, su, EU, eu, active, n, S, ne):
-    """One pass over the active inputs (and the bias) of every part of the selector's lazy
-    weights: S[j] = SU_j x~, S[N + j] = EU_j x~; returns (su x~, eu x~)."""
-    b = SU.shape[0] - 1
-    sw = su[b, 0]
-    se = eu[b, 0]
-    for j in range(ne):
-        S[j] = SU[b, j]
-        S[ne + j] = EU[b, j]
+def pack_selector(SU, su, G, ne):
+    """G <- (SU, 0, su, 0): explicit weights, empty traces. In the packed form everything the
+    selector does with one input (its N + 1 outputs, their traces, their updates) reads or
+    writes one row of 2 N + 2 numbers (64 bytes, one cache line, for N = 3) instead of a row
+    of each of four arrays."""
+    for i in range(G.shape[0]):
+        for j in range(ne):
+            G[i, j] = SU[i, j]
+            G[i, ne + j] = 0.0
+        G[i, 2 * ne] = su[i, 0]
+        G[i, 2 * ne + 1] = 0.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def unpack_selector(G, SU, su, ne):
+    """SU, su <- the weight columns of G (fold its traces first: :func:`traces_end_packed`)."""
+    for i in range(G.shape[0]):
+        for j in range(ne):
+            SU[i, j] = G[i, j]
+        su[i, 0] = G[i, 2 * ne]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _fold_packed(G, ts, ic, ib, w0, e0, m, clear):
+    """:func:`trace_fold` of columns w0 .. w0 + m - 1 of G with their traces at e0 .. ."""
+    beta, c = ts[ib], ts[ic]
+    for i in range(G.shape[0]):
+        for j in range(m):
+            G[i, w0 + j] += beta * G[i, e0 + j]
+            G[i, e0 + j] = 0.0 if clear else c * G[i, e0 + j]
+    ts[ic] = 1.0
+    ts[ib] = 0.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def traces_end_packed(G, ts, ne):
+    """:func:`traces_end` on the packed selector."""
+    if ts[TS_BETA_A] != 0.0 or ts[TS_C_A] != 1.0:
+        _fold_packed(G, ts, TS_C_A, TS_BETA_A, 0, ne, ne, True)
+    if ts[TS_BETA_V] != 0.0 or ts[TS_C_V] != 1.0:
+        _fold_packed(G, ts, TS_C_V, TS_BETA_V, 2 * ne, 2 * ne + 1, 1, True)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _sums(G, active, n, S, ne):
+    """S[c] = G_c x~ for every column c of the packed selector: one pass over the active
+    inputs (and the bias), one row each."""
+    b = G.shape[0] - 1
+    for j in range(2 * ne + 2):
+        S[j] = G[b, j]
     for i in range(n):
         r = active[i]
-        sw += su[r, 0]
-        se += eu[r, 0]
-        for j in range(ne):
-            S[j] += SU[r, j]
-            S[ne + j] += EU[r, j]
-    return sw, se
+        for j in range(2 * ne + 2):
+            S[j] += G[r, j]
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def scores(SU, su, EU, eu, ts, active, n, probs, S, ne):
+def scores(G, ts, active, n, probs, S, ne):
     """The selector's logits (into ``probs[:N]``, for :func:`choose`) and its evaluation
-    V(x) (returned) on the input, with the lazy weights, in one pass (``S``: 2 N scratch)."""
-    sw, se = _sums(SU, su, EU, eu, active, n, S, ne)
+    V(x) (returned) on the input, with the lazy weights of the packed selector ``G``
+    (:func:`pack_selector`), in one pass (``S``: 2 N + 2 scratch)."""
+    _sums(G, active, n, S, ne)
     ba = ts[TS_BETA_A]
     for j in range(ne):
         probs[j] = S[j] + ba * S[ne + j]
-    return sw + ts[TS_BETA_V] * se
+    return S[2 * ne] + ts[TS_BETA_V] * S[2 * ne + 1]
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, terminal,
-                    v_cur, gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy,
-                    grad, ne):
-    """:func:`selector_learn` for cur -> nxt when both traces are on (lambda > 0), fused with
-    :func:`scores` on nxt: the logits for the next choice go to ``probs[:N]`` and the
-    evaluation V(nxt) after the update is returned; ``v_cur`` is V(cur) before it.
+def learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, terminal, v_cur, gamma,
+                    lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy, grad, U, ne):
+    """:func:`selector_learn` for cur -> nxt when both traces are on (lambda > 0), on the
+    packed selector ``G`` (:func:`pack_selector`), fused with :func:`scores` on nxt: the
+    logits for the next choice go to ``probs[:N]`` and the evaluation V(nxt) after the update
+    is returned; ``v_cur`` is V(cur) before it. ``grad`` and ``U`` are 2 N + 2 scratch.
 
     In the lazy form the per-input changes do not depend on the TD error delta (adding the
     trace increment to E is compensated in W; delta only moves the scalars beta), so the
-    inputs of cur are updated first and one pass over nxt then gives both V(nxt) before the
-    update (for delta, with the old beta) and every output after it (with the new beta).
-    The same arithmetic as :func:`selector_learn`, in another order: results agree to
-    rounding. ``probs`` holds the choice's (pi, z) on cur, as :func:`choose` left them."""
+    inputs of cur are updated first, all columns of a row by one vector ``U``, and one pass
+    over nxt then gives both V(nxt) before the update (for delta, with the old beta) and every
+    output after it (with the new beta). The same arithmetic as :func:`selector_learn`, in
+    another order: results agree to rounding. ``probs`` holds the choice's (pi, z) on cur,
+    as :func:`choose` left them."""
     decay_a = gamma * lam_actor
     decay_v = gamma * lam_critic
     ca = ts[TS_C_A] * decay_a
     if ca < 1e-3:
         ts[TS_C_A] = ca
-        trace_fold(SU, EU, ts, TS_C_A, TS_BETA_A, False)
+        _fold_packed(G, ts, TS_C_A, TS_BETA_A, 0, ne, ne, False)
         ca = 1.0
     cv = ts[TS_C_V] * decay_v
     if cv < 1e-3:
         ts[TS_C_V] = cv
-        trace_fold(su, eu, ts, TS_C_V, TS_BETA_V, False)
+        _fold_packed(G, ts, TS_C_V, TS_BETA_V, 2 * ne, 2 * ne + 1, 1, False)
         cv = 1.0
     ba = ts[TS_BETA_A]
     bv = ts[TS_BETA_V]
@@ -560,24 +608,23 @@ def learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward
             ent[j] = 0.0
     ia = 1.0 / ca
     for j in range(ne):
-        grad[j] *= ia  # added to E
-        ent[j] -= ba * grad[j]  # added to SU: compensation plus the entropy step
+        g = grad[j] * ia
+        U[ne + j] = g  # added to E
+        U[j] = ent[j] - ba * g  # added to SU: compensation plus the entropy step
     gv = 1.0 / cv
-    wv = -bv * gv
-    b = SU.shape[0] - 1
-    eu[b, 0] += gv
-    su[b, 0] += wv
-    for j in range(ne):
-        EU[b, j] += grad[j]
-        SU[b, j] += ent[j]
+    U[2 * ne] = -bv * gv
+    U[2 * ne + 1] = gv
+    b = G.shape[0] - 1
+    for j in range(2 * ne + 2):
+        G[b, j] += U[j]
     for i in range(n_cur):
         r = cur[i]
-        eu[r, 0] += gv
-        su[r, 0] += wv
-        for j in range(ne):
-            EU[r, j] += grad[j]
-            SU[r, j] += ent[j]
-    sw, se = _sums(SU, su, EU, eu, nxt, n_nxt, grad, ne)
+        for j in range(2 * ne + 2):
+            G[r, j] += U[j]
+    S = grad
+    _sums(G, nxt, n_nxt, S, ne)
+    sw = S[2 * ne]
+    se = S[2 * ne + 1]
     v_next = 0.0 if terminal else sw + bv * se
     delta = reward + gamma * v_next - v_cur
     ba += lr_actor * delta * ca
@@ -587,7 +634,7 @@ def learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward
     ts[TS_BETA_A] = ba
     ts[TS_BETA_V] = bv
     for j in range(ne):
-        probs[j] = grad[j] + ba * grad[ne + j]
+        probs[j] = S[j] + ba * S[ne + j]
     return sw + bv * se
 
 
@@ -788,13 +835,16 @@ def reset_selector(SU, su, init, rng):
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, trace,
-                   trace_row, task_index, iwork, fwork, EU, eu, ckeys, cvals, fill, experts):
+                   trace_row, task_index, iwork, fwork, EU, eu, G, ckeys, cvals, fill,
+                   experts):
     """Sec. III-C adulthood on one task. Experts are frozen and act without noise. Each step:
     choose an expert on x (one uniform), act, move; reward on reaching the target, then back to
     the start (the value after a success is 0); the selector learns from x -> x'.
     Assumption (``I_ADULT_TIMEOUT`` > 0): after that many steps without success the robot is
     also put back at the start; that transition is not learned from (the trial was cut, not
     ended) and the traces are cleared.
+    With both selector traces on (the ``paper`` preset) the selector learns packed in ``G``
+    (:func:`pack_selector`) with :func:`learn_and_score`; SU, su hold its weights at the end.
     With ``I_ACTOR_CACHE`` the motor commands come from :func:`adult_commands` (``ckeys``,
     ``cvals``: the cache, holding ``fill`` patterns) and the heading turns by rotation
     (:func:`move_turned`).
@@ -824,8 +874,10 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     lam_v = P[P_S_CRITIC_TRACE]
     fused = lam_a > 0.0 and lam_v > 0.0  # learn_and_score: the paper preset's case
     v_cur = 0.0
+    U = fwork[1]
     if fused:
-        v_cur = scores(SU, su, EU, eu, ts, cur, n_cur, probs, grad, ne)
+        pack_selector(SU, su, G, ne)
+        v_cur = scores(G, ts, cur, n_cur, probs, grad, ne)
     successes = 0
     total = 0
     k_prev = -1
@@ -881,37 +933,44 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
                                    P[P_SENSOR_NOISE], rng)
         learn = ((not requires_repeat) or k == k_prev) and not cut
         if fused and learn:
-            v_cur = learn_and_score(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k,
-                                    reward, done, v_cur, P[P_S_GAMMA], P[P_S_LR_CRITIC],
-                                    P[P_S_LR_ACTOR], lam_a, lam_v, policy, P[P_S_ENTROPY], grad,
-                                    ne)
+            v_cur = learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
+                                    v_cur, P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR],
+                                    lam_a, lam_v, policy, P[P_S_ENTROPY], grad, U, ne)
         elif fused:
-            v_cur = scores(SU, su, EU, eu, ts, nxt, n_nxt, probs, grad, ne)
+            v_cur = scores(G, ts, nxt, n_nxt, probs, grad, ne)
         elif learn:
             selector_learn(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
                            P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a, lam_v,
                            policy, P[P_S_ENTROPY], grad, ne)
         if done or cut:  # (folding the lazy weights leaves the outputs, v_cur, unchanged)
-            traces_end(SU, su, EU, eu, ts)
+            if fused:
+                traces_end_packed(G, ts, ne)
+            else:
+                traces_end(SU, su, EU, eu, ts)
             k_prev = -1
         else:
             k_prev = k
         cur, nxt = nxt, cur
         n_cur = n_nxt
         key_cur = key_nxt
-    traces_end(SU, su, EU, eu, ts)
+    if fused:
+        traces_end_packed(G, ts, ne)
+        unpack_selector(G, SU, su, ne)
+    else:
+        traces_end(SU, su, EU, eu, ts)
     return successes, trace_row, fill
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU, su, rng,
-                    successes, curves, trace, stats, iwork, fwork, EU, eu, ckeys, cvals, experts):
+                    successes, curves, trace, stats, iwork, fwork, EU, eu, G, ckeys, cvals,
+                    experts):
     """A whole life: childhood from ``start_pose``, then each task in order. Weights are
     updated in place (SU, su hold the last task's selector). Returns the number of trace rows
-    written. ``iwork`` (2, D + 3) ints, ``fwork`` (9, 2 N + 5) floats, ``EU`` (D, N) and ``eu``
-    (D, 1) are scratch space (see :func:`workspace`), ``ckeys`` and ``cvals`` the adult actor
-    cache (see :func:`actor_cache`; used with ``I_ACTOR_CACHE``): the kernel allocates
-    nothing, so it runs without reference counting.
+    written. ``iwork`` (2, D + 3) ints, ``fwork`` (9, 2 N + 5) floats, ``EU`` (D, N), ``eu``
+    (D, 1) and ``G`` (D, 2 N + 2) are scratch space (see :func:`workspace`), ``ckeys`` and
+    ``cvals`` the adult actor cache (see :func:`actor_cache`; used with ``I_ACTOR_CACHE``):
+    the kernel allocates nothing, so it runs without reference counting.
 
     ``experts`` is a tuple of N zeros (see :func:`experts_tag`): its length, the number of
     experts, is part of its type, so each N gets its own compiled (and cached) kernel in which
@@ -927,7 +986,7 @@ def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU
     fill = 0
     for ti in range(tasks.shape[0]):
         s, row, fill = adulthood_task(P, I, raster, ahead, lateral, tasks[ti], A, SU, su, rng,
-                                      curves[ti], trace, row, ti, iwork, fwork, EU, eu, ckeys,
-                                      cvals, fill, experts)
+                                      curves[ti], trace, row, ti, iwork, fwork, EU, eu, G,
+                                      ckeys, cvals, fill, experts)
         successes[ti] = s
     return row
