@@ -54,11 +54,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
     cfg = load_config(a.preset, overrides=[f"evolution.generations={a.generations}"])
-    warm_up()
+    n = cfg.experts.n_experts
+    warm_up(n)
     with tempfile.TemporaryDirectory() as d:
         serial = timed_run(cfg, Path(d) / "serial", a.seed, InlineExecutor())
-        pool = local_executor(a.workers)
-        pool.submit(warm_up).result()  # start the workers before timing
+        pool = local_executor(a.workers, n)
+        pool.submit(warm_up, n).result()  # start the workers before timing
         try:
             parallel = timed_run(cfg, Path(d) / "pool", a.seed, pool)
         finally:

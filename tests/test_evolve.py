@@ -235,9 +235,28 @@ def test_pool_workers_exit_when_their_parent_is_killed():
 
 
 def test_run_files_get_the_permissions_of_ordinary_files(tmp_path):
+    import os
+
     from evoimrl.evolution.rundir import atomic_write
 
-    atomic_write(tmp_path / "a.json", "{}")
-    (tmp_path / "b.json").write_text("{}")
-    mode = [(tmp_path / n).stat().st_mode & 0o777 for n in ("a.json", "b.json")]
-    assert mode[0] == mode[1]
+    old = os.umask(0o022)
+    try:
+        atomic_write(tmp_path / "a.json", "{}")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o644
+    assert (tmp_path / "a.json").read_text() == "{}"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.json"]  # no temporary file left
+
+
+def test_warm_up_loads_the_kernel_for_the_runs_number_of_experts(monkeypatch):
+    """The number of experts is part of the kernel's compiled type: warming up with another
+    number would leave every pool worker to compile in its first job."""
+    from evoimrl.evolution import evaluate
+    from evoimrl.lifetime import run
+
+    seen = []
+    monkeypatch.setattr(run, "run_lifetime", lambda cfg, genome, seed: seen.append(
+        (cfg.experts.n_experts, genome.shape[0])))
+    evaluate.warm_up(5)
+    assert seen == [(5, 5)]

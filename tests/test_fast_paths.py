@@ -84,6 +84,7 @@ def test_adult_commands_are_the_actors_commands_and_the_table_fills_safely(ne):
 @pytest.mark.parametrize("x", [100.0, 224.0])  # free move, wall hit
 def test_move_turned_matches_move(x):
     rng = np.random.default_rng(2)
+    hits = 0
     for _ in range(100):
         h, turn, dist = rng.uniform(0, 2 * math.pi), rng.uniform(-0.5, 0.5), rng.uniform(0, 2)
         p1 = np.array([x, 100.0, h, math.cos(h), math.sin(h)])
@@ -92,8 +93,10 @@ def test_move_turned_matches_move(x):
         hit1 = K.move(p1, turn, dist, 240.0, 15.0, r1)
         hit2 = K.move_turned(p2, turn, math.cos(turn), math.sin(turn), dist, 240.0, 15.0, r2)
         assert hit1 == hit2
+        hits += hit1
         np.testing.assert_allclose(p2, p1, atol=1e-12)
         assert r1.random() == r2.random()  # the same draws were made
+    assert (hits > 0) == (x > 200)  # both cases happen
 
 
 def _values(W, E, beta, active, n):

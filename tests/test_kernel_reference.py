@@ -27,6 +27,12 @@ VARIANTS = {
               "robot.motor_noise_speed=0.2"],
     "repeat-rule": ["lifetime.adult_requires_repeat=true", "world.tasks=star6"],
     "squares": ["world.floor=squares", "world.tasks=squares4"],
+    # the paper preset's fast paths (pattern cache, packed selector) in other settings
+    "paper-6-experts": ["preset-paper", "experts.n_experts=6"],
+    "paper-sensor-noise": ["preset-paper", "robot.sensor_noise=0.05"],
+    "paper-motor-noise": ["preset-paper", "robot.motor_noise_turn_deg=3.0"],
+    "paper-repeat-rule": ["preset-paper", "lifetime.adult_requires_repeat=true"],
+    "literal-with-traces": ["selector.actor_trace=0.9", "selector.critic_trace=0.9"],
 }
 
 
@@ -34,9 +40,9 @@ VARIANTS = {
 @pytest.mark.parametrize("genome_kind", ["handcoded", "random"])
 def test_kernel_matches_reference_step_by_step(variant, genome_kind):
     overrides = VARIANTS[variant]
-    preset = "paper" if overrides == ["preset-paper"] else "literal"
-    if preset == "paper":
-        overrides = []
+    preset = "literal"
+    if overrides[:1] == ["preset-paper"]:
+        preset, overrides = "paper", overrides[1:]
     cfg = load_config(preset, overrides=SHORT + overrides)
     genome = (handcoded_genome(cfg) if genome_kind == "handcoded"
               else random_genome(cfg, np.random.default_rng(7)))
@@ -58,3 +64,25 @@ def test_kernel_matches_reference_step_by_step(variant, genome_kind):
     # the comparison is not vacuous: the weights moved and the robot moved
     assert np.abs(fast.actors).max() > 0
     assert np.ptp(ft[:, K.T_X]) > 5.0
+
+
+def test_kernel_matches_reference_when_the_pattern_cache_is_full(monkeypatch):
+    """A 16-slot pattern table fills after 12 patterns; the commands of the patterns met
+    after that are computed directly, and the life is still the reference's."""
+    small = []
+
+    def actor_cache(n):
+        small.append((np.full(16, -1, dtype=np.int64), np.zeros((16, 4 * n))))
+        return small[-1]
+
+    monkeypatch.setattr(K, "actor_cache", actor_cache)
+    cfg = load_config("paper", overrides=SHORT)
+    genome = handcoded_genome(cfg)
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1)
+    ref = reference_lifetime(cfg, genome, seed=11)
+    assert (small[-1][0] != -1).sum() == 12  # the table filled
+    np.testing.assert_array_equal(fast.trace[:, K.T_EXPERT], ref["trace"][:, K.T_EXPERT])
+    np.testing.assert_allclose(fast.trace[:, [K.T_X, K.T_Y, K.T_HEADING]],
+                               ref["trace"][:, [K.T_X, K.T_Y, K.T_HEADING]], atol=1e-9)
+    np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
+    np.testing.assert_array_equal(fast.successes, ref["successes"])

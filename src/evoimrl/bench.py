@@ -5,9 +5,10 @@ of steps with the paper's childhood : adulthood proportion:
 - ns per step and steps per second (best and median of several warm runs);
 - compile time of a fresh process with an empty numba cache (cold) and with the cache filled
   (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime;
-- the peak memory (max RSS) of a fresh process running one full-length lifetime, and the
-  part of it that is the process's own (anonymous) memory rather than pages of the shared
-  libraries it maps (most of the rest is LLVM, whose resident share depends on the page cache).
+- the peak memory (max RSS) of a fresh process running one full-length lifetime, and its
+  own (anonymous) memory at the end of that lifetime, as opposed to pages of the shared
+  libraries it maps (most of the rest of the RSS is LLVM, whose resident share depends on
+  the page cache). Linux keeps no peak of the anonymous part alone.
 """
 
 from __future__ import annotations
@@ -119,5 +120,5 @@ def format_bench(r: dict[str, Any]) -> str:
                      "process)")
     if "full_lifetime_anonymous_mb" in r:
         lines.append(f"    of which own     {r['full_lifetime_anonymous_mb']:8.1f} MB (anonymous; "
-                     "the rest is shared-library pages)")
+                     "at the end; the rest is shared-library pages)")
     return "\n".join(lines)

@@ -148,9 +148,10 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         where = f"Dask scheduler {args.scheduler}"
     else:
         from evoimrl.evolution.evaluate import warm_up
-        warm_up()  # compile (or load) the kernel once here, before the workers start
+        n = cfg.experts.n_experts
+        warm_up(n)  # compile (or load) the kernel once here, before the workers start
         workers = args.workers or default_workers()
-        executor, restart = local_executor(workers), executor_factory(workers)
+        executor, restart = local_executor(workers, n), executor_factory(workers, n)
         where = f"{workers} local worker{'s' if workers > 1 else ''}"
     if not args.quiet:
         print(f"evolving {cfg.evolution.generations} generations x {cfg.evolution.population} "

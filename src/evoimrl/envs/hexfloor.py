@@ -19,8 +19,10 @@ from evoimrl.lifetime.run import build_world, kernel_params
 def world_step(P, raster, ahead, lateral, pose, action, task, active, rng):
     """One adult step of the lifetime kernel with an external action: motor mapping and noise,
     rotation then translation (wall rule), target check (then back to the start pose), new
-    retina reading. The same compiled functions as :func:`evoimrl.lifetime.kernels.adulthood_task`.
-    Returns (number of active inputs, reached the target)."""
+    retina reading. The same compiled functions as :func:`evoimrl.lifetime.kernels.adulthood_task`
+    uses when it computes a command directly (its pattern cache turns the heading by
+    rotation instead, equal to rounding). Returns (number of active inputs, reached the
+    target)."""
     turn, dist = K.motor(P, action, rng)
     K.move(pose, turn, dist, P[K.P_ARENA], P[K.P_MARGIN], rng)
     dx = pose[0] - task[3]

@@ -37,14 +37,16 @@ def evaluate(job: Job) -> dict[str, Any]:
             "successes": res.successes.astype(int).tolist()}
 
 
-def warm_up() -> None:
-    """Load (or compile) the lifetime kernel, so that the first job is not slowed down."""
+def warm_up(n_experts: int = 3) -> None:
+    """Load (or compile) the lifetime kernel for ``n_experts`` experts, so that the first job
+    is not slowed down. The number of experts is part of the kernel's compiled type: each
+    number is its own compilation (see ``kernels.experts_tag``)."""
     from evoimrl.config import load_config
     from evoimrl.learners.reinforcer import handcoded_genome
-    from evoimrl.lifetime.run import run_lifetime
+    from evoimrl.lifetime import run
 
-    cfg = load_config("smoke")
-    run_lifetime(cfg, handcoded_genome(cfg), 0)
+    cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
+    run.run_lifetime(cfg, handcoded_genome(cfg), 0)
 
 
 class InlineExecutor(Executor):

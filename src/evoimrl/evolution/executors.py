@@ -22,21 +22,22 @@ def _exit_with_parent(parent: int, every: float) -> None:
             os._exit(0)
 
 
-def _pool_worker(parent: int) -> None:
+def _pool_worker(parent: int, n_experts: int) -> None:
     """Initializer of a pool worker: leave when the parent process dies (a killed ``evolve``
     would otherwise leave its workers waiting forever), then load the kernel."""
     threading.Thread(target=_exit_with_parent, args=(parent, 1.0), daemon=True).start()
-    warm_up()
+    warm_up(n_experts)
 
 
-def local_executor(workers: int) -> Executor:
+def local_executor(workers: int, n_experts: int = 3) -> Executor:
     """``workers`` = 1: in this process; otherwise a pool of fresh (spawned) processes that
-    load the compiled kernel once each and exit if this process dies."""
+    load the compiled kernel (for ``n_experts`` experts) once each and exit if this process
+    dies."""
     if workers == 1:
         return InlineExecutor()
     ctx = multiprocessing.get_context("spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker,
-                               initargs=(os.getpid(),))
+                               initargs=(os.getpid(), n_experts))
 
 
 def dask_executor(address: str, timeout: float = 10.0) -> tuple[Executor, Any]:
@@ -58,5 +59,5 @@ def default_workers() -> int:
                else (os.cpu_count() or 1))
 
 
-def executor_factory(workers: int) -> Callable[[], Executor]:
-    return lambda: local_executor(workers)
+def executor_factory(workers: int, n_experts: int = 3) -> Callable[[], Executor]:
+    return lambda: local_executor(workers, n_experts)

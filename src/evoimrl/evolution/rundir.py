@@ -22,7 +22,7 @@ import hashlib
 import io
 import json
 import os
-import tempfile
+import secrets
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,25 +34,20 @@ from evoimrl.config import ConfigError
 CHECKPOINT = "checkpoint.json"
 
 
-def _file_mode() -> int:
-    """Permissions of a newly created file under the process's umask (what ``open`` gives)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    return 0o666 & ~mask
-
-
-_FILE_MODE = _file_mode()
-
-
 def atomic_write(path: Path, data: bytes | str) -> None:
     """Write to a temporary file in the same directory, fsync, then rename over ``path``.
-    The file gets the permissions ``open`` would give it (not the temporary file's 0600), so a
-    run directory can be shared like any other."""
+    The temporary file is created like any file ``open`` creates (mode 0666 less the umask),
+    so a run directory can be shared like any other."""
     raw = data.encode() if isinstance(data, str) else data
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
+    while True:
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+        try:
+            fd = os.open(tmp, flags, 0o666)
+            break
+        except FileExistsError:
+            continue
     try:
-        if hasattr(os, "fchmod"):
-            os.fchmod(fd, _FILE_MODE)
         with os.fdopen(fd, "wb") as f:
             f.write(raw)
             f.flush()

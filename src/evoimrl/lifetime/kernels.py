@@ -17,10 +17,10 @@ Design rules:
   (see :func:`lifetime_kernel`), so one seed determines the run;
 - the number of experts N is part of the argument types (:func:`experts_tag`), so each N is
   compiled separately with N a constant and the loops over experts unrolled;
-- in adulthood the frozen, noise-free experts' motor commands are looked up by input pattern
-  (:func:`adult_commands`) and the selector's update is fused with its next choice
-  (:func:`learn_and_score`) on a packed copy of the selector, one row of 2 N + 2 numbers
-  per input (:func:`pack_selector`). Both give the plain functions' results to rounding;
+- in adulthood the frozen experts' motor commands (without motor noise) are looked up by
+  input pattern (:func:`adult_commands`) and the selector's update is fused with its next
+  choice (:func:`learn_and_score`) on a packed copy of the selector, one row of 2 N + 2
+  numbers per input (:func:`pack_selector`). Both give the plain functions' results to rounding;
   the tests check them against those functions and the whole kernel against the reference.
 """
 
@@ -95,8 +95,9 @@ T_COLUMNS = ("phase", "step", "x", "y", "heading", "expert", "surprise", "succes
 def workspace(n_experts, n_weights):
     """Scratch arrays for :func:`lifetime_kernel`: (iwork, fwork, EU, eu, G)."""
     # active-index buffers get 3 spare slots for the branch-free writes of sense()
-    # fwork rows: probabilities, previous probabilities, gradient (+ scratch), y, a, y_prev,
-    # a_prev, pose (x, y, heading, cos, sin), lazy-trace scalars (TS_*)
+    # fwork rows: probabilities, previous probabilities (childhood; adulthood: the update
+    # vector of learn_and_score), gradient (+ scratch), y, a, y_prev, a_prev, pose (x, y,
+    # heading, cos, sin), lazy-trace scalars (TS_*)
     return (np.zeros((2, n_weights + 3), dtype=np.int64), np.zeros((9, 2 * n_experts + 5)),
             np.zeros((n_weights, n_experts)), np.zeros((n_weights, 1)),
             packed_selector(n_experts, n_weights))
@@ -261,10 +262,11 @@ def adult_commands(P, A, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
     """The slot of ``cvals`` holding every expert's motor command for input pattern ``key``:
     (turn, distance, cos turn, sin turn) of expert k in columns 4 k .. 4 k + 3.
 
-    In adulthood the experts are frozen and act without noise, so a command depends only on
-    the input pattern, and a lifetime meets a few thousand distinct patterns (about 8,000 in
-    3 x 10^6 adult steps, 98 % of the steps among the 1,000 most frequent): the commands of a
-    pattern are computed once, with the same arithmetic as :func:`expert_act` and
+    In adulthood the experts are frozen and act without noise, so without motor noise a
+    command depends only on the (sensed) input pattern, and a lifetime meets a few thousand
+    distinct patterns (8,377 in the 3 x 10^6 adult steps of a ``paper`` lifetime with
+    hand-coded reinforcers, 96 % of the steps among the 1,000 most frequent): the commands of
+    a pattern are computed once, with the same arithmetic as :func:`expert_act` and
     :func:`motor`, and looked up afterwards (open addressing, linear probing). Returns
     (slot, patterns stored); slot -1 when the table is full and the pattern is not in it
     (the caller then computes the command itself). Draws no random numbers."""
@@ -868,7 +870,8 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     r2 = P[P_TARGET_R] * P[P_TARGET_R]
     n_cur, key_cur = sense_key(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
                                P[P_SENSOR_NOISE], rng)
-    cached = I[I_ACTOR_CACHE] != 0
+    cached = (I[I_ACTOR_CACHE] != 0 and P[P_MOTOR_NOISE_TURN] == 0.0
+              and P[P_MOTOR_NOISE_SPEED] == 0.0)
     policy = I[I_SELECTOR_POLICY]
     lam_a = P[P_S_ACTOR_TRACE]
     lam_v = P[P_S_CRITIC_TRACE]

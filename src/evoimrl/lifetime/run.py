@@ -92,9 +92,9 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     I[K.I_SELECTOR_POLICY] = SELECTOR_POLICIES[cfg.selector.policy]
     I[K.I_ADULT_REQUIRES_REPEAT] = int(cfg.lifetime.adult_requires_repeat)
     I[K.I_ADULT_TIMEOUT] = cfg.lifetime.adult_timeout
-    # noise-free adult commands depend on the input pattern alone (a bit mask of the inputs)
-    I[K.I_ACTOR_CACHE] = int(cfg.robot.n_inputs <= 62 and cfg.robot.sensor_noise == 0
-                             and cfg.robot.motor_noise_turn_deg == 0
+    # without motor noise, adult commands depend on the (sensed) input pattern alone, a bit
+    # mask of up to 63 inputs
+    I[K.I_ACTOR_CACHE] = int(cfg.robot.n_inputs <= 63 and cfg.robot.motor_noise_turn_deg == 0
                              and cfg.robot.motor_noise_speed == 0)
     return P, I
 
