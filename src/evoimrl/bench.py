@@ -119,6 +119,6 @@ def format_bench(r: dict[str, Any]) -> str:
         lines.append(f"  full lifetime RSS  {r['full_lifetime_max_rss_mb']:8.1f} MB (max, whole "
                      "process)")
     if "full_lifetime_anonymous_mb" in r:
-        lines.append(f"    of which own     {r['full_lifetime_anonymous_mb']:8.1f} MB (anonymous; "
-                     "at the end; the rest is shared-library pages)")
+        lines.append(f"    of which own     {r['full_lifetime_anonymous_mb']:8.1f} MB (anonymous, "
+                     "at the end; the rest: shared libraries)")
     return "\n".join(lines)
