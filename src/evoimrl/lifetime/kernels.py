@@ -870,8 +870,7 @@ def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, tr
     r2 = P[P_TARGET_R] * P[P_TARGET_R]
     n_cur, key_cur = sense_key(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
                                P[P_SENSOR_NOISE], rng)
-    cached = (I[I_ACTOR_CACHE] != 0 and P[P_MOTOR_NOISE_TURN] == 0.0
-              and P[P_MOTOR_NOISE_SPEED] == 0.0)
+    cached = I[I_ACTOR_CACHE] != 0  # set only without motor noise (run.kernel_params)
     policy = I[I_SELECTOR_POLICY]
     lam_a = P[P_S_ACTOR_TRACE]
     lam_v = P[P_S_CRITIC_TRACE]
