@@ -9,7 +9,8 @@ import pytest
 
 from evoimrl.config import load_config
 from evoimrl.lifetime import kernels as K
-from evoimrl.lifetime.run import build_world, kernel_params
+from evoimrl.lifetime.run import kernel_params
+from evoimrl.world.world import build_world
 
 D = 37  # 36 inputs + bias
 
@@ -27,7 +28,7 @@ def _key(active, n):
 
 def test_sense_key_is_the_bit_mask_of_the_active_inputs():
     cfg = load_config("paper")
-    world = build_world(cfg)
+    world = build_world(cfg.world, cfg.robot)
     P, _ = kernel_params(cfg)
     rng = np.random.default_rng(0)
     active = np.zeros(D + 3, dtype=np.int64)

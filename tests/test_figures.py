@@ -17,8 +17,9 @@ from evoimrl.evolution.rundir import RunDir  # noqa: E402
 from evoimrl.evolution.runner import evolve  # noqa: E402
 from evoimrl.learners.reinforcer import handcoded_genome  # noqa: E402
 from evoimrl.lifetime import kernels as K  # noqa: E402
-from evoimrl.lifetime.run import build_world, run_lifetime  # noqa: E402
+from evoimrl.lifetime.run import run_lifetime  # noqa: E402
 from evoimrl.plots import figures as F  # noqa: E402
+from evoimrl.world.world import build_world  # noqa: E402
 
 EVOIMRL = [sys.executable, "-m", "evoimrl.cli"]
 
@@ -69,11 +70,11 @@ def test_trajectory_windows_hold_the_expected_points():
         trial = F.last_trial(res, ti)
         assert len(trial) > 0
         if res.curves[ti].sum() >= 2:  # a complete trial starts at the start pose
-            start = np.array(build_world(cfg).tasks[ti].start)
+            start = np.array(build_world(cfg.world, cfg.robot).tasks[ti].start)
             # sampled every 5 steps: the first sample is within 4 steps of 2 cm of the start
             assert np.hypot(*(trial[0, [K.T_X, K.T_Y]] - start)) <= 8.0 + 1e-9
             # and the last within 5 steps of the target
-            target = np.array(build_world(cfg).tasks[ti].target)
+            target = np.array(build_world(cfg.world, cfg.robot).tasks[ti].target)
             dist = np.hypot(*(trial[-1, [K.T_X, K.T_Y]] - target))
             assert dist <= cfg.world.target_radius + 10.0 + 1e-9
 

@@ -8,7 +8,8 @@ from evoimrl.config import load_config
 from evoimrl.learners.reinforcer import handcoded_genome
 from evoimrl.learners.selector import entropy_gradient, selector_update
 from evoimrl.lifetime import kernels as K
-from evoimrl.lifetime.run import as_generator, build_world, initial_state, run_lifetime
+from evoimrl.lifetime.run import as_generator, initial_state, run_lifetime
+from evoimrl.world.world import build_world
 
 
 def test_entropy_gradient_by_hand():
@@ -51,7 +52,7 @@ def test_adult_timeout_puts_the_robot_back_at_the_start():
     cfg = load_config("smoke", overrides=["lifetime.adult_timeout=7",
                                           "experts.init_speed_bias=5.0"])
     res = run_lifetime(cfg, handcoded_genome(cfg), 2, trace_every=1)
-    task = build_world(cfg).tasks[0]
+    task = build_world(cfg.world, cfg.robot).tasks[0]
     rows = res.trace[res.trace[:, K.T_PHASE] == 0]
     starts = np.hypot(rows[:, K.T_X] - task.start[0], rows[:, K.T_Y] - task.start[1]) < 1e-9
     assert starts[0]
@@ -75,7 +76,7 @@ def test_child_reward_scale_scales_the_selectors_childhood_reward(monkeypatch):
     init = initial_state(cfg, as_generator(1))
     st = R.ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),
                           SU=init.SU.copy(), su=init.su.copy())
-    floor = build_world(cfg).floor
+    floor = build_world(cfg.world, cfg.robot).floor
     rng = as_generator(2)
     surprises = []
     for t in range(300):

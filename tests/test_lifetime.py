@@ -9,7 +9,8 @@ from evoimrl.config import load_config
 from evoimrl.learners.reinforcer import handcoded_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
-from evoimrl.lifetime.run import build_world, run_lifetime
+from evoimrl.lifetime.run import run_lifetime
+from evoimrl.world.world import build_world
 
 
 def test_same_seed_same_life_different_seed_different_life(smoke):
@@ -56,7 +57,7 @@ def test_no_learning_when_every_rate_is_zero(smoke):
 
 def test_maximum_successes_is_769_per_paper_task(literal):
     # d = 138.56 cm, radius 10, 2 cm/step: ceil(128.56 / 2) = 65 steps; 50,000 // 65 = 769
-    mx = max_successes_per_task(literal, build_world(literal).tasks)
+    mx = max_successes_per_task(literal, build_world(literal.world, literal.robot).tasks)
     np.testing.assert_array_equal(mx, [769] * 6)
 
 

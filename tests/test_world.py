@@ -7,13 +7,17 @@ import pytest
 
 from evoimrl.config import ConfigError, RobotConfig, WorldConfig, load_config
 from evoimrl.lifetime import kernels as K
-from evoimrl.lifetime.run import build_world
 from evoimrl.world.floor import BLUE, FLOORS, GREEN, RED, build_floor
 from evoimrl.world.robot import motor_command, move, read_retina, retina_points
 from evoimrl.world.tasks import TASK_SETS, build_tasks, route_colours, validate_tasks
+from evoimrl.world.world import build_world
 
 ROBOT = RobotConfig()
 HEX = build_floor(WorldConfig())
+
+
+def _world_cfgs(cfg):
+    return cfg.world, cfg.robot
 
 
 def active(x):
@@ -43,7 +47,7 @@ def test_retina_on_a_red_trail_facing_along_it():
     # two middle columns (lateral +2, -2) lie on the 6 cm trail: points 2, 3 (near), 8, 9 (far)
     want = [3 * 2 + 0, 3 * 3 + 0, 3 * 8 + 0, 3 * 9 + 0]
     assert active(read_retina(HEX, ROBOT, 70.0, 120.0, 0.0)) == want
-    world = build_world(load_config("literal"))
+    world = build_world(*_world_cfgs(load_config("literal")))
     assert kernel_active(world, 70.0, 120.0, 0.0) == want
 
 
@@ -64,7 +68,7 @@ def test_retina_on_a_green_trail_facing_along_it():
     x, y = 120.0 - 5 * math.cos(h), 120.0 - 5 * math.sin(h)
     got = active(read_retina(HEX, ROBOT, x + 0.0, y, h))
     assert got == [7, 10, 25, 28]  # green (index 1) at the two middle columns, both rows
-    world = build_world(load_config("literal"))
+    world = build_world(*_world_cfgs(load_config("literal")))
     assert kernel_active(world, x, y, h) == got
 
 
@@ -158,7 +162,7 @@ def test_paper_tasks_match_the_spec_table():
 
 def test_task_set_on_the_wrong_floor_is_rejected():
     with pytest.raises(ConfigError, match="world.tasks"):
-        build_world(load_config("literal", overrides=["world.floor=squares"]))
+        build_world(*_world_cfgs(load_config("literal", overrides=["world.floor=squares"])))
 
 
 def test_noise_region_fills_a_rectangle_with_random_colours():

@@ -68,10 +68,11 @@ def compile_times() -> tuple[float, float]:
 def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0) -> dict[str, float]:
     """Wall time of ``repeats`` warm lifetimes of ``cfg``; ns per step of the best and median."""
     from evoimrl.learners.reinforcer import handcoded_genome
-    from evoimrl.lifetime.run import build_world, run_lifetime
+    from evoimrl.lifetime.run import run_lifetime
+    from evoimrl.world.world import build_world
 
     genome = handcoded_genome(cfg)
-    n_tasks = len(build_world(cfg).tasks)
+    n_tasks = len(build_world(cfg.world, cfg.robot).tasks)
     steps = cfg.childhood_steps + n_tasks * cfg.lifetime.adulthood_steps_per_task
     run_lifetime(cfg, genome, seed)  # compile or load from cache
     times = []

@@ -60,11 +60,12 @@ def _genome(args: argparse.Namespace, cfg: Config) -> np.ndarray:
 
 
 def cmd_lifetime(args: argparse.Namespace) -> int:
-    from evoimrl.lifetime.run import build_world, run_lifetime
+    from evoimrl.lifetime.run import run_lifetime
+    from evoimrl.world.world import build_world
 
     cfg = _config(args)
     genome = _genome(args, cfg)
-    world = build_world(cfg)
+    world = build_world(cfg.world, cfg.robot)
     res = run_lifetime(cfg, genome, args.seed, trace_every=args.trace_every)
     if args.trace_out and res.trace is not None:
         from evoimrl.lifetime.kernels import T_COLUMNS
@@ -131,8 +132,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         cfg = load_config(args.preset or "paper", args.config, args.overrides)
         seed = 0 if args.seed is None else args.seed
         run = RunDir(args.out or f"runs/{cfg.preset}-seed{seed}")
-    from evoimrl.lifetime.run import build_world
-    build_world(cfg)  # validate the world before starting anything
+    from evoimrl.world.world import build_world
+    build_world(cfg.world, cfg.robot)  # validate the world before starting anything
     if args.resume:
         done = run.check_resumable(cfg.to_toml(), seed)
         if done >= cfg.evolution.generations:
@@ -230,12 +231,13 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 def cmd_diagnose(args: argparse.Namespace) -> int:
     from evoimrl.lifetime.diagnostics import skill_table
-    from evoimrl.lifetime.run import build_world, run_lifetime
+    from evoimrl.lifetime.run import run_lifetime
     from evoimrl.world.floor import COLOUR_NAMES
+    from evoimrl.world.world import build_world
 
     cfg = _config(args)
     genome = _genome(args, cfg)
-    tasks = build_world(cfg).tasks
+    tasks = build_world(cfg.world, cfg.robot).tasks
     res = run_lifetime(cfg, genome, args.seed)
     skills = skill_table(cfg, res)
     n = cfg.experts.n_experts

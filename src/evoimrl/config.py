@@ -22,100 +22,16 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from evoimrl.errors import ConfigError
+from evoimrl.errors import require as _require
+from evoimrl.presets import PRESETS, preset_updates
+from evoimrl.world.config import RobotConfig, WorldConfig
 
-class ConfigError(ValueError):
-    """A configuration value, key or file is invalid. The message names the field."""
-
-
-def _require(cond: bool, name: str, msg: str, value: Any) -> None:
-    if not cond:
-        raise ConfigError(f"{name}: {msg}, got {value!r}")
-
-
-@dataclass(frozen=True)
-class WorldConfig:
-    """Arena, floor texture and tasks (Sec. III-B, Fig. 1)."""
-
-    floor: str = "hexagon"  # Sec. III-B: hexagon texture; other floors: see world/floor.py
-    tasks: str = "star6"  # Fig. 1: six tasks; assumption: zigzags through the centre (SPEC §1)
-    arena_size: float = 240.0  # assumption: square arena side, cm
-    cell_side: float = 40.0  # assumption: hexagon (or square/triangle) side, cm
-    trail_width: float = 6.0  # assumption: cm; at 6 cm no retina point sits on a trail edge
-    raster_resolution: float = 0.25  # assumption: cm per floor raster cell
-    target_radius: float = 10.0  # assumption: success when the centre is this close, cm
-    noise_region: tuple[float, ...] = ()
-    # assumption (SPEC §10): optional (x0, y0, x1, y1) rectangle of random colours; empty = none
-    noise_region_seed: int = 0  # assumption: seed of the random colours (part of the world)
-    noise_region_density: float = 0.3  # assumption: fraction of random cells lit in that region
-    noise_region_cell: float = 4.0  # assumption: side of one random-colour cell, cm
-
-    def validate(self) -> None:
-        from evoimrl.world.floor import FLOORS
-        from evoimrl.world.tasks import TASK_SETS
-
-        _require(self.floor in FLOORS, "world.floor", f"must be one of {sorted(FLOORS)}",
-                 self.floor)
-        _require(self.tasks in TASK_SETS, "world.tasks", f"must be one of {sorted(TASK_SETS)}",
-                 self.tasks)
-        _require(self.arena_size >= 60, "world.arena_size", "must be >= 60 (cm)", self.arena_size)
-        _require(self.cell_side > 0, "world.cell_side", "must be > 0 (cm)", self.cell_side)
-        _require(0 < self.trail_width < self.cell_side, "world.trail_width",
-                 "must be in (0, world.cell_side)", self.trail_width)
-        _require(0 < self.raster_resolution <= 1, "world.raster_resolution",
-                 "must be in (0, 1] (cm)", self.raster_resolution)
-        _require(self.target_radius > 0, "world.target_radius", "must be > 0 (cm)",
-                 self.target_radius)
-        _require(len(self.noise_region) in (0, 4), "world.noise_region",
-                 "must be [] or [x0, y0, x1, y1]", self.noise_region)
-        _require(0 <= self.noise_region_density <= 1, "world.noise_region_density",
-                 "must be in [0, 1]", self.noise_region_density)
-        _require(self.noise_region_cell > 0, "world.noise_region_cell", "must be > 0",
-                 self.noise_region_cell)
-
-
-@dataclass(frozen=True)
-class RobotConfig:
-    """Body, retina and motor of the wheelchair robot (Sec. III-A)."""
-
-    diameter: float = 30.0  # Sec. III-A: 30 cm
-    max_turn_deg: float = 30.0  # Sec. III-A: orientation change in [-30, +30] degrees
-    max_speed: float = 2.0  # Sec. III-A: translation in [0, 2] cm per step
-    retina_rows: tuple[float, ...] = (17.0, 21.0)  # assumption: cm ahead of the centre, near first
-    retina_columns: tuple[float, ...] = (10.0, 6.0, 2.0, -2.0, -6.0, -10.0)
-    # assumption: lateral offsets, cm, positive = left; Sec. III-A: 6 x 2 points, 24 x 8 cm patch
-    sensor_noise: float = 0.0  # assumption: probability that a receptor reads flipped (off)
-    motor_noise_turn_deg: float = 0.0  # assumption: std of Gaussian noise on the turn (off)
-    motor_noise_speed: float = 0.0  # assumption: std of Gaussian noise on translation, cm (off)
-
-    @property
-    def wall_margin(self) -> float:
-        """A step that would bring the centre closer than this to a wall does not translate."""
-        return self.diameter / 2.0
-
-    @property
-    def n_points(self) -> int:
-        return len(self.retina_rows) * len(self.retina_columns)
-
-    @property
-    def n_inputs(self) -> int:
-        """Binary inputs: R, G, B receptors per sampling point (36 for the paper)."""
-        return 3 * self.n_points
-
-    def validate(self) -> None:
-        _require(self.diameter > 0, "robot.diameter", "must be > 0 (cm)", self.diameter)
-        _require(0 < self.max_turn_deg <= 180, "robot.max_turn_deg", "must be in (0, 180]",
-                 self.max_turn_deg)
-        _require(self.max_speed > 0, "robot.max_speed", "must be > 0 (cm/step)", self.max_speed)
-        _require(len(self.retina_rows) >= 1, "robot.retina_rows", "must list >= 1 distance",
-                 self.retina_rows)
-        _require(len(self.retina_columns) >= 1, "robot.retina_columns",
-                 "must list >= 1 offset", self.retina_columns)
-        _require(0 <= self.sensor_noise <= 0.5, "robot.sensor_noise", "must be in [0, 0.5]",
-                 self.sensor_noise)
-        _require(self.motor_noise_turn_deg >= 0, "robot.motor_noise_turn_deg", "must be >= 0",
-                 self.motor_noise_turn_deg)
-        _require(self.motor_noise_speed >= 0, "robot.motor_noise_speed", "must be >= 0",
-                 self.motor_noise_speed)
+__all__ = [
+    "Config", "ConfigError", "ExpertConfig", "SelectorConfig", "LifetimeConfig",
+    "EvolutionConfig", "RobotConfig", "WorldConfig", "load_config", "config_from_dict",
+    "PRESETS", "preset_updates",
+]
 
 
 @dataclass(frozen=True)
@@ -368,52 +284,6 @@ def parse_override(text: str) -> tuple[str, str, Any]:
     except tomllib.TOMLDecodeError:
         value = raw
     return sec, name, value
-
-
-PRESETS: dict[str, dict[str, Any]] = {}
-
-
-def _register_presets() -> None:
-    # paper: the default; the literal reading plus the documented deviations of
-    # evoimrl.presets.PAPER_DEVIATIONS (docs/model.md gives each one's reason and effect)
-    PRESETS["paper"] = {}
-    # literal: the paper's reading, rule for rule (SPEC sections 1-7)
-    PRESETS["literal"] = {}
-    PRESETS["quick"] = {
-        "lifetime": {"childhood_steps_per_expert": 20_000, "adulthood_steps_per_task": 100_000,
-                     "fitness_window": 10_000},
-        "evolution": {"population": 20, "generations": 10, "parents": 4},
-    }
-    PRESETS["smoke"] = {
-        "lifetime": {"childhood_steps_per_expert": 1_000, "adulthood_steps_per_task": 2_000,
-                     "fitness_window": 1_000, "curve_bin": 500},
-        "evolution": {"population": 6, "generations": 3, "parents": 2, "offspring_per_parent": 3},
-    }
-
-
-_register_presets()
-
-
-def _merge(base: dict[str, Any], extra: dict[str, Any]) -> dict[str, Any]:
-    out = {k: dict(v) if isinstance(v, dict) else v for k, v in base.items()}
-    for k, v in extra.items():
-        if isinstance(v, dict):
-            out.setdefault(k, {}).update(v)
-        else:
-            out[k] = v
-    return out
-
-
-def preset_updates(name: str) -> dict[str, Any]:
-    """The updates a preset applies to the default fields. ``quick`` and ``smoke`` build on
-    ``paper``."""
-    from evoimrl.presets import PAPER_DEVIATIONS
-
-    if name not in PRESETS:
-        raise ConfigError(f"preset: must be one of {', '.join(PRESETS)}, got {name!r}")
-    if name == "literal":
-        return {}
-    return _merge(PAPER_DEVIATIONS, PRESETS[name])
 
 
 def load_config(preset: str = "paper", config_file: str | Path | None = None,

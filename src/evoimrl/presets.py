@@ -1,13 +1,18 @@
-"""The deviations of the default ``paper`` preset from the ``literal`` reading.
+"""Every preset in one place: what it changes, and the preset it builds on.
 
-Each entry changes one named config field; docs/model.md gives for each the paper's statement,
-the choice made here, the reason and the measured effect (ablation:
-experiments/e08_ablation.py). ``quick`` and ``smoke`` build on these.
+A preset is a set of field updates over a base preset. ``literal`` is the config's defaults,
+the paper read rule for rule; ``paper`` (the default) is ``literal`` plus the deviations of
+:data:`PAPER_DEVIATIONS`, each documented in docs/model.md with the paper's statement, the
+choice made here, the reason and its measured effect; ``quick`` and ``smoke`` are ``paper`` at a
+smaller scale. This module imports nothing of evoimrl but the error type.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import Any
+
+from evoimrl.errors import ConfigError
 
 PAPER_DEVIATIONS: dict[str, dict[str, Any]] = {
     "selector": {
@@ -44,3 +49,41 @@ PAPER_DEVIATIONS: dict[str, dict[str, Any]] = {
         "adult_timeout": 300,
     },
 }
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Field updates (``{section: {key: value}}``) applied over the ``base`` preset."""
+
+    about: str
+    updates: dict[str, dict[str, Any]] = field(default_factory=dict)
+    base: str | None = None
+
+
+PRESETS: dict[str, Preset] = {
+    "paper": Preset("the paper's model with the documented deviations that make it learn "
+                    "(docs/model.md)", PAPER_DEVIATIONS, base="literal"),
+    "literal": Preset("the paper's text read rule for rule (docs/model.md); measured not to "
+                      "learn"),
+    "quick": Preset("paper at 1/5 of the lifetime and a 20 x 10 GA", {
+        "lifetime": {"childhood_steps_per_expert": 20_000, "adulthood_steps_per_task": 100_000,
+                     "fitness_window": 10_000},
+        "evolution": {"population": 20, "generations": 10, "parents": 4},
+    }, base="paper"),
+    "smoke": Preset("paper at a tiny scale, for tests", {
+        "lifetime": {"childhood_steps_per_expert": 1_000, "adulthood_steps_per_task": 2_000,
+                     "fitness_window": 1_000, "curve_bin": 500},
+        "evolution": {"population": 6, "generations": 3, "parents": 2, "offspring_per_parent": 3},
+    }, base="paper"),
+}
+
+
+def preset_updates(name: str) -> dict[str, dict[str, Any]]:
+    """All updates a preset applies to the default fields: its base's, then its own."""
+    if name not in PRESETS:
+        raise ConfigError(f"preset: must be one of {', '.join(PRESETS)}, got {name!r}")
+    preset = PRESETS[name]
+    out = preset_updates(preset.base) if preset.base is not None else {}
+    for sec, vals in preset.updates.items():
+        out[sec] = {**out.get(sec, {}), **vals}
+    return out

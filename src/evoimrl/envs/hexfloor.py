@@ -12,7 +12,8 @@ from gymnasium import spaces
 
 from evoimrl.config import Config, load_config
 from evoimrl.lifetime import kernels as K
-from evoimrl.lifetime.run import build_world, kernel_params
+from evoimrl.lifetime.run import kernel_params
+from evoimrl.world.world import build_world
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
@@ -105,7 +106,7 @@ class HexFloorEnv(gym.Env):
         self.cfg = load_config(base.preset, overrides=[f"world.floor={floor}",
                                                        f"world.tasks={task_set}"]) \
             if (floor, task_set) != (base.world.floor, base.world.tasks) else base
-        self.world = build_world(self.cfg)
+        self.world = build_world(self.cfg.world, self.cfg.robot)
         names = [t.name for t in self.world.tasks]
         if isinstance(task, str):
             if task not in names:

@@ -51,10 +51,10 @@ def evolve(cfg: Config, run: RunDir, seed: int, executor: Executor, *, resume: b
            task_names: list[str] | None = None) -> dict[str, Any]:
     """Evolve ``cfg.evolution.generations`` generations into ``run``. With ``resume``, continue
     after the last completed generation; the config and seed must be those of the run."""
-    from evoimrl.lifetime.run import build_world
+    from evoimrl.world.world import build_world
 
     config_toml = cfg.to_toml()
-    names = task_names or [t.name for t in build_world(cfg).tasks]
+    names = task_names or [t.name for t in build_world(cfg.world, cfg.robot).tasks]
     ev = cfg.evolution
     if resume:
         start = run.check_resumable(config_toml, seed)

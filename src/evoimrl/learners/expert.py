@@ -62,7 +62,7 @@ def expert_update(R_k: np.ndarray, A_k: np.ndarray, v_k: np.ndarray, x_prev: np.
 def linear_follower(cfg: Config, colour: int, gain: float = 3.0, search: float = 0.0,
                     speed: float = 3.0) -> np.ndarray:
     """Hand-built linear follower of ``colour``, actor weights (2, D) (assumption: the "ideal
-    experts" of SPEC §11, used to test adulthood alone).
+    experts" of model.md#what-the-literal-reading-does, used to test adulthood alone).
 
     Turn unit: each ``colour`` receptor weighs ``gain * lateral / max|lateral|`` (colour on
     the left turns left); ``search`` > 0 adds a bias that turns left when the colour is out of

@@ -21,9 +21,9 @@ def reinforcer_output(w: np.ndarray, x: np.ndarray) -> float:
 
 
 def handcoded_genome(cfg: Config, weight: float = 4.0, bias: float = -2.0) -> np.ndarray:
-    """SPEC §8 assumption: expert k rewards colour c = k mod 3: +weight on every sampling
-    point's c receptor, bias ``bias``, others 0 (r ~ +0.76 with one point of colour c in view,
-    ~ -0.76 with none)."""
+    """Assumption (model.md#hand-coded-reinforcers): expert k rewards colour c = k mod 3:
+    +weight on every sampling point's c receptor, bias ``bias``, others 0 (r ~ +0.76 with one
+    point of colour c in view, ~ -0.76 with none)."""
     n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
     g = np.zeros((n, d))
     for k in range(n):

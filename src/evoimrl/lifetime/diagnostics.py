@@ -42,7 +42,8 @@ import numpy as np
 
 from evoimrl.config import Config
 from evoimrl.lifetime import kernels as K  # noqa: N812
-from evoimrl.lifetime.run import LifetimeResult, build_world, kernel_params
+from evoimrl.lifetime.run import LifetimeResult, kernel_params
+from evoimrl.world.world import build_world
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
@@ -96,7 +97,7 @@ def trial_starts(cfg: Config, colour: int, inset: float = 20.0,
     :func:`expert_skill`: each segment of ``colour`` well inside the arena, from either end,
     heading along it and +-``offset_deg`` off it; the traversal ends at progress (along the
     segment) = segment length - farthest retina row."""
-    floor = build_world(cfg).floor
+    floor = build_world(cfg.world, cfg.robot).floor
     lo, hi = cfg.robot.wall_margin + inset, floor.size - cfg.robot.wall_margin - inset
     reach = max(cfg.robot.retina_rows)
     rows = []
@@ -127,7 +128,7 @@ def expert_skill(cfg: Config, actors: LifetimeResult | np.ndarray, expert: int, 
     ``actors`` is a :class:`LifetimeResult` (its post-childhood actors) or an (N, 2, D)
     array. Returns ``on_colour``, ``speed``, ``patrol_on_colour``, ``patrol_speed`` and
     ``trials`` (the number of start poses); definitions in the module docstring."""
-    world = build_world(cfg)
+    world = build_world(cfg.world, cfg.robot)
     P, _ = kernel_params(cfg)
     starts = trial_starts(cfg, colour)
     iwork, fwork, *_ = K.workspace(cfg.experts.n_experts, cfg.robot.n_inputs + 1)

@@ -148,7 +148,7 @@ def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, 
     ``pose`` is (x, y, heading, cos heading, sin heading). Input ``3 * j + c`` is colour c at
     sampling point j (near row first, left to right). ``raster`` is the floor with a border of
     ``pad`` empty cells, wide enough that no sampling point of a robot inside the arena falls
-    outside it (checked by :func:`evoimrl.lifetime.run.build_world`): no bounds checks here.
+    outside it (checked by :func:`evoimrl.world.world.build_world`): no bounds checks here.
     With sensor noise each input is flipped with that probability, drawing one uniform per
     input in input order."""
     x = pose[0]
@@ -757,7 +757,7 @@ def motor(P, a, rng):
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, trace_row,
               stats, iwork, fwork, EU, eu, experts):
-    """Sec. III-C childhood, steps 0..I_CHILD_STEPS-1, in the order of SPEC §4:
+    """Sec. III-C childhood, steps 0..I_CHILD_STEPS-1, in the order of model.md#childhood:
 
     1. x_t = retina; choose k_t from the selector on x_t (one uniform);
     2. if k_t == k_{t-1}: expert k learns from x_{t-1} -> x_t, its surprise is the selector's

@@ -75,7 +75,7 @@ def _act_and_move(cfg: Config, floor: Floor, st: ReferenceState, y: np.ndarray,
 
 def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState, t: int,
                    rng: np.random.Generator) -> tuple[int, float]:
-    """One childhood step (SPEC §4). Returns (chosen expert, surprise or nan)."""
+    """One childhood step (model.md#childhood). Returns (chosen expert, surprise or nan)."""
     sel, ex = cfg.selector, cfg.experts
     x = _sense(cfg, floor, st.pose, rng)  # 1. retina
     k, out = choose(st.SU, x, sel.policy, rng.random())  # 1. choose an expert
@@ -104,7 +104,7 @@ def reset_selector(cfg: Config, st: ReferenceState, rng: np.random.Generator) ->
 
 def start_task(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
                rng: np.random.Generator) -> None:
-    """New selector weights, robot at the task's start pose, first reading (SPEC §5)."""
+    """New selector weights, robot at the task's start pose, first reading (model.md#adulthood)."""
     reset_selector(cfg, st, rng)
     st.pose[:] = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
     st.x_prev = _sense(cfg, floor, st.pose, rng)
@@ -114,7 +114,7 @@ def start_task(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
 
 def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
                    rng: np.random.Generator) -> tuple[int, bool]:
-    """One adult step on ``task`` (SPEC §5); ``st.x_prev`` holds the current reading.
+    """One adult step on ``task`` (model.md#adulthood); ``st.x_prev`` holds the current reading.
     After a success, or (assumption) ``lifetime.adult_timeout`` steps without one, the robot
     is put back at the start; a timeout's jump is not learned from. Returns (chosen expert,
     reached the target)."""
@@ -145,9 +145,10 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
 def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int) -> dict[str, np.ndarray]:
     """A whole life with the reference rules, recording every step like the kernel's trace
     with ``trace_every=1`` (columns of :data:`evoimrl.lifetime.kernels.T_COLUMNS`)."""
-    from evoimrl.lifetime.run import as_generator, build_world, initial_state
+    from evoimrl.lifetime.run import as_generator, initial_state
+    from evoimrl.world.world import build_world
 
-    world = build_world(cfg)
+    world = build_world(cfg.world, cfg.robot)
     rng = as_generator(seed)
     init = initial_state(cfg, rng)
     st = ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),

@@ -7,7 +7,6 @@ generator to the kernel for every later draw, and returns a :class:`LifetimeResu
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -17,42 +16,7 @@ from evoimrl.config import ACTOR_RULES, SELECTOR_POLICIES, Config
 from evoimrl.learners.reinforcer import check_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
-from evoimrl.world.floor import Floor, build_floor
-from evoimrl.world.robot import retina_points
-from evoimrl.world.tasks import Task, build_tasks, validate_tasks
-
-
-@dataclass(frozen=True, eq=False)
-class World:
-    """Floor, tasks and retina geometry of a configuration, in kernel-ready arrays."""
-
-    floor: Floor
-    tasks: tuple[Task, ...]
-    ahead: np.ndarray
-    lateral: np.ndarray
-    task_array: np.ndarray  # (T, 5): start x, y, heading (rad), target x, y
-    raster: np.ndarray  # the floor raster with an empty border of ``pad`` cells
-    pad: int
-
-
-@functools.lru_cache(maxsize=16)
-def _world(world_cfg, robot_cfg) -> World:  # type: ignore[no-untyped-def]
-    floor = build_floor(world_cfg)
-    tasks = build_tasks(world_cfg)
-    validate_tasks(floor, tasks, robot_cfg, world_cfg.target_radius)
-    ahead, lateral = retina_points(robot_cfg)
-    arr = np.array([[t.start[0], t.start[1], math.radians(t.heading) % (2 * math.pi),
-                     t.target[0], t.target[1]] for t in tasks], dtype=np.float64)
-    # border: a robot centred >= wall_margin inside the arena never samples beyond it
-    reach = float(np.max(np.hypot(ahead, lateral)))
-    pad = max(1, math.ceil((reach - robot_cfg.wall_margin + 1.0) / floor.resolution))
-    raster = np.pad(floor.raster, pad)
-    return World(floor, tasks, ahead, lateral, arr, raster, pad)
-
-
-def build_world(cfg: Config) -> World:
-    """The (cached) world of a configuration; raises ConfigError if its tasks do not fit."""
-    return _world(cfg.world, cfg.robot)
+from evoimrl.world.world import build_world
 
 
 def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -67,7 +31,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     P[K.P_MOTOR_NOISE_TURN] = math.radians(cfg.robot.motor_noise_turn_deg)
     P[K.P_MOTOR_NOISE_SPEED] = cfg.robot.motor_noise_speed
     P[K.P_TARGET_R] = cfg.world.target_radius
-    P[K.P_PAD] = build_world(cfg).pad
+    P[K.P_PAD] = build_world(cfg.world, cfg.robot).pad
     P[K.P_E_GAMMA] = cfg.experts.discount
     P[K.P_E_LR_CRITIC] = cfg.experts.lr_critic
     P[K.P_E_LR_ACTOR] = cfg.experts.lr_actor
@@ -109,8 +73,8 @@ class InitialState:
 
 
 def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
-    """Lifetime-learned weights U[-a, a] (SPEC §3 assumption; the actors' translation bias
-    shifted by ``experts.init_speed_bias``), drawn actors, evaluators,
+    """Lifetime-learned weights U[-a, a] (model.md#controller assumption; the actors'
+    translation bias shifted by ``experts.init_speed_bias``), drawn actors, evaluators,
     selector actor, selector evaluator; then the childhood start pose, uniform over the
     arena clear of the walls (assumption: the paper does not say where childhood starts)."""
     n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
@@ -161,7 +125,7 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     still made, so the rest of the run sees the same random stream); with
     ``lifetime.childhood_steps_per_expert = 0`` this runs adulthood with given experts."""
     R = check_genome(cfg, genome)
-    world = build_world(cfg)
+    world = build_world(cfg.world, cfg.robot)
     rng = as_generator(seed)
     st = initial_state(cfg, rng)
     if actors is not None:

@@ -10,7 +10,8 @@ import numpy as np
 
 from evoimrl.config import Config, ConfigError
 from evoimrl.lifetime import kernels as K
-from evoimrl.lifetime.run import build_world, run_lifetime
+from evoimrl.lifetime.run import run_lifetime
+from evoimrl.world.world import build_world
 
 EXPERT_RGB = np.array([[0, 0, 0], [127, 63, 191], [224, 128, 0], [0, 128, 128],
                        [191, 63, 127], [96, 96, 96], [63, 127, 191], [127, 127, 0]],
@@ -34,7 +35,7 @@ def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
     sampling points, and the path so far."""
     from evoimrl.plots.figures import floor_image
 
-    world = build_world(cfg)
+    world = build_world(cfg.world, cfg.robot)
     base = np.kron(floor_image(world.floor), np.ones((scale, scale, 1), dtype=np.uint8))
     path = base.copy()
     out = []
@@ -77,7 +78,7 @@ def animate(cfg: Config, genome: np.ndarray, seed: int, out: Path, phase: str, s
     "child-end", or a task name (its last ``steps`` steps of adulthood)."""
     if out.suffix not in (".gif", ".mp4"):
         raise ConfigError(f"--out {out}: must end in .gif or .mp4")
-    names = [t.name for t in build_world(cfg).tasks]
+    names = [t.name for t in build_world(cfg.world, cfg.robot).tasks]
     if phase not in ("child-start", "child-end", *names):
         raise ConfigError(f"--phase: must be child-start, child-end or one of {names}, "
                           f"got {phase!r}")

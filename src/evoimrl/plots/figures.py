@@ -19,8 +19,9 @@ import numpy as np  # noqa: E402
 
 from evoimrl.config import Config  # noqa: E402
 from evoimrl.lifetime import kernels as K  # noqa: E402
-from evoimrl.lifetime.run import LifetimeResult, build_world  # noqa: E402
+from evoimrl.lifetime.run import LifetimeResult  # noqa: E402
 from evoimrl.world.floor import COLOUR_NAMES, Floor  # noqa: E402
+from evoimrl.world.world import build_world  # noqa: E402
 
 TRAIL = {"red": "#d62728", "green": "#2ca02c", "blue": "#1f77b4"}
 TRAIL_RGB = np.array([[214, 39, 40], [44, 160, 44], [31, 119, 180]], dtype=np.uint8)
@@ -49,7 +50,7 @@ def floor_image(floor: Floor) -> np.ndarray:
 
 
 def draw_floor(ax, cfg: Config, tasks: bool = True, alpha: float = 1.0) -> None:
-    world = build_world(cfg)
+    world = build_world(cfg.world, cfg.robot)
     size = world.floor.size
     ax.imshow(floor_image(world.floor), origin="lower", extent=(0, size, 0, size), alpha=alpha,
               interpolation="nearest")
@@ -139,7 +140,7 @@ def last_trial(result: LifetimeResult, task: int, max_speed: float = 2.0) -> np.
 
 def fig_adult_trials(cfg: Config, result: LifetimeResult):
     """Fig. 3c-h: one trial per task at the end of adulthood, markers per chosen expert."""
-    tasks = build_world(cfg).tasks
+    tasks = build_world(cfg.world, cfg.robot).tasks
     cols = 3
     rows_n = math.ceil(len(tasks) / cols)
     fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.2 * rows_n), squeeze=False)
@@ -237,7 +238,7 @@ def fig_selector(cfg: Config, result: LifetimeResult):
     from evoimrl.learners.selector import choice_probabilities
     from evoimrl.world.robot import read_retina
 
-    world = build_world(cfg)
+    world = build_world(cfg.world, cfg.robot)
     ti = len(world.tasks) - 1
     trial = last_trial(result, ti, cfg.robot.max_speed)
     probs = np.array([choice_probabilities(result.selector,

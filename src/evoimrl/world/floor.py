@@ -15,10 +15,12 @@ import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from evoimrl.config import WorldConfig
+if TYPE_CHECKING:  # annotations only: world/config.py imports this module's registry
+    from evoimrl.world.config import WorldConfig
 
 RED, GREEN, BLUE = 1, 2, 4
 COLOUR_NAMES = ("red", "green", "blue")  # index c has bit 1 << c
@@ -65,7 +67,7 @@ def _dedupe(segs: list[tuple[float, float, float, float]]) -> np.ndarray:
 
 
 def _orientation_colour(segs: np.ndarray) -> np.ndarray:
-    """SPEC §1 assumption: colour by orientation, 0 deg red, 60 deg green, 120 deg blue."""
+    """model.md#world assumption: colour by orientation, 0 deg red, 60 deg green, 120 deg blue."""
     ang = np.degrees(np.arctan2(segs[:, 3] - segs[:, 1], segs[:, 2] - segs[:, 0])) % 180.0
     return (np.round(ang / 60.0).astype(np.int64) % 3).astype(np.int64)
 
@@ -80,7 +82,7 @@ def _clip_to_arena(segs: np.ndarray, size: float, margin: float) -> np.ndarray:
 
 def hexagon_segments(size: float, side: float) -> np.ndarray:
     """Flat-topped honeycomb with one junction on the arena centre (hexagon centre at
-    centre + (side, 0)), SPEC §1."""
+    centre + (side, 0)), model.md#world."""
     c = size / 2.0
     cx0, cy0 = c + side, c
     n = int(math.ceil(size / side)) + 3
@@ -168,7 +170,7 @@ def _junctions(segs: np.ndarray, size: float) -> np.ndarray:
 
 
 def _add_noise_region(raster: np.ndarray, world: WorldConfig) -> None:
-    """SPEC §10: a rectangle of random colours, where nothing is learnable."""
+    """model.md#the-noise-region: a rectangle of random colours, where nothing is learnable."""
     if not world.noise_region:
         return
     x0, y0, x1, y1 = world.noise_region

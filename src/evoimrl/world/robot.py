@@ -10,13 +10,13 @@ import math
 
 import numpy as np
 
-from evoimrl.config import RobotConfig
+from evoimrl.world.config import RobotConfig
 from evoimrl.world.floor import Floor
 
 
 def retina_points(robot: RobotConfig) -> tuple[np.ndarray, np.ndarray]:
     """Sampling points in the robot frame: (ahead, lateral) in cm, near row first, left to right
-    (SPEC §2 assumption). Input ``3 * j + c`` is colour c (R, G, B) at point j."""
+    (model.md#robot assumption). Input ``3 * j + c`` is colour c (R, G, B) at point j."""
     ahead = np.repeat(np.asarray(robot.retina_rows, dtype=np.float64), len(robot.retina_columns))
     lateral = np.tile(np.asarray(robot.retina_columns, dtype=np.float64), len(robot.retina_rows))
     return ahead, lateral
@@ -39,7 +39,7 @@ def read_retina(floor: Floor, robot: RobotConfig, x: float, y: float,
 
 
 def motor_command(a: np.ndarray, robot: RobotConfig) -> tuple[float, float]:
-    """Actor outputs a in [0, 1]^2 -> (turn in radians, translation in cm), SPEC §2:
+    """Actor outputs a in [0, 1]^2 -> (turn in radians, translation in cm), model.md#robot:
     turn = (2 a1 - 1) * max_turn, distance = a2 * max_speed."""
     turn = (2.0 * a[0] - 1.0) * math.radians(robot.max_turn_deg)
     return turn, float(a[1]) * robot.max_speed

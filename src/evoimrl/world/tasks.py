@@ -10,11 +10,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from evoimrl.config import ConfigError, RobotConfig, WorldConfig
+from evoimrl.errors import ConfigError
 from evoimrl.world.floor import COLOUR_NAMES, Floor
+
+if TYPE_CHECKING:  # annotations only: world/config.py imports this module's registry
+    from evoimrl.world.config import RobotConfig, WorldConfig
 
 
 @dataclass(frozen=True)
@@ -26,7 +30,7 @@ class Task:
 
     @property
     def heading(self) -> float:
-        """Start heading: along the first edge (SPEC §1 assumption)."""
+        """Start heading: along the first edge (model.md#world assumption)."""
         return self.route[0]
 
     @property
@@ -74,7 +78,7 @@ def _through_centre(world: WorldConfig, routes: list[tuple[float, ...]],
 
 
 def _star6(world: WorldConfig) -> tuple[Task, ...]:
-    """SPEC §1: six 4-edge zigzags through the centre, one per colour pair and direction."""
+    """model.md#world: six 4-edge zigzags through the centre, one per colour pair and direction."""
     return _through_centre(world, [
         (60, 0, 60, 0),  # T0 green, red, green, red
         (60, 120, 60, 120),  # T1 green, blue, green, blue
