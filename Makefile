@@ -37,7 +37,7 @@ test-examples: $(EXAMPLES)  ## the Stable-Baselines3 example on the Gymnasium en
 	$(BIN)/python -m pytest tests/test_example.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check src tests
+	$(BIN)/ruff check .
 
 bench: $(STAMP)  ## ns per step of the lifetime kernel
 	$(BIN)/evoimrl bench

@@ -1,11 +1,14 @@
 """Lockstep check (not a test): the kernel and the plain reference, same seed, short life,
 with the new levers on; compares final weights and successes."""
 import sys
+
 import numpy as np
+
 from evoimrl.config import load_config
 from evoimrl.learners.reinforcer import handcoded_genome
-from evoimrl.lifetime.reference import ReferenceState, childhood_step, start_task, adulthood_step
-from evoimrl.lifetime.run import run_lifetime, initial_state, as_generator, build_world
+from evoimrl.lifetime.reference import ReferenceState, adulthood_step, childhood_step, start_task
+from evoimrl.lifetime.run import as_generator, build_world, initial_state, run_lifetime
+
 
 def reference(cfg, genome, seed):
     rng = as_generator(seed)
@@ -32,5 +35,6 @@ cfg = load_config("literal", overrides=over)
 g = handcoded_genome(cfg)
 fast = run_lifetime(cfg, g, 11)
 A, SU, succ = reference(cfg, g, 11)
-print("actors max diff", np.abs(fast.actors - A).max(), "selector max diff", np.abs(fast.selector - SU).max(),
+print("actors max diff", np.abs(fast.actors - A).max(),
+      "selector max diff", np.abs(fast.selector - SU).max(),
       "successes", fast.successes, succ)

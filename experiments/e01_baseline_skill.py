@@ -1,8 +1,10 @@
 import numpy as np
+
 from evoimrl.config import load_config
 from evoimrl.learners.reinforcer import handcoded_genome
-from evoimrl.lifetime.run import run_lifetime
 from evoimrl.lifetime.diagnostics import skill_table, trial_starts
+from evoimrl.lifetime.run import run_lifetime
+
 cfg = load_config("literal")
 print("trials per colour", [trial_starts(cfg, c).shape[0] for c in range(3)])
 r = run_lifetime(cfg, handcoded_genome(cfg), 1)

@@ -1,7 +1,9 @@
 import numpy as np
+
 from evoimrl.config import load_config
 from evoimrl.learners.expert import linear_follower
 from evoimrl.lifetime.diagnostics import expert_skill
+
 cfg = load_config("literal")
 for gain in (4.0, 8.0):
     for search in (2.0, 4.0, 8.0):

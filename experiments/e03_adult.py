@@ -1,13 +1,18 @@
 """Adulthood only, with hand-built linear followers: which selector rules learn?"""
-import sys, time
+import os
+import sys
+import time
+
 import numpy as np
+
 from evoimrl.config import load_config
 from evoimrl.learners.expert import linear_follower
 from evoimrl.learners.reinforcer import handcoded_genome
 from evoimrl.lifetime.run import run_lifetime
 
-GAIN, SEARCH = float(__import__("os").environ.get("GAIN", 3)), float(__import__("os").environ.get("SEARCH", 0))
-def run(over, seeds=tuple(int(s) for s in __import__("os").environ.get("SEEDS", "1").split(",")), steps=500_000):
+GAIN, SEARCH = float(os.environ.get("GAIN", 3)), float(os.environ.get("SEARCH", 0))
+SEEDS = tuple(int(s) for s in os.environ.get("SEEDS", "1").split(","))
+def run(over, seeds=SEEDS, steps=500_000):
     cfg = load_config("literal", overrides=["lifetime.childhood_steps_per_expert=0",
         f"lifetime.adulthood_steps_per_task={steps}", "lifetime.fitness_window=50000"] + over)
     A = np.array([linear_follower(cfg, c, GAIN, SEARCH) for c in range(3)])

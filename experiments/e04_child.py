@@ -1,10 +1,15 @@
 """Childhood only, hand-coded one-colour reinforcers: do experts become colour followers?"""
-import os, sys, time
+import os
+import sys
+import time
+
 import numpy as np
+
 from evoimrl.config import load_config
 from evoimrl.learners.reinforcer import handcoded_genome
-from evoimrl.lifetime.run import run_lifetime
 from evoimrl.lifetime.diagnostics import skill_table
+from evoimrl.lifetime.run import run_lifetime
+
 
 def run(over, seed):
     cfg = load_config("literal", overrides=["lifetime.adulthood_steps_per_task=1",
@@ -22,5 +27,6 @@ for line in sys.argv[1:] or [""]:
     res = [run(over, s) for s in seeds]
     own = np.mean([r[0] for r in res], axis=0)
     print("on", np.round(own[:, 0], 2), "speed", np.round(own[:, 1], 2),
-          "other-colour on %.2f" % np.mean([r[1] for r in res]), "choices", res[-1][2].stats[:, 0].astype(int),
+          f"other-colour on {np.mean([r[1] for r in res]):.2f}",
+          "choices", res[-1][2].stats[:, 0].astype(int),
           line, f"{time.time()-t:.1f}s", flush=True)

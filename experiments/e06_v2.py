@@ -1,13 +1,16 @@
 """Centre-weighted one-colour reinforcers (candidate handcoded_v2)."""
-import os, sys, time
+import os
+import sys
+
 import numpy as np
+
 from evoimrl.config import load_config
-from evoimrl.learners.reinforcer import handcoded_genome
-from evoimrl.lifetime.run import run_lifetime
 from evoimrl.lifetime.diagnostics import skill_table
-BEST = ("selector.policy=softmax selector.actor_trace=0.99 selector.critic_trace=0.99 "
-        "selector.lr_actor=0.2 selector.lr_critic=0.005 lifetime.adult_timeout=300 "
-        "selector.entropy=0.005").split()
+from evoimrl.lifetime.run import run_lifetime
+
+BEST = ["selector.policy=softmax", "selector.actor_trace=0.99", "selector.critic_trace=0.99",
+        "selector.lr_actor=0.2", "selector.lr_critic=0.005", "lifetime.adult_timeout=300",
+        "selector.entropy=0.005"]
 
 def genome(cfg, col_w, bias):
     g = np.zeros((3, 37))
@@ -31,5 +34,6 @@ for extra in sys.argv[1:] or [""]:
         tab = np.mean(tabs, 0)
         own = [tab[k, k, 0] for k in range(3)]
         oth = np.mean([tab[k, c, 0] for k in range(3) for c in range(3) if c != k])
-        print(name, extra, f"fit {np.mean(fs):.3f} ±{np.std(fs):.3f}", "own on", np.round(own, 2), "other %.2f" % oth,
+        print(name, extra, f"fit {np.mean(fs):.3f} ±{np.std(fs):.3f}", "own on", np.round(own, 2),
+              f"other {oth:.2f}",
               "speed", np.round([tab[k, k, 1] for k in range(3)], 2), flush=True)

@@ -1,12 +1,14 @@
 """Ablation: the paper preset (all deviations) minus one deviation at a time, hand-coded
 reinforcers, 10 seeds. Also the literal preset and literal + all."""
 import os
+
 import numpy as np
+
 from evoimrl.config import load_config
-from evoimrl.presets import PAPER_DEVIATIONS
 from evoimrl.learners.reinforcer import handcoded_genome
-from evoimrl.lifetime.run import run_lifetime
 from evoimrl.lifetime.diagnostics import skill_table
+from evoimrl.lifetime.run import run_lifetime
+from evoimrl.presets import PAPER_DEVIATIONS
 
 LITERAL = load_config("literal")
 seeds = [int(s) for s in os.environ.get("SEEDS", "1,2,3,4,5,6,7,8,9,10").split(",")]

@@ -1,7 +1,9 @@
 """Headline numbers for items 1-3 with the ``paper`` preset (literal + PAPER_DEVIATIONS)."""
 import json
 import sys
+
 import numpy as np
+
 from evoimrl.config import load_config
 from evoimrl.learners.expert import linear_follower
 from evoimrl.learners.reinforcer import handcoded_genome, random_genome
@@ -16,17 +18,20 @@ for s in range(1, 11):
     r = run_lifetime(cfg, handcoded_genome(cfg), s)
     fs.append(r.fitness)
     t = skill_table(cfg, r)
-    skills.append([[t[k, k, 0], t[k, k, 1], np.mean([t[k, c, 0] for c in range(3) if c != k])] for k in range(3)])
-    print("seed", s, "fitness %.3f" % r.fitness, "skill (own on, speed, other on)", np.round(skills[-1], 2).tolist(),
+    skills.append([[t[k, k, 0], t[k, k, 1], np.mean([t[k, c, 0] for c in range(3) if c != k])]
+                   for k in range(3)])
+    print("seed", s, f"fitness {r.fitness:.3f}",
+          "skill (own on, speed, other on)", np.round(skills[-1], 2).tolist(),
           "curve T0..T5 first 5 bins", r.curves[:, :5].astype(int).tolist(), flush=True)
 out["handcoded_fitness"] = fs
 out["handcoded_skill"] = skills
-print("item 3: hand-coded fitness seeds 1-5: %.3f ± %.3f; seeds 1-10: %.3f ± %.3f" % (
-    np.mean(fs[:5]), np.std(fs[:5]), np.mean(fs), np.std(fs)))
+print(f"item 3: hand-coded fitness seeds 1-5: {np.mean(fs[:5]):.3f} ± {np.std(fs[:5]):.3f}; "
+      f"seeds 1-10: {np.mean(fs):.3f} ± {np.std(fs):.3f}")
 sk = np.array(skills)
-print("item 1: own on-colour mean %.3f min %.3f; speed mean %.2f min %.2f; other-colour on %.3f; all experts skilled in %d/10 seeds" % (
-    sk[:, :, 0].mean(), sk[:, :, 0].min(), sk[:, :, 1].mean(), sk[:, :, 1].min(), sk[:, :, 2].mean(),
-    int(np.sum(np.all((sk[:, :, 0] >= 0.8) & (sk[:, :, 1] >= 1.5), axis=1)))))
+print(f"item 1: own on-colour mean {sk[:, :, 0].mean():.3f} min {sk[:, :, 0].min():.3f}; "
+      f"speed mean {sk[:, :, 1].mean():.2f} min {sk[:, :, 1].min():.2f}; "
+      f"other-colour on {sk[:, :, 2].mean():.3f}; all experts skilled in "
+      f"{int(np.sum(np.all((sk[:, :, 0] >= 0.8) & (sk[:, :, 1] >= 1.5), axis=1))):d}/10 seeds")
 # item 2: hand-built followers, adulthood only
 cfg2 = load_config("paper", overrides=["lifetime.childhood_steps_per_expert=0"])
 A = np.array([linear_follower(cfg2, c, 3.0, 0.0) for c in range(3)])
@@ -37,11 +42,13 @@ for s in range(1, 11):
     curves.append(r.curves.mean(0))
 c = np.mean(curves, 0)
 out["followers_adult_fitness"] = f2
-print("item 2: followers adult-only fitness %.3f ± %.3f min %.2f" % (np.mean(f2), np.std(f2), np.min(f2)))
-print("item 2: mean curve (successes/10k, avg task) bins 0,1,2,4,9,19,49:", np.round(c[[0, 1, 2, 4, 9, 19, 49]], 1).tolist())
+print(f"item 2: followers adult-only fitness {np.mean(f2):.3f} ± {np.std(f2):.3f} "
+      f"min {np.min(f2):.2f}")
+print("item 2: mean curve (successes/10k, avg task) bins 0,1,2,4,9,19,49:",
+      np.round(c[[0, 1, 2, 4, 9, 19, 49]], 1).tolist())
 cfgl = load_config("literal", overrides=["lifetime.childhood_steps_per_expert=0"])
 fl = [run_lifetime(cfgl, handcoded_genome(cfgl), s, actors=A).fitness for s in range(1, 6)]
-print("item 2 (literal rules, same followers): %.3f ± %.3f" % (np.mean(fl), np.std(fl)))
+print(f"item 2 (literal rules, same followers): {np.mean(fl):.3f} ± {np.std(fl):.3f}")
 # item 3: random genomes
 if "--random" in sys.argv:
     rng = np.random.default_rng(2007)
@@ -51,13 +58,16 @@ if "--random" in sys.argv:
         fr.append(run_lifetime(cfg, g, 1000 + i).fitness)
     out["random_fitness"] = fr
     q = np.percentile(fr, [0, 10, 25, 50, 75, 90, 100])
-    print("item 3: random genomes (50): mean %.3f ± %.3f; min/10/25/50/75/90/max %s; >= 0.6: %d" % (
-        np.mean(fr), np.std(fr), np.round(q, 3).tolist(), int(np.sum(np.array(fr) >= 0.6))))
+    print(f"item 3: random genomes (50): mean {np.mean(fr):.3f} ± {np.std(fr):.3f}; "
+          f"min/10/25/50/75/90/max {np.round(q, 3).tolist()}; "
+          f">= 0.6: {int(np.sum(np.array(fr) >= 0.6)):d}")
     frl = []
     rng = np.random.default_rng(2007)
     cl = load_config("literal")
     for i in range(50):
         frl.append(run_lifetime(cl, random_genome(cl, rng), 1000 + i).fitness)
     out["random_fitness_literal"] = frl
-    print("item 3 (literal): random genomes mean %.3f ± %.3f max %.3f" % (np.mean(frl), np.std(frl), np.max(frl)))
-json.dump(out, open("experiments/e10_headline.json", "w"), indent=1)
+    print(f"item 3 (literal): random genomes mean {np.mean(frl):.3f} ± {np.std(frl):.3f} "
+          f"max {np.max(frl):.3f}")
+with open("experiments/e10_headline.json", "w") as fh:
+    json.dump(out, fh, indent=1)

@@ -43,10 +43,18 @@ def test_env_steps_like_the_reference_world():
     x, y = env.task.start
     h = math.radians(env.task.heading)
     np.testing.assert_array_equal(obs, read_retina(floor, cfg.robot, x, y, h))
-    actions = np.random.default_rng(1).random((3000, 2))
-    actions[::7, 1] = 1.0  # go straight and fast often enough to reach walls and the target
+    rng = np.random.default_rng(1)
     successes = walls = 0
-    for a in actions:
+    for i in range(3000):
+        if (i // 150) % 2 == 0:  # wander: random actions, often straight and fast (walls)
+            a = rng.random(2)
+            if i % 7 == 0:
+                a[1] = 1.0
+        else:  # home in on the target at full speed (successes)
+            tx, ty = env.task.target
+            bearing = math.degrees(math.atan2(ty - y, tx - x) - h)
+            turn = max(-30.0, min(30.0, (bearing + 180.0) % 360.0 - 180.0))
+            a = np.array([(turn / 30.0 + 1.0) / 2.0, 1.0])
         obs, reward, *_ , info = env.step(a)
         turn, dist = motor_command(a, cfg.robot)
         m = cfg.robot.wall_margin
@@ -61,7 +69,7 @@ def test_env_steps_like_the_reference_world():
         np.testing.assert_allclose(info["pose"][:2], (x, y), atol=1e-9)
         assert math.isclose(math.radians(info["pose"][2]), h, abs_tol=1e-9)
         np.testing.assert_array_equal(obs, read_retina(floor, cfg.robot, x, y, h))
-    assert walls > 0
+    assert walls > 0 and successes >= 3
     assert info["successes"] == successes
 
 
@@ -120,3 +128,13 @@ def test_seeding_is_through_reset_only():
         o1, *_, i1 = e1.step(a)
         o2, *_, i2 = e2.step(a)
     assert i1["pose"] == i2["pose"]
+
+
+def test_a_config_keeps_its_fields_on_another_floor():
+    from evoimrl.config import load_config
+
+    cfg = load_config("paper", overrides=["robot.sensor_noise=0.05", "world.target_radius=12"])
+    env = HexFloorEnv(floor="squares", config=cfg)
+    assert env.cfg.world.floor == "squares" and env.cfg.world.tasks == "squares4"
+    assert env.cfg.robot.sensor_noise == 0.05 and env.cfg.world.target_radius == 12.0
+    assert env.cfg.selector == cfg.selector and env.cfg.experts == cfg.experts

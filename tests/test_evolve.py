@@ -103,23 +103,27 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_run(reference_run,
     same_results(reference_run, tmp_path / "run")
 
 
-def test_sigkill_loses_at_most_the_generation_in_flight(reference_run, tmp_path):
+def test_sigkill_loses_at_most_the_generation_in_flight(tmp_path):
     out = tmp_path / "run"
-    # slow each lifetime down a little (longer adulthood) so that the kill lands mid-run
-    args = ["--preset", "smoke", "--seed", "7", "--workers", "1", "--quiet"]
+    generations = 40  # long enough that the kill lands mid-run (checked below)
+    args = ["--preset", "smoke", "--seed", "7", "--workers", "1", "--quiet",
+            "--set", f"evolution.generations={generations}"]
     proc = subprocess.Popen([*EVOIMRL, "evolve", "--out", str(out), *args])
     deadline = time.time() + 120
     while time.time() < deadline:
         ck = out / "checkpoint.json"
         if ck.exists() and json.loads(ck.read_text())["completed_generations"] >= 1:
             break
-        time.sleep(0.02)
+        time.sleep(0.01)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    assert proc.returncode == -signal.SIGKILL  # killed, not finished
     done = json.loads((out / "checkpoint.json").read_text())["completed_generations"]
-    assert done >= 1
+    assert 1 <= done < generations
     subprocess.run([*EVOIMRL, "evolve", "--resume", str(out), "--quiet"], check=True)
-    same_results(reference_run, out)
+    cfg = load_config("smoke", overrides=[f"evolution.generations={generations}"])
+    evolve(cfg, RunDir(tmp_path / "uninterrupted"), 7, InlineExecutor(), quiet=True)
+    same_results(tmp_path / "uninterrupted", out)
 
 
 def run_cli(*args):
@@ -153,7 +157,7 @@ def test_resume_of_a_finished_run_changes_nothing(reference_run, tmp_path):
 
 def test_missing_or_corrupt_checkpoint_is_a_clear_error(tmp_path):
     r = run_cli("evolve", "--resume", str(tmp_path / "nowhere"))
-    assert r.returncode == 2 and "config.toml" in r.stderr or "checkpoint" in r.stderr
+    assert r.returncode == 2 and ("config.toml" in r.stderr or "checkpoint" in r.stderr)
     bad = tmp_path / "bad"
     bad.mkdir()
     (bad / "config.toml").write_text(load_config("smoke").to_toml())

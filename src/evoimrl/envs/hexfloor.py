@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -103,9 +104,9 @@ class HexFloorEnv(gym.Env):
                  config: Config | str = "paper", render_mode: str | None = None) -> None:
         base = load_config(config) if isinstance(config, str) else config
         task_set = tasks or ("squares4" if floor == "squares" else "star6")
-        self.cfg = load_config(base.preset, overrides=[f"world.floor={floor}",
-                                                       f"world.tasks={task_set}"]) \
-            if (floor, task_set) != (base.world.floor, base.world.tasks) else base
+        # the caller's configuration with this floor and task set; every other field is kept
+        self.cfg = dataclasses.replace(
+            base, world=dataclasses.replace(base.world, floor=floor, tasks=task_set))
         self.world = build_world(self.cfg.world, self.cfg.robot)
         names = [t.name for t in self.world.tasks]
         if isinstance(task, str):
