@@ -14,3 +14,40 @@ def test_api_reference_is_up_to_date(tmp_path, monkeypatch):
     monkeypatch.setattr(mod.Path, "write_text", lambda self, text: written.setdefault("t", text))
     mod.main()
     assert written["t"] == (DOCS / "api.md").read_text(), "run: python docs/make_api.py"
+
+
+def _deviation_rows():
+    """{field: (literal cell, paper cell)} of the table in docs/model.md's Deviations section."""
+    text = (DOCS / "model.md").read_text()
+    section = text.split("## Deviations of the `paper` preset", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) >= 6 and cells[0].startswith("`") and "." in cells[0]:
+            rows[cells[0].strip("`")] = (cells[2], cells[3])
+    return rows
+
+
+def _leading_value(cell):
+    """The value a cell starts with: a `word` or a number."""
+    import re
+
+    m = re.match(r"`([^`]+)`|(-?[0-9][0-9.,]*)", cell)
+    assert m, cell
+    return m.group(1) if m.group(1) is not None else float(m.group(2).replace(",", ""))
+
+
+def test_deviation_table_lists_exactly_the_paper_presets_deviations():
+    from evoimrl.config import Config
+    from evoimrl.presets import PAPER_DEVIATIONS
+
+    rows = _deviation_rows()
+    fields = {f"{sec}.{key}": value for sec, vals in PAPER_DEVIATIONS.items()
+              for key, value in vals.items()}
+    assert set(rows) == set(fields)
+    literal = Config(preset="literal")
+    for name, value in fields.items():
+        lit_cell, paper_cell = rows[name]
+        assert _leading_value(paper_cell) == value, name
+        sec, key = name.split(".")
+        assert _leading_value(lit_cell) == getattr(getattr(literal, sec), key), name
