@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 
 from evoimrl.config import load_config
+from evoimrl.learners.expert import linear_follower
 from evoimrl.learners.reinforcer import handcoded_genome, random_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.reference import reference_lifetime
-from evoimrl.lifetime.run import run_lifetime
+from evoimrl.lifetime.run import as_generator, initial_state, run_lifetime
 
 SHORT = ["lifetime.childhood_steps_per_expert=700", "lifetime.adulthood_steps_per_task=600",
          "lifetime.fitness_window=300", "lifetime.curve_bin=100"]
@@ -61,9 +62,44 @@ def test_kernel_matches_reference_step_by_step(variant, genome_kind):
     np.testing.assert_allclose(fast.evaluators, ref["evaluators"], atol=1e-9)
     np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
     np.testing.assert_array_equal(fast.successes, ref["successes"])
-    # the comparison is not vacuous: the weights moved and the robot moved
-    assert np.abs(fast.actors).max() > 0
+    # the comparison is not vacuous: the actors learned and the robot moved
+    start = initial_state(cfg, as_generator(11))
+    assert np.abs(fast.actors - start.A).max() > 1e-4
     assert np.ptp(ft[:, K.T_X]) > 5.0
+
+
+FOLLOWERS = {
+    "literal": ("literal", []),
+    "paper": ("paper", []),
+    "paper-6-experts": ("paper", ["experts.n_experts=6"]),
+    "paper-traces-literal-policy": ("paper", ["selector.policy=literal", "selector.entropy=0"]),
+}
+
+
+@pytest.mark.parametrize("variant", list(FOLLOWERS))
+def test_kernel_matches_reference_in_lives_that_reach_targets(variant):
+    """Experts that start as hand-built trail followers reach targets in every phase of a
+    short life: the success branches (reward, return to the start, terminal value) are
+    compared too."""
+    preset, overrides = FOLLOWERS[variant]
+    cfg = load_config(preset, overrides=[
+        "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1500",
+        "lifetime.fitness_window=750", "lifetime.curve_bin=100", *overrides])
+    n = cfg.experts.n_experts
+    followers = np.stack([linear_follower(cfg, k % 3) for k in range(n)])
+    genome = handcoded_genome(cfg)
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1, actors=followers)
+    ref = reference_lifetime(cfg, genome, seed=11, actors=followers)
+    ft, rt = fast.trace, ref["trace"]
+    np.testing.assert_array_equal(ft[:, K.T_EXPERT], rt[:, K.T_EXPERT])
+    np.testing.assert_allclose(ft[:, [K.T_X, K.T_Y, K.T_HEADING]],
+                               rt[:, [K.T_X, K.T_Y, K.T_HEADING]], atol=1e-9)
+    np.testing.assert_array_equal(ft[:, K.T_SUCCESS], rt[:, K.T_SUCCESS])
+    np.testing.assert_array_equal(fast.successes, ref["successes"])
+    np.testing.assert_allclose(fast.actors, ref["actors"], atol=1e-9)
+    np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
+    per_task = [ft[ft[:, K.T_PHASE] == t][:, K.T_SUCCESS].max() for t in range(6)]
+    assert sum(per_task) >= 10 and fast.successes.sum() >= 3, per_task
 
 
 def test_kernel_matches_reference_when_the_pattern_cache_is_full(monkeypatch):

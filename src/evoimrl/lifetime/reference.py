@@ -142,15 +142,19 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
     return k, done
 
 
-def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int) -> dict[str, np.ndarray]:
+def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
+                       actors: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """A whole life with the reference rules, recording every step like the kernel's trace
-    with ``trace_every=1`` (columns of :data:`evoimrl.lifetime.kernels.T_COLUMNS`)."""
+    with ``trace_every=1`` (columns of :data:`evoimrl.lifetime.kernels.T_COLUMNS`).
+    ``actors`` (N, 2, D) replace the drawn initial actors, as in ``run_lifetime``."""
     from evoimrl.lifetime.run import as_generator, initial_state
     from evoimrl.world.world import build_world
 
     world = build_world(cfg.world, cfg.robot)
     rng = as_generator(seed)
     init = initial_state(cfg, rng)
+    if actors is not None:
+        init.A[:] = actors
     st = ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),
                         SU=init.SU.copy(), su=init.su.copy())
     rows = []
