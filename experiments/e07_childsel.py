@@ -6,7 +6,7 @@ import numpy as np
 
 from evoimrl.config import load_config
 from evoimrl.learners.reinforcer import handcoded_genome
-from evoimrl.lifetime.diagnostics import skill_table
+from evoimrl.lifetime.diagnostics import FOLLOWER_ON_COLOUR, skill_table
 from evoimrl.lifetime.run import run_lifetime
 
 BEST = ["selector.policy=softmax", "selector.actor_trace=0.99", "selector.critic_trace=0.99",
@@ -27,5 +27,6 @@ for line in sys.argv[1:]:
     print(f"fit {np.mean(fs):.3f} ±{np.std(fs):.3f} min {np.min(fs):.2f}",
           f"max-share {np.mean(share):.2f}",
           f"worst-expert on-colour {np.mean(own):.2f} "
-          f"(seeds >=0.8: {np.sum(np.array(own) >= 0.8):d}/{len(seeds):d})",
+          f"(seeds >={FOLLOWER_ON_COLOUR}: "
+          f"{np.sum(np.array(own) >= FOLLOWER_ON_COLOUR):d}/{len(seeds):d})",
           f"worst speed {np.mean(spd):.2f}", line, flush=True)

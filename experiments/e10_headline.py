@@ -7,7 +7,7 @@ import numpy as np
 from evoimrl.config import load_config
 from evoimrl.learners.expert import linear_follower
 from evoimrl.learners.reinforcer import handcoded_genome, random_genome
-from evoimrl.lifetime.diagnostics import skill_table
+from evoimrl.lifetime.diagnostics import is_follower, skill_table
 from evoimrl.lifetime.run import run_lifetime
 
 out = {}
@@ -31,7 +31,7 @@ sk = np.array(skills)
 print(f"item 1: own on-colour mean {sk[:, :, 0].mean():.3f} min {sk[:, :, 0].min():.3f}; "
       f"speed mean {sk[:, :, 1].mean():.2f} min {sk[:, :, 1].min():.2f}; "
       f"other-colour on {sk[:, :, 2].mean():.3f}; all experts skilled in "
-      f"{int(np.sum(np.all((sk[:, :, 0] >= 0.8) & (sk[:, :, 1] >= 1.5), axis=1))):d}/10 seeds")
+      f"{sum(all(is_follower(*e[:2]) for e in s) for s in sk):d}/10 seeds")
 # item 2: hand-built followers, adulthood only
 cfg2 = load_config("paper", overrides=["lifetime.childhood_steps_per_expert=0"])
 A = np.array([linear_follower(cfg2, c, 3.0, 0.0) for c in range(3)])

@@ -160,3 +160,13 @@ def test_selector_learns_to_prefer_a_rewarded_expert():
                         0.0, 0.0, "softmax")
     _, out = choose(U, X, "softmax", 0.5)
     assert out[2] > 0.9
+
+
+def test_follower_rule_needs_both_targets():
+    from evoimrl.lifetime.diagnostics import followed_colours, is_follower
+
+    assert is_follower(0.8, 1.5) and is_follower(1.0, 1.99)
+    assert not is_follower(0.79, 2.0) and not is_follower(1.0, 1.49)
+    table = np.array([[[1.0, 1.9], [0.7, 1.9], [0.9, 1.2]],
+                      [[0.5, 0.5], [0.85, 1.6], [0.95, 1.5]]])
+    assert followed_colours(table, 0) == [0] and followed_colours(table, 1) == [1, 2]

@@ -230,7 +230,12 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 def cmd_diagnose(args: argparse.Namespace) -> int:
-    from evoimrl.lifetime.diagnostics import skill_table
+    from evoimrl.lifetime.diagnostics import (
+        FOLLOWER_ON_COLOUR,
+        FOLLOWER_SPEED,
+        followed_colours,
+        skill_table,
+    )
     from evoimrl.lifetime.run import run_lifetime
     from evoimrl.world.floor import COLOUR_NAMES
     from evoimrl.world.world import build_world
@@ -257,12 +262,12 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         return 0
     print(f"fitness {res.fitness:.4f} (seed {args.seed}, preset {cfg.preset})\n")
     print("Each expert driving alone after childhood, on the trails of each colour:")
-    print("  on-colour fraction / mean speed (cm/step); targets for a follower: >= 0.8, >= 1.5")
+    print("  on-colour fraction / mean speed (cm/step); targets for a follower: "
+          f">= {FOLLOWER_ON_COLOUR}, >= {FOLLOWER_SPEED}")
     print("            " + "".join(f"{c:>16}" for c in COLOUR_NAMES))
     for k in range(n):
         cells = "".join(f"{skills[k, c, 0]:9.2f} / {skills[k, c, 1]:4.2f}" for c in range(3))
-        good = [COLOUR_NAMES[c] for c in range(3)
-                if skills[k, c, 0] >= 0.8 and skills[k, c, 1] >= 1.5]
+        good = [COLOUR_NAMES[c] for c in followed_colours(skills, k)]
         print(f"  expert {k}  {cells}   follows: {', '.join(good) or 'none'}")
     print("\nChildhood: choices, learning steps (same expert twice in a row), mean surprise")
     for k in range(n):

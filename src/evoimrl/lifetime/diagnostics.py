@@ -28,6 +28,11 @@ follow the trail which leads to the target"): a good follower tracks its segment
 followers that turn back onto the segment score ~0.5 at full speed (~0.7 if they stop to
 turn, at ~0.75 cm/step), because a U-turn takes the 17-21 cm-ahead retina off the trail.
 
+An expert *follows* colour c when it meets both follower targets on c's trails:
+``on_colour >= FOLLOWER_ON_COLOUR`` (0.8) and ``speed >= FOLLOWER_SPEED`` (1.5 cm/step)
+(:func:`is_follower`; assumption, set where hand-built followers score 1.0 and 1.9 cm/step and
+a straight-ahead driver 0.69).
+
 Calibration (measured): a traversal is short (~10 steps at full speed), so ``on_colour`` is
 lenient: a frozen straight-ahead driver scores 0.69, a hand-built follower 1.0 on its colour
 and 0.66 on another. Compare an expert's own colour with the other colours.
@@ -44,6 +49,19 @@ from evoimrl.config import Config
 from evoimrl.lifetime import kernels as K  # noqa: N812
 from evoimrl.lifetime.run import LifetimeResult, kernel_params
 from evoimrl.world.world import build_world
+
+FOLLOWER_ON_COLOUR = 0.8  # assumption: the follower targets (module docstring)
+FOLLOWER_SPEED = 1.5  # cm per step
+
+
+def is_follower(on_colour: float, speed: float) -> bool:
+    """Whether an expert with this skill on a colour follows it (the follower targets)."""
+    return on_colour >= FOLLOWER_ON_COLOUR and speed >= FOLLOWER_SPEED
+
+
+def followed_colours(table: np.ndarray, expert: int) -> list[int]:
+    """The colours expert ``expert`` follows, from a :func:`skill_table`."""
+    return [c for c in range(table.shape[1]) if is_follower(*table[expert, c])]
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
