@@ -5,7 +5,7 @@ import sys
 import numpy as np
 
 from evoimrl.config import load_config
-from evoimrl.learners.reinforcer import handcoded_genome
+from evoimrl.genomes import handcoded_genome
 from evoimrl.lifetime.reference import ReferenceState, adulthood_step, childhood_step, start_task
 from evoimrl.lifetime.run import as_generator, build_world, initial_state, run_lifetime
 

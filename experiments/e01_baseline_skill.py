@@ -1,7 +1,7 @@
 import numpy as np
 
 from evoimrl.config import load_config
-from evoimrl.learners.reinforcer import handcoded_genome
+from evoimrl.genomes import handcoded_genome
 from evoimrl.lifetime.diagnostics import skill_table, trial_starts
 from evoimrl.lifetime.run import run_lifetime
 

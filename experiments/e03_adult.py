@@ -6,8 +6,8 @@ import time
 import numpy as np
 
 from evoimrl.config import load_config
+from evoimrl.genomes import handcoded_genome
 from evoimrl.learners.expert import linear_follower
-from evoimrl.learners.reinforcer import handcoded_genome
 from evoimrl.lifetime.run import run_lifetime
 
 GAIN, SEARCH = float(os.environ.get("GAIN", 3)), float(os.environ.get("SEARCH", 0))

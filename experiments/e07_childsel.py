@@ -5,7 +5,7 @@ import sys
 import numpy as np
 
 from evoimrl.config import load_config
-from evoimrl.learners.reinforcer import handcoded_genome
+from evoimrl.genomes import handcoded_genome
 from evoimrl.lifetime.diagnostics import FOLLOWER_ON_COLOUR, skill_table
 from evoimrl.lifetime.run import run_lifetime
 

@@ -5,8 +5,8 @@ import sys
 import numpy as np
 
 from evoimrl.config import load_config
+from evoimrl.genomes import handcoded_genome, random_genome
 from evoimrl.learners.expert import linear_follower
-from evoimrl.learners.reinforcer import handcoded_genome, random_genome
 from evoimrl.lifetime.diagnostics import is_follower, skill_table
 from evoimrl.lifetime.run import run_lifetime
 

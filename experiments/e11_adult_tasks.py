@@ -4,8 +4,8 @@ import sys
 import numpy as np
 
 from evoimrl.config import load_config
+from evoimrl.genomes import handcoded_genome
 from evoimrl.learners.expert import linear_follower
-from evoimrl.learners.reinforcer import handcoded_genome
 from evoimrl.lifetime.run import run_lifetime
 
 for line in sys.argv[1:] or [""]:

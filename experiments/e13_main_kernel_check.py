@@ -9,7 +9,7 @@ import numpy as np
 
 from evoimrl.config import load_config
 from evoimrl.evolution.ga import initial_population
-from evoimrl.learners.reinforcer import handcoded_genome
+from evoimrl.genomes import handcoded_genome
 from evoimrl.lifetime.diagnostics import expert_skill
 from evoimrl.lifetime.run import run_lifetime
 

@@ -22,9 +22,11 @@ def test_defaults_are_the_papers_values(literal):
 
 def test_derived_values_are_computed(literal):
     assert literal.childhood_steps == 300_000  # 100,000 x 3 experts
-    assert literal.genome_size == 3 * 37
+    from evoimrl.genomes import genome_shape
+
+    assert genome_shape(literal) == (3, 37)
     six = load_config("literal", overrides=["experts.n_experts=6"])
-    assert six.childhood_steps == 600_000 and six.genome_size == 6 * 37
+    assert six.childhood_steps == 600_000 and genome_shape(six) == (6, 37)
     assert literal.robot.wall_margin == 15.0
 
 

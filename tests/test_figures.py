@@ -15,7 +15,7 @@ from evoimrl.config import load_config  # noqa: E402
 from evoimrl.evolution.evaluate import InlineExecutor  # noqa: E402
 from evoimrl.evolution.rundir import RunDir  # noqa: E402
 from evoimrl.evolution.runner import evolve  # noqa: E402
-from evoimrl.learners.reinforcer import handcoded_genome  # noqa: E402
+from evoimrl.genomes import handcoded_genome  # noqa: E402
 from evoimrl.lifetime import kernels as K  # noqa: E402
 from evoimrl.lifetime.run import run_lifetime  # noqa: E402
 from evoimrl.plots import figures as F  # noqa: E402

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from evoimrl.config import load_config
+from evoimrl.genomes import handcoded_genome, random_genome
 from evoimrl.learners.expert import linear_follower
-from evoimrl.learners.reinforcer import handcoded_genome, random_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.reference import reference_lifetime
 from evoimrl.lifetime.run import as_generator, initial_state, run_lifetime

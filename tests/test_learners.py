@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from evoimrl.config import load_config
+from evoimrl.genomes import handcoded_genome
 from evoimrl.learners.expert import expert_update, surprise
-from evoimrl.learners.reinforcer import handcoded_genome, reinforcer_output
+from evoimrl.learners.reinforcer import reinforcer_output
 from evoimrl.learners.selector import actor_factor, choose, selector_update
 from evoimrl.lifetime import kernels as K
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 
 from evoimrl.config import load_config
-from evoimrl.learners.reinforcer import handcoded_genome
+from evoimrl.genomes import handcoded_genome
 from evoimrl.learners.selector import entropy_gradient, selector_update
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.run import as_generator, initial_state, run_lifetime

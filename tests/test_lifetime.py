@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from evoimrl.config import load_config
-from evoimrl.learners.reinforcer import handcoded_genome
+from evoimrl.genomes import handcoded_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
 from evoimrl.lifetime.run import run_lifetime

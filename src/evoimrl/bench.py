@@ -26,7 +26,7 @@ from evoimrl.config import Config, load_config
 _WARM = (
     "import time; t = time.perf_counter()\n"
     "from evoimrl.config import load_config\n"
-    "from evoimrl.learners.reinforcer import handcoded_genome\n"
+    "from evoimrl.genomes import handcoded_genome\n"
     "from evoimrl.lifetime.run import run_lifetime\n"
     "cfg = load_config('smoke'); run_lifetime(cfg, handcoded_genome(cfg), 0)\n"
     "print(time.perf_counter() - t)\n"
@@ -35,7 +35,7 @@ _WARM = (
 _FULL = (
     "import resource, sys\n"
     "from evoimrl.config import load_config\n"
-    "from evoimrl.learners.reinforcer import handcoded_genome\n"
+    "from evoimrl.genomes import handcoded_genome\n"
     "from evoimrl.lifetime.run import run_lifetime\n"
     "cfg = load_config(sys.argv[1]); run_lifetime(cfg, handcoded_genome(cfg), 0)\n"
     "anon = -1.0\n"
@@ -67,7 +67,7 @@ def compile_times() -> tuple[float, float]:
 
 def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0) -> dict[str, float]:
     """Wall time of ``repeats`` warm lifetimes of ``cfg``; ns per step of the best and median."""
-    from evoimrl.learners.reinforcer import handcoded_genome
+    from evoimrl.genomes import handcoded_genome
     from evoimrl.lifetime.run import run_lifetime
     from evoimrl.world.world import build_world
 

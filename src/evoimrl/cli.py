@@ -47,8 +47,7 @@ def _seed(text: str) -> int:
 
 
 def _genome(args: argparse.Namespace, cfg: Config) -> np.ndarray:
-    from evoimrl.genomes import load_genome
-    from evoimrl.learners.reinforcer import handcoded_genome, random_genome
+    from evoimrl.genomes import handcoded_genome, load_genome, random_genome
 
     if args.genome:
         return load_genome(args.genome, cfg)

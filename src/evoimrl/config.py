@@ -188,11 +188,6 @@ class Config:
         """Sec. III-D: 100,000 steps times the number of experts."""
         return self.lifetime.childhood_steps_per_expert * self.experts.n_experts
 
-    @property
-    def genome_size(self) -> int:
-        """Reinforcer weights: one (inputs + bias) vector per expert."""
-        return self.experts.n_experts * (self.robot.n_inputs + 1)
-
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 

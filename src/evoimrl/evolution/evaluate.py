@@ -42,7 +42,7 @@ def warm_up(n_experts: int = 3) -> None:
     is not slowed down. The number of experts is part of the kernel's compiled type: each
     number is its own compilation (see ``kernels.experts_tag``)."""
     from evoimrl.config import load_config
-    from evoimrl.learners.reinforcer import handcoded_genome
+    from evoimrl.genomes import handcoded_genome
     from evoimrl.lifetime import run
 
     cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])

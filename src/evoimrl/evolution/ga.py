@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from evoimrl.config import Config, EvolutionConfig
-from evoimrl.learners.reinforcer import random_genome
+from evoimrl.genomes import random_genome
 
 GA_STREAM = 1
 LIFE_STREAM = 2

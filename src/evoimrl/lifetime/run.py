@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evoimrl.config import ACTOR_RULES, SELECTOR_POLICIES, Config
-from evoimrl.learners.reinforcer import check_genome
+from evoimrl.genomes import check_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
 from evoimrl.world.world import build_world
