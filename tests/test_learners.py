@@ -171,3 +171,45 @@ def test_follower_rule_needs_both_targets():
     table = np.array([[[1.0, 1.9], [0.7, 1.9], [0.9, 1.2]],
                       [[0.5, 0.5], [0.85, 1.6], [0.95, 1.5]]])
     assert followed_colours(table, 0) == [0] and followed_colours(table, 1) == [1, 2]
+
+
+# --- the selector's childhood rewards (learners/intrinsic.py), by hand ---
+
+def test_prediction_error_is_the_size_of_the_predictors_error_then_it_learns():
+    from evoimrl.learners.intrinsic import prediction_error
+
+    w = np.array([0.5, 0.0, 0.25])  # two inputs + bias
+    x = np.array([1.0, 0.0])
+    e = prediction_error(w, x, -0.5, 0.1)  # prediction 0.75, reward -0.5
+    assert e == pytest.approx(1.25)
+    np.testing.assert_allclose(w, [0.5 - 0.125, 0.0, 0.25 - 0.125])  # w += 0.1 (-1.25) x~
+    assert prediction_error(w, x, 0.5, 0.0) == pytest.approx(0.0)  # now predicts 0.5
+
+
+def test_competence_progress_is_fast_minus_slow_context_competence():
+    from evoimrl.learners.intrinsic import competence_progress
+
+    Cf, Cs = np.zeros((2, 5)), np.zeros((2, 5))
+    Cf[1, 3], Cs[1, 3] = 2.0, 1.0  # competence of the next context
+    # expert 1 in context 0 -> context 3, reward 0.5, gamma 0.9:
+    # Cf[1, 0] = 0.5 (0.5 + 0.9 * 2) = 1.15, Cs[1, 0] = 0.1 (0.5 + 0.9 * 1) = 0.14
+    g = competence_progress(Cf, Cs, 1, 0, 3, 0.5, 0.9, 0.5, 0.1)
+    assert g == pytest.approx(1.15 - 0.14)
+    assert Cf[1, 0] == pytest.approx(1.15) and Cs[1, 0] == pytest.approx(0.14)
+    assert Cf[0].sum() == 0 and Cs[0].sum() == 0  # other experts untouched
+
+
+def test_corrected_surprise_subtracts_the_running_mean():
+    from evoimrl.learners.intrinsic import surprise_corrected
+
+    B = np.zeros((1, 5))
+    assert surprise_corrected(B, 0, 2, -0.8, 0.25) == pytest.approx(-0.8)
+    assert B[0, 2] == pytest.approx(-0.2)
+    assert surprise_corrected(B, 0, 2, -0.8, 0.25) == pytest.approx(-0.6)  # -0.8 - (-0.2)
+    assert B[0, 2] == pytest.approx(-0.35)
+
+
+def test_colour_context_of_bits():
+    from evoimrl.world.robot import context_of_bits
+
+    assert [context_of_bits(b) for b in (1, 2, 4, 0, 3, 5, 6, 7)] == [0, 1, 2, 3, 4, 4, 4, 4]

@@ -49,6 +49,10 @@ class ExpertConfig:
     # translation unit (sigmoid(b) * max_speed is the initial speed); 0 = half speed (literal)
     actor_rule: str = "literal"  # "literal": delta rule through the sigmoid derivative (Sec. III-C)
     # "gaussian": the Gaussian policy-gradient (a - y) without the sigmoid derivative
+    useless_reinforcers: int = 0  # regime (not in the paper): the last this many experts get a
+    # useless reinforcer instead of their genome's, to test whom the selector trains
+    useless_kind: str = "constant"  # "constant": r = 0 always; "random": r ~ U(-1, 1) drawn
+    # afresh at every learning step from the lifetime's generator
 
     def validate(self) -> None:
         _require(1 <= self.n_experts <= 32, "experts.n_experts", "must be in [1, 32]",
@@ -63,10 +67,18 @@ class ExpertConfig:
                  "must be in [-20, 20]", self.init_speed_bias)
         _require(self.actor_rule in ACTOR_RULES, "experts.actor_rule",
                  f"must be one of {list(ACTOR_RULES)}", self.actor_rule)
+        _require(0 <= self.useless_reinforcers <= self.n_experts, "experts.useless_reinforcers",
+                 "must be in [0, experts.n_experts]", self.useless_reinforcers)
+        _require(self.useless_kind in USELESS_KINDS, "experts.useless_kind",
+                 f"must be one of {list(USELESS_KINDS)}", self.useless_kind)
 
 
 ACTOR_RULES = {"literal": 0, "gaussian": 1}
 SELECTOR_POLICIES = {"literal": 0, "softmax": 1}
+USELESS_KINDS = {"constant": 0, "random": 1}
+# the selector's childhood reward (docs/model.md#childhood-rewards)
+CHILD_REWARDS = {"surprise": 0, "none": 1, "prediction_error": 2, "competence_progress": 3,
+                 "surprise_positive": 4, "surprise_corrected": 5}
 
 
 @dataclass(frozen=True)
@@ -82,7 +94,13 @@ class SelectorConfig:
     actor_trace: float = 0.0  # eligibility-trace decay (lambda) of the actor; 0 = none (literal)
     critic_trace: float = 0.0  # eligibility-trace decay (lambda) of the critic; 0 = none (literal)
     adult_reward: float = 1.0  # Sec. III-B: reward on reaching the target
-    child_reward_scale: float = 1.0  # multiplier on the expert surprise used as reward
+    child_reward: str = "surprise"  # Sec. III-C: the chosen expert's surprise; others:
+    # docs/model.md#childhood-rewards
+    child_reward_scale: float = 1.0  # multiplier on the childhood reward
+    progress_fast: float = 0.01  # rate of the recent competence (competence_progress)
+    progress_slow: float = 0.001  # rate of the older competence (competence_progress) and of
+    # the surprise baseline (surprise_corrected)
+    predictor_lr: float = 0.01  # learning rate of the reinforcer predictor (prediction_error)
     entropy: float = 0.0  # assumption (exploration): entropy-bonus weight of the softmax actor,
     # U_j += lr_actor * entropy * dH/dz_j * x~ each learning step; 0 = none (literal)
 
@@ -98,8 +116,16 @@ class SelectorConfig:
         _require(0 <= self.critic_trace < 1, "selector.critic_trace", "must be in [0, 1)",
                  self.critic_trace)
         _require(self.adult_reward > 0, "selector.adult_reward", "must be > 0", self.adult_reward)
+        _require(self.child_reward in CHILD_REWARDS, "selector.child_reward",
+                 f"must be one of {list(CHILD_REWARDS)}", self.child_reward)
         _require(self.child_reward_scale >= 0, "selector.child_reward_scale", "must be >= 0",
                  self.child_reward_scale)
+        _require(0 < self.progress_fast <= 1, "selector.progress_fast", "must be in (0, 1]",
+                 self.progress_fast)
+        _require(0 < self.progress_slow < self.progress_fast, "selector.progress_slow",
+                 "must be in (0, selector.progress_fast)", self.progress_slow)
+        _require(self.predictor_lr >= 0, "selector.predictor_lr", "must be >= 0",
+                 self.predictor_lr)
         _require(self.entropy >= 0, "selector.entropy", "must be >= 0", self.entropy)
         _require(self.entropy == 0 or self.policy == "softmax", "selector.entropy",
                  "needs selector.policy = softmax", self.entropy)

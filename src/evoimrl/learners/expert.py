@@ -35,20 +35,24 @@ def evaluation(v_k: np.ndarray, x: np.ndarray) -> float:
 
 
 def surprise(R_k: np.ndarray, v_k: np.ndarray, x_prev: np.ndarray, x: np.ndarray,
-             gamma: float) -> float:
-    """s = r_k(x_t) + gamma V_k(x_t) - V_k(x_{t-1}) (Sec. III-C, discount 0.9)."""
-    return reinforcer_output(R_k, x) + gamma * evaluation(v_k, x) - evaluation(v_k, x_prev)
+             gamma: float, r: float | None = None) -> float:
+    """s = r_k(x_t) + gamma V_k(x_t) - V_k(x_{t-1}) (Sec. III-C, discount 0.9); ``r``, if
+    given, replaces the reinforcer's output r_k(x_t)."""
+    if r is None:
+        r = reinforcer_output(R_k, x)
+    return r + gamma * evaluation(v_k, x) - evaluation(v_k, x_prev)
 
 
 def expert_update(R_k: np.ndarray, A_k: np.ndarray, v_k: np.ndarray, x_prev: np.ndarray,
                   x: np.ndarray, a_prev: np.ndarray, y_prev: np.ndarray, gamma: float,
-                  lr_critic: float, lr_actor: float, actor_rule: str) -> float:
-    """Update evaluator and actor in place; return the surprise.
+                  lr_critic: float, lr_actor: float, actor_rule: str,
+                  r: float | None = None) -> float:
+    """Update evaluator and actor in place; return the surprise (``r``: see :func:`surprise`).
 
     Evaluator: v += lr * s * x~_{t-1}. Actor (delta rule toward the executed action when
     s > 0, away from it when s < 0): A_o += lr * s * (a_o - y_o) * f_o * x~_{t-1}, with
     f_o = y_o (1 - y_o) for the ``literal`` rule and 1 for ``gaussian``."""
-    s = surprise(R_k, v_k, x_prev, x, gamma)
+    s = surprise(R_k, v_k, x_prev, x, gamma, r)
     xt = with_bias(x_prev)
     v_k += lr_critic * s * xt
     g = a_prev - y_prev

@@ -13,10 +13,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from evoimrl.config import Config
+from evoimrl.learners import intrinsic
 from evoimrl.learners.expert import actor_output, expert_update
+from evoimrl.learners.reinforcer import reinforcer_output
 from evoimrl.learners.selector import choose, selector_update
 from evoimrl.world.floor import Floor
-from evoimrl.world.robot import hits_wall, motor_command, move, read_retina
+from evoimrl.world.robot import (
+    colour_context,
+    hits_wall,
+    in_region,
+    motor_command,
+    move,
+    read_retina,
+    retina_points,
+)
 from evoimrl.world.tasks import Task
 
 
@@ -37,20 +47,80 @@ class ReferenceState:
     a_prev: np.ndarray | None = None
     y_prev: np.ndarray | None = None
     since: int = 0  # adult steps since the last return to the start pose
+    c_prev: int = 3  # context (colour under the retina) of the previous step
+    # childhood-reward state (learners/intrinsic.py): reinforcer predictors (N, D), fast and
+    # slow competence (N, contexts), surprise baselines (N, contexts)
+    Wp: np.ndarray = field(default=None)  # type: ignore[assignment]
+    Cf: np.ndarray = field(default=None)  # type: ignore[assignment]
+    Cs: np.ndarray = field(default=None)  # type: ignore[assignment]
+    B: np.ndarray = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         if self.EU is None:
             self.EU = np.zeros_like(self.SU)
         if self.eu is None:
             self.eu = np.zeros_like(self.su)
+        n = self.SU.shape[0]
+        if self.Wp is None:
+            self.Wp = np.zeros_like(self.V)
+        for name in ("Cf", "Cs", "B"):
+            if getattr(self, name) is None:
+                setattr(self, name, np.zeros((n, intrinsic.N_CONTEXTS)))
+
+
+def reinforcement(cfg: Config, R: np.ndarray, k: int, x: np.ndarray,
+                  rng: np.random.Generator) -> float:
+    """r_k(x): the genome's reinforcer, or, for the last ``experts.useless_reinforcers``
+    experts, 0 (``constant``) or a uniform on (-1, 1) drawn now (``random``)."""
+    ex = cfg.experts
+    if k >= ex.n_experts - ex.useless_reinforcers:
+        return 0.0 if ex.useless_kind == "constant" else 2.0 * rng.random() - 1.0
+    return reinforcer_output(R[k], x)
+
+
+def child_reward(cfg: Config, st: ReferenceState, k: int, c: int, x: np.ndarray, r: float,
+                 s: float) -> float:
+    """The selector's childhood reward at a learning step of expert k (before the scale);
+    ``c`` is the context of x_t, ``st.c_prev`` that of x_{t-1}."""
+    sel, mode = cfg.selector, cfg.selector.child_reward
+    if mode == "surprise":
+        return s
+    if mode == "surprise_positive":
+        return max(s, 0.0)
+    if mode == "surprise_corrected":
+        return intrinsic.surprise_corrected(st.B, k, st.c_prev, s, sel.progress_slow)
+    if mode == "prediction_error":
+        return intrinsic.prediction_error(st.Wp[k], st.x_prev, r, sel.predictor_lr)
+    if mode == "competence_progress":
+        return intrinsic.competence_progress(st.Cf, st.Cs, k, st.c_prev, c, r,
+                                             cfg.experts.discount, sel.progress_fast,
+                                             sel.progress_slow)
+    raise ValueError(mode)
 
 
 def _sense(cfg: Config, floor: Floor, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    x = read_retina(floor, cfg.robot, float(pose[0]), float(pose[1]), float(pose[2]))
-    if cfg.robot.sensor_noise > 0:
-        for i in range(len(x)):
-            if rng.random() < cfg.robot.sensor_noise:
-                x[i] = 1.0 - x[i]
+    """The retina, point by point: the floor's colours (:func:`read_retina`), except inside a
+    dynamic noise region, where a point is lit with probability ``noise_region_density`` (one
+    uniform) in one colour drawn uniformly (a second uniform); then, with sensor noise, each of
+    the point's three receptors flips with that probability (one uniform each)."""
+    robot, world = cfg.robot, cfg.world
+    x = read_retina(floor, robot, float(pose[0]), float(pose[1]), float(pose[2]))
+    dynamic = bool(world.noise_region) and world.noise_region_mode == "dynamic"
+    if not dynamic and robot.sensor_noise == 0:
+        return x
+    ahead, lateral = retina_points(robot)
+    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+    for j in range(len(ahead)):
+        px = float(pose[0]) + ahead[j] * c - lateral[j] * s
+        py = float(pose[1]) + ahead[j] * s + lateral[j] * c
+        if dynamic and in_region(world.noise_region, px, py):
+            x[3 * j: 3 * j + 3] = 0.0
+            if rng.random() < world.noise_region_density:
+                x[3 * j + int(3.0 * rng.random())] = 1.0
+        if robot.sensor_noise > 0:
+            for col in range(3):
+                if rng.random() < robot.sensor_noise:
+                    x[3 * j + col] = 1.0 - x[3 * j + col]
     return x
 
 
@@ -78,19 +148,26 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
     """One childhood step (model.md#childhood). Returns (chosen expert, surprise or nan)."""
     sel, ex = cfg.selector, cfg.experts
     x = _sense(cfg, floor, st.pose, rng)  # 1. retina
+    c = colour_context(floor, cfg.robot, float(st.pose[0]), float(st.pose[1]),
+                       float(st.pose[2]))
     k, out = choose(st.SU, x, sel.policy, rng.random())  # 1. choose an expert
     s = math.nan
     if k == st.k_prev:  # 2. learn only when the same expert acts twice in a row
+        r = reinforcement(cfg, R, k, x, rng)
         s = expert_update(R[k], st.A[k], st.V[k], st.x_prev, x, st.a_prev, st.y_prev,
-                          ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule)
-        selector_update(st.SU, st.su, st.EU, st.eu, st.x_prev, x, st.out_prev, k,
-                        sel.child_reward_scale * s, False, sel.discount, sel.lr_critic,
-                        sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy, sel.entropy)
+                          ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule, r)
+        if sel.child_reward != "none":
+            reward = child_reward(cfg, st, k, c, x, r, s)
+            selector_update(st.SU, st.su, st.EU, st.eu, st.x_prev, x, st.out_prev, k,
+                            sel.child_reward_scale * reward, False, sel.discount,
+                            sel.lr_critic, sel.lr_actor, sel.actor_trace, sel.critic_trace,
+                            sel.policy, sel.entropy)
     steps = cfg.childhood_steps
     sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps
     y = actor_output(st.A[k], x)  # 3. act with noise and move
     a = _act_and_move(cfg, floor, st, y, sigma, rng)
     st.x_prev, st.k_prev, st.out_prev, st.a_prev, st.y_prev = x, k, out, a, y
+    st.c_prev = c
     return k, s
 
 

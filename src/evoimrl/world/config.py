@@ -14,6 +14,8 @@ from evoimrl.errors import require as _require
 from evoimrl.world.floor import FLOORS
 from evoimrl.world.tasks import TASK_SETS
 
+NOISE_REGION_MODES = {"fixed": 0, "dynamic": 1}
+
 
 @dataclass(frozen=True)
 class WorldConfig:
@@ -30,6 +32,9 @@ class WorldConfig:
     noise_region: tuple[float, ...] = ()
     # assumption (model.md#the-noise-region): optional (x0, y0, x1, y1) rectangle of random
     # colours; empty = none
+    noise_region_mode: str = "fixed"  # "fixed": a random texture drawn once (learnable);
+    # "dynamic": readings inside the region drawn afresh at every step (Discussion's
+    # unpredictable region; docs/model.md#the-noise-region)
     noise_region_seed: int = 0  # assumption: seed of the random colours (part of the world)
     noise_region_density: float = 0.3  # assumption: fraction of random cells lit in that region
     noise_region_cell: float = 4.0  # assumption: side of one random-colour cell, cm
@@ -49,6 +54,12 @@ class WorldConfig:
                  self.target_radius)
         _require(len(self.noise_region) in (0, 4), "world.noise_region",
                  "must be [] or [x0, y0, x1, y1]", self.noise_region)
+        _require(len(self.noise_region) == 0 or (
+            self.noise_region[0] < self.noise_region[2]
+            and self.noise_region[1] < self.noise_region[3]), "world.noise_region",
+            "must have x0 < x1 and y0 < y1", self.noise_region)
+        _require(self.noise_region_mode in NOISE_REGION_MODES, "world.noise_region_mode",
+                 f"must be one of {list(NOISE_REGION_MODES)}", self.noise_region_mode)
         _require(0 <= self.noise_region_density <= 1, "world.noise_region_density",
                  "must be in [0, 1]", self.noise_region_density)
         _require(self.noise_region_cell > 0, "world.noise_region_cell", "must be > 0",

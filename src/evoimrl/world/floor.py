@@ -170,11 +170,18 @@ def _junctions(segs: np.ndarray, size: float) -> np.ndarray:
 
 
 def _add_noise_region(raster: np.ndarray, world: WorldConfig) -> None:
-    """model.md#the-noise-region: a rectangle of random colours, where nothing is learnable."""
+    """model.md#the-noise-region: a rectangle of random colours. ``fixed``: a texture of random
+    cells drawn once from ``noise_region_seed``; ``dynamic``: the rectangle is left bare here and
+    the retina draws its readings there afresh at every step (the lifetime kernel)."""
     if not world.noise_region:
         return
     x0, y0, x1, y1 = world.noise_region
     res = world.raster_resolution
+    if world.noise_region_mode == "dynamic":
+        ny, nx = raster.shape
+        raster[max(0, int(y0 / res)): min(ny, int(math.ceil(y1 / res))),
+               max(0, int(x0 / res)): min(nx, int(math.ceil(x1 / res)))] = 0
+        return
     rng = np.random.default_rng(world.noise_region_seed)
     k = max(1, int(round(world.noise_region_cell / res)))
     ny, nx = raster.shape

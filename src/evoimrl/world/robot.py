@@ -65,3 +65,37 @@ def move(x: float, y: float, heading: float, turn: float, dist: float, size: flo
         heading = (heading + 2.0 * math.pi * u_wall - math.pi) % (2.0 * math.pi)
         return x, y, heading, True
     return x + dist * math.cos(heading), y + dist * math.sin(heading), heading, False
+
+
+CONTEXTS = ("red", "green", "blue", "none", "mixed")
+
+
+def retina_centre(robot: RobotConfig) -> tuple[float, float]:
+    """(ahead, lateral) of the centre of the sampling patch: the mean of the sampling points."""
+    ahead, lateral = retina_points(robot)
+    return float(ahead.mean()), float(lateral.mean())
+
+
+def colour_context(floor: Floor, robot: RobotConfig, x: float, y: float,
+                   heading: float) -> int:
+    """The colour under the retina (model.md#childhood-rewards): the floor's colour bits at
+    the centre of the sampling patch, as an index into :data:`CONTEXTS`: 0-2 one colour, 3 bare
+    floor, 4 several colours (a junction)."""
+    a, lat = retina_centre(robot)
+    c, s = math.cos(heading), math.sin(heading)
+    return context_of_bits(floor.colour_at(x + a * c - lat * s, y + a * s + lat * c))
+
+
+def context_of_bits(bits: int) -> int:
+    """Colour bits (1 red, 2 green, 4 blue) -> context index of :data:`CONTEXTS`."""
+    if bits == 0:
+        return 3
+    if bits & (bits - 1):
+        return 4
+    return bits.bit_length() - 1
+
+
+def in_region(region: tuple[float, ...], x: float, y: float) -> bool:
+    """Is (x, y) inside the rectangle (x0, y0, x1, y1) (lower edges included)?"""
+    return bool(region) and region[0] <= x < region[2] and region[1] <= y < region[3]
+
