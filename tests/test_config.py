@@ -90,3 +90,9 @@ def test_bad_config_files_are_rejected(path):
 def test_missing_config_file():
     with pytest.raises(ConfigError, match="file not found"):
         load_config("paper", "/nonexistent/x.toml")
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "configs").glob("*.toml")))
+def test_every_bundled_config_file_loads(path):
+    cfg = load_config("paper", config_file=path)
+    assert cfg != load_config("paper")  # it changes something
