@@ -1,0 +1,1 @@
+"""Studies: conditions x seeds from one declarative file, with their statistics."""
