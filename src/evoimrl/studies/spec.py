@@ -1,0 +1,161 @@
+"""A study file: a base preset, seeds, and named conditions, each a set of ``--set`` overrides.
+
+::
+
+    name = "childhood-rewards"
+    preset = "paper"                 # base preset of every condition
+    seeds = [1, 2, 3, 4, 5]          # or {first = 1, count = 10}
+
+    [conditions.surprise]
+    kind = "lifetimes"               # one lifetime per seed with a fixed genome
+    genome = "handcoded"             # "handcoded", "random" (drawn from the seed) or a file
+    config = "configs/six_experts.toml"   # optional, relative to the study file
+    set = ["selector.child_reward=surprise"]
+
+    [[compare]]                      # Mann-Whitney U, Cliff's delta, Holm-corrected p
+    a = "surprise"
+    b = "none"
+    metric = "fitness"               # default
+
+Every value is checked when the file is read; a bad one raises ConfigError naming it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from evoimrl.config import Config, ConfigError, load_config
+
+KINDS = ("lifetimes",)
+GENOMES = ("handcoded", "random")
+METRICS = ("fitness", "specialisation", "noise_share", "skilled", "time_to_skill",
+           "max_share")
+
+
+@dataclass(frozen=True)
+class Condition:
+    name: str
+    kind: str
+    genome: str  # "handcoded", "random" or a path (resolved)
+    config: Config
+    overrides: tuple[str, ...]
+    config_file: str | None
+
+
+@dataclass(frozen=True)
+class Comparison:
+    a: str
+    b: str
+    metric: str = "fitness"
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    preset: str
+    seeds: tuple[int, ...]
+    conditions: tuple[Condition, ...]
+    comparisons: tuple[Comparison, ...]
+    text_hash: str  # of the file's text: a resumed study must be the same study
+
+
+def _seeds(value: Any) -> tuple[int, ...]:
+    if isinstance(value, list) and value and all(
+            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value):
+        if len(set(value)) != len(value):
+            raise ConfigError("seeds: must not repeat a seed")
+        return tuple(value)
+    if isinstance(value, dict) and set(value) == {"first", "count"} and all(
+            isinstance(value[k], int) and value[k] >= (1 if k == "count" else 0)
+            for k in ("first", "count")):
+        return tuple(range(value["first"], value["first"] + value["count"]))
+    raise ConfigError(f"seeds: must be a list of distinct integers >= 0 or "
+                      f"{{first = N, count = M}}, got {value!r}")
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and check a study file."""
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"study {path}: is a directory, expected a .toml file")
+    try:
+        text = path.read_text(encoding="utf-8")
+        data = tomllib.loads(text)
+    except FileNotFoundError:
+        raise ConfigError(f"study {path}: file not found") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"study {path}: not a text file (UTF-8 TOML expected)") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"study {path}: not valid TOML ({e})") from None
+    allowed = {"name", "preset", "seeds", "conditions", "compare"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: unknown key in study {path}; allowed: "
+                          f"{', '.join(sorted(allowed))}")
+    preset = data.get("preset", "paper")
+    if "seeds" not in data:
+        raise ConfigError(f"seeds: missing in study {path}")
+    seeds = _seeds(data["seeds"])
+    conds = data.get("conditions")
+    if not isinstance(conds, dict) or not conds:
+        raise ConfigError(f"conditions: study {path} needs at least one [conditions.NAME]")
+    conditions = tuple(_condition(name, c, preset, path.parent) for name, c in conds.items())
+    names = {c.name for c in conditions}
+    comparisons = []
+    for i, c in enumerate(data.get("compare", [])):
+        where = f"compare[{i}]"
+        if not isinstance(c, dict) or not {"a", "b"} <= set(c) or set(c) - {"a", "b",
+                                                                            "metric"}:
+            raise ConfigError(f"{where}: must be a table with a, b and optionally metric")
+        for k in ("a", "b"):
+            if c[k] not in names:
+                raise ConfigError(f"{where}.{k}: must be one of the conditions "
+                                  f"({', '.join(sorted(names))}), got {c[k]!r}")
+        metric = c.get("metric", "fitness")
+        if metric not in METRICS:
+            raise ConfigError(f"{where}.metric: must be one of {', '.join(METRICS)}, "
+                              f"got {metric!r}")
+        comparisons.append(Comparison(c["a"], c["b"], metric))
+    return Study(name=str(data.get("name", path.stem)), preset=preset, seeds=seeds,
+                 conditions=conditions, comparisons=tuple(comparisons),
+                 text_hash=hashlib.sha256(text.encode()).hexdigest()[:16])
+
+
+def _condition(name: str, c: Any, preset: str, base: Path) -> Condition:
+    where = f"conditions.{name}"
+    if not isinstance(c, dict):
+        raise ConfigError(f"{where}: must be a table")
+    allowed = {"kind", "genome", "config", "set"}
+    unknown = sorted(set(c) - allowed)
+    if unknown:
+        raise ConfigError(f"{where}.{unknown[0]}: unknown key; allowed: "
+                          f"{', '.join(sorted(allowed))}")
+    kind = c.get("kind", "lifetimes")
+    if kind not in KINDS:
+        raise ConfigError(f"{where}.kind: must be one of {', '.join(KINDS)}, got {kind!r}")
+    genome = c.get("genome", "handcoded")
+    if not isinstance(genome, str):
+        raise ConfigError(f"{where}.genome: must be handcoded, random or a file path")
+    if genome not in GENOMES:
+        gpath = (base / genome).resolve()
+        if not gpath.is_file():
+            raise ConfigError(f"{where}.genome: {genome!r} is not handcoded, random or a "
+                              "file")
+        genome = str(gpath)
+    overrides = c.get("set", [])
+    if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
+        raise ConfigError(f"{where}.set: must be a list of \"section.key=value\" strings")
+    cfile = c.get("config")
+    if cfile is not None:
+        if not isinstance(cfile, str):
+            raise ConfigError(f"{where}.config: must be a file path")
+        cfile = str((base / cfile).resolve())
+    try:
+        cfg = load_config(preset, cfile, overrides)
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
+    return Condition(name, kind, genome, cfg, tuple(overrides), cfile)

@@ -1,0 +1,98 @@
+"""evoimrl study: files, determinism across executors, resume, bad study files."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from evoimrl.config import ConfigError
+from evoimrl.evolution.evaluate import InlineExecutor
+from evoimrl.studies.run import run_study
+from evoimrl.studies.spec import load_study
+
+ROOT = Path(__file__).parents[1]
+SMOKE = ROOT / "studies" / "smoke.toml"
+
+
+def rows(path):
+    with open(path) as f:
+        return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)]
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "smoke"
+    run_study(load_study(SMOKE), out, InlineExecutor(), quiet=True)
+    return out
+
+
+def test_study_writes_plain_files(smoke_run):
+    names = sorted(p.name for p in smoke_run.iterdir())
+    assert names == ["runs.csv", "study.json", "summary.csv", "summary.md", "tests.csv"]
+    runs = rows(smoke_run / "runs.csv")
+    assert [(r["condition"], r["seed"]) for r in runs] == [
+        (c, str(s)) for c in ("handcoded", "random", "none") for s in (1, 2, 3)]
+    assert all(0.0 <= float(r["fitness"]) <= 1.0 for r in runs)
+    meta = json.loads((smoke_run / "study.json").read_text())
+    assert meta["seeds"] == [1, 2, 3] and set(meta["conditions"]) == {"handcoded", "random",
+                                                                      "none"}
+    summ = {(r["condition"], r["metric"]): r for r in csv.DictReader(
+        (smoke_run / "summary.csv").open())}
+    fit = [float(r["fitness"]) for r in runs if r["condition"] == "handcoded"]
+    assert float(summ[("handcoded", "fitness")]["mean"]) == pytest.approx(sum(fit) / 3)
+    tests = list(csv.DictReader((smoke_run / "tests.csv").open()))
+    assert len(tests) == 1 and tests[0]["a"] == "handcoded" and "p_holm" in tests[0]
+
+
+def test_two_workers_give_the_same_rows(smoke_run, tmp_path):
+    from evoimrl.evolution.executors import local_executor
+
+    ex = local_executor(2)
+    try:
+        run_study(load_study(SMOKE), tmp_path / "s", ex, quiet=True)
+    finally:
+        ex.shutdown()
+    assert rows(tmp_path / "s" / "runs.csv") == rows(smoke_run / "runs.csv")
+    assert (tmp_path / "s" / "summary.csv").read_text() == (
+        smoke_run / "summary.csv").read_text()
+
+
+def test_resume_finishes_with_the_same_files(smoke_run, tmp_path):
+    import shutil
+
+    out = tmp_path / "s"
+    shutil.copytree(smoke_run, out)
+    lines = (out / "runs.csv").read_text().splitlines()
+    (out / "runs.csv").write_text("\n".join(lines[:4]) + "\n")  # as if killed after 3 rows
+    (out / "summary.csv").unlink()
+    run_study(load_study(SMOKE), out, InlineExecutor(), resume=True, quiet=True)
+    assert rows(out / "runs.csv") == rows(smoke_run / "runs.csv")
+    assert (out / "summary.csv").read_text() == (smoke_run / "summary.csv").read_text()
+
+
+def test_a_second_run_into_the_same_directory_is_refused(smoke_run):
+    with pytest.raises(ConfigError, match="--resume"):
+        run_study(load_study(SMOKE), smoke_run, InlineExecutor(), quiet=True)
+
+
+@pytest.mark.parametrize("text,needle", [
+    ('seeds = [1]\n', "conditions"),
+    ('[conditions.a]\n', "seeds"),
+    ('seeds = [1, 1]\n[conditions.a]\n', "seeds"),
+    ('seeds = "x"\n[conditions.a]\n', "seeds"),
+    ('seeds = [1]\nbogus = 1\n[conditions.a]\n', "bogus"),
+    ('seeds = [1]\n[conditions.a]\nkind = "fly"\n', "conditions.a.kind"),
+    ('seeds = [1]\n[conditions.a]\ngenome = "nowhere.npz"\n', "conditions.a.genome"),
+    ('seeds = [1]\n[conditions.a]\nset = ["experts.n_experts=0"]\n', "experts.n_experts"),
+    ('seeds = [1]\n[conditions.a]\nset = "x"\n', "conditions.a.set"),
+    ('seeds = [1]\n[conditions.a]\n[[compare]]\na = "a"\nb = "z"\n', "compare[0].b"),
+    ('seeds = [1]\n[conditions.a]\n[[compare]]\na = "a"\nb = "a"\nmetric = "m"\n',
+     "compare[0].metric"),
+    ('seeds = [1\n', "not valid TOML"),
+])
+def test_bad_study_files_name_the_field(text, needle, tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=needle.replace("[", r"\[").replace("]", r"\]")):
+        load_study(p)
