@@ -37,7 +37,8 @@ _FULL = (
     "from evoimrl.config import load_config\n"
     "from evoimrl.learners.reinforcer import handcoded_genome\n"
     "from evoimrl.lifetime.run import run_lifetime\n"
-    "cfg = load_config(sys.argv[1]); run_lifetime(cfg, handcoded_genome(cfg), 0)\n"
+    "cfg = load_config(sys.argv[1], sys.argv[2] or None, sys.argv[3:])\n"
+    "run_lifetime(cfg, handcoded_genome(cfg), 0)\n"
     "anon = -1.0\n"
     "try:\n"
     "    for line in open('/proc/self/smaps_rollup'):\n"
@@ -86,8 +87,11 @@ def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0) -> dict[str, float
 
 def run_bench(preset: str = "paper", overrides: tuple[str, ...] = (), repeats: int = 5,
               child_per_expert: int = 20_000, adult_per_task: int = 100_000,
-              compile: bool = True, memory: bool = True) -> dict[str, Any]:
-    cfg = load_config(preset, overrides=(
+              compile: bool = True, memory: bool = True,
+              config_file: str | None = None) -> dict[str, Any]:
+    """``config_file`` (a TOML file, as ``--config``) applies after the preset, then the
+    reduced step counts, then ``overrides``."""
+    cfg = load_config(preset, config_file, overrides=(
         f"lifetime.childhood_steps_per_expert={child_per_expert}",
         f"lifetime.adulthood_steps_per_task={adult_per_task}",
         f"lifetime.fitness_window={min(adult_per_task, 50_000)}",
@@ -98,7 +102,7 @@ def run_bench(preset: str = "paper", overrides: tuple[str, ...] = (), repeats: i
     if compile:
         out["compile_cold_s"], out["compile_cached_s"] = compile_times()
     if memory:
-        rss, anon = _python(_FULL, preset)
+        rss, anon = _python(_FULL, preset, config_file or "", *overrides)
         out["full_lifetime_max_rss_mb"] = rss
         if anon >= 0:
             out["full_lifetime_anonymous_mb"] = anon

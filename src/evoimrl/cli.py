@@ -1,20 +1,26 @@
 """The ``evoimrl`` command line.
 
 Every sub-command takes ``--preset``, ``--config FILE.toml`` and ``--set section.key=value``.
-Bad input prints one line ``evoimrl: error: ...`` naming the field and exits with code 2.
+Bad input prints one line ``evoimrl: error: ...`` naming the field and exits with code 2, before
+any work starts (output paths and optional dependencies are checked first).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from evoimrl import __version__
 from evoimrl.config import PRESETS, Config, ConfigError, load_config
+from evoimrl.evolution.rundir import RunDir
 
 
 class _Parser(argparse.ArgumentParser):
@@ -22,18 +28,24 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"evoimrl: error: {message}\n")
 
 
-def _add_config_args(p: argparse.ArgumentParser, preset_default: str | None = "paper") -> None:
-    """--preset, --config, --set. ``preset_default=None`` lets a command tell whether the
-    user gave a preset (evolve --resume takes the run's own)."""
-    p.add_argument("--preset", default=preset_default, choices=list(PRESETS),
-                   help="parameter preset (default: paper)")
+# --- arguments -------------------------------------------------------------------------------
+
+def _add_config_args(p: argparse.ArgumentParser, run_note: str = "") -> None:
+    """--preset, --config, --set. The preset's default is None so that a command can tell
+    whether the user gave one (a run directory brings its own configuration)."""
+    p.add_argument("--preset", default=None, choices=list(PRESETS),
+                   help=f"parameter preset (default: paper{run_note})")
     p.add_argument("--config", metavar="FILE.toml", help="TOML file of [section] key = value")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override one field (repeatable)")
 
 
+def _config_given(args: argparse.Namespace) -> bool:
+    return args.preset is not None or args.config is not None or bool(args.overrides)
+
+
 def _config(args: argparse.Namespace) -> Config:
-    return load_config(args.preset, args.config, args.overrides)
+    return load_config(args.preset or "paper", args.config, args.overrides)
 
 
 def _seed(text: str) -> int:
@@ -46,6 +58,85 @@ def _seed(text: str) -> int:
     return v
 
 
+def _positive(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        v = 0
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return v
+
+
+def _writable(folder: Path) -> bool:
+    """Whether a file can be created in ``folder`` (tried, not guessed: root passes
+    ``os.access`` on read-only file systems)."""
+    import tempfile
+
+    try:
+        with tempfile.TemporaryFile(dir=folder, prefix=".evoimrl-check-"):
+            return True
+    except OSError:
+        return False
+
+
+def _check_out_file(path: str | Path, arg: str, suffixes: tuple[str, ...] = ()) -> Path:
+    """Refuse an output file that cannot be written, before any work starts."""
+    out = Path(path)
+    if suffixes and out.suffix not in suffixes:
+        raise ConfigError(f"{arg} {out}: must end in {' or '.join(suffixes)}")
+    if out.is_dir():
+        raise ConfigError(f"{arg} {out}: is a directory; give a file name")
+    parent = out.parent
+    if parent.exists() and not parent.is_dir():
+        raise ConfigError(f"{arg} {out}: {parent} is a file, not a folder")
+    if not parent.is_dir():
+        raise ConfigError(f"{arg} {out}: folder {parent} does not exist")
+    if not _writable(parent) or (out.exists() and not os.access(out, os.W_OK)):
+        raise ConfigError(f"{arg} {out}: not writable")
+    return out
+
+
+def _check_out_dir(path: str | Path, arg: str) -> Path:
+    """Refuse an output folder that cannot be created or written, before any work starts."""
+    path = Path(path)
+    p = path
+    while not p.exists() and p.parent != p:
+        p = p.parent
+    if not p.is_dir():
+        raise ConfigError(f"{arg} {path}: {p} is a file, not a folder")
+    if not _writable(p):
+        raise ConfigError(f"{arg} {path}: not writable")
+    return path
+
+
+def _check_scheduler(address: str) -> None:
+    """A Dask address: [tcp|tls|ucx|ws|wss]://HOST:PORT or HOST:PORT."""
+    rest = address
+    if "://" in address:
+        scheme, rest = address.split("://", 1)
+        if scheme not in ("tcp", "tls", "ucx", "ws", "wss"):
+            raise ConfigError(f"--scheduler {address!r}: the protocol must be tcp, tls, ucx, ws "
+                              "or wss (e.g. tcp://10.0.0.5:8786)")
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ConfigError(f"--scheduler {address!r}: must be HOST:PORT with a port in 1-65535 "
+                          "(e.g. tcp://10.0.0.5:8786)")
+
+
+def _say(args: argparse.Namespace, msg: str) -> None:
+    if not getattr(args, "quiet", False):
+        print(f"evoimrl: {msg}", file=sys.stderr, flush=True)
+
+
+def _compile_notice(args: argparse.Namespace, n_experts: int) -> None:
+    from evoimrl.compile_notice import notice_compile
+
+    notice_compile(n_experts, quiet=getattr(args, "quiet", False))
+
+
+# --- what a command replays ------------------------------------------------------------------
+
 def _genome(args: argparse.Namespace, cfg: Config) -> np.ndarray:
     from evoimrl.genomes import load_genome
     from evoimrl.learners.reinforcer import handcoded_genome, random_genome
@@ -55,27 +146,101 @@ def _genome(args: argparse.Namespace, cfg: Config) -> np.ndarray:
     if args.reinforcers == "handcoded":
         return handcoded_genome(cfg)
     # random reinforcers: drawn from a stream of their own, spawned from the seed
-    rng = np.random.default_rng(np.random.SeedSequence(args.seed, spawn_key=(1,)))
+    seed = 0 if args.seed is None else args.seed
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(1,)))
     return random_genome(cfg, rng)
 
+
+@dataclass(frozen=True)
+class Source:
+    """What a command replays: configuration, genome, lifetime seed and, when the genome is the
+    best of a run directory, that run and its record (best.json)."""
+
+    cfg: Config
+    genome: np.ndarray
+    seed: int
+    run: RunDir | None = None
+    best: dict[str, Any] | None = None
+    note: str = ""  # what is replayed, said on stderr once every input is checked
+
+    def announce(self, args: argparse.Namespace) -> None:
+        if self.note:
+            _say(args, self.note)
+
+
+def _source(args: argparse.Namespace, command: str) -> Source:
+    """RUN_DIR, --genome FILE or --reinforcers. A run's best individual (RUN_DIR, or its
+    best.npz / best.json as --genome) is replayed exactly, with the run's config.toml and
+    recorded lifetime seed, unless --preset/--config/--set (--genome only) or --seed say
+    otherwise. ``Source.announce`` says on stderr what is replayed."""
+    from evoimrl.genomes import check_genome_for, read_genome
+
+    run_dir = getattr(args, "run_dir", None)
+    reinforcers = getattr(args, "reinforcers", None)
+    if sum(bool(x) for x in (run_dir, args.genome, reinforcers)) > 1:
+        raise ConfigError(f"{command}: give one of RUN_DIR, --genome FILE, --reinforcers")
+    if not (run_dir or args.genome or reinforcers):
+        raise ConfigError(f"{command}: give RUN_DIR, --genome FILE or --reinforcers "
+                          "{handcoded,random}")
+    if run_dir:
+        if _config_given(args):
+            raise ConfigError("--preset/--config/--set: RUN_DIR is replayed with the run's own "
+                              "config.toml; drop them, or give --genome RUN_DIR/best.npz with "
+                              "them")
+        run: RunDir | None = RunDir(run_dir)
+        assert run is not None
+        cfg, genome, seed, best = run.best_replay()
+    elif args.genome and not _config_given(args) and RunDir.of_best_file(args.genome):
+        run = RunDir.of_best_file(args.genome)
+        assert run is not None
+        raw = read_genome(args.genome)
+        cfg = run.read_config()
+        best = run.read_best()
+        genome = check_genome_for(args.genome, raw, cfg)
+        seed = best["seed"]
+    else:
+        cfg = _config(args)
+        return Source(cfg, _genome(args, cfg), 0 if args.seed is None else args.seed)
+    what = f"the best individual of {run.path} (generation {best['generation']}, index " \
+           f"{best['index']}, recorded fitness {best['fitness']:.4f})"
+    if args.seed is not None and args.seed != seed:
+        note = f"replaying {what} with the run's config.toml and lifetime seed {args.seed} " \
+               f"(--seed; the recorded fitness is for seed {seed})"
+        seed = args.seed
+    else:
+        note = f"replaying {what} with the run's config.toml and its lifetime seed {seed}"
+    return Source(cfg, genome, seed, run, best, note)
+
+
+# --- commands --------------------------------------------------------------------------------
 
 def cmd_lifetime(args: argparse.Namespace) -> int:
     from evoimrl.lifetime.run import build_world, run_lifetime
 
-    cfg = _config(args)
-    genome = _genome(args, cfg)
+    if args.trace_out and not args.trace_every:
+        raise ConfigError("--trace-out: needs --trace-every K (record every K steps, e.g. 10)")
+    if args.trace_every and not args.trace_out:
+        raise ConfigError("--trace-every: needs --trace-out FILE.csv (where to write the trace)")
+    if args.trace_out:
+        _check_out_file(args.trace_out, "--trace-out", (".csv",))
+    src = _source(args, "lifetime")
+    cfg = src.cfg
     world = build_world(cfg)
-    res = run_lifetime(cfg, genome, args.seed, trace_every=args.trace_every)
+    src.announce(args)
+    _compile_notice(args, cfg.experts.n_experts)
+    res = run_lifetime(cfg, src.genome, src.seed, trace_every=args.trace_every)
     if args.trace_out and res.trace is not None:
         from evoimrl.lifetime.kernels import T_COLUMNS
         np.savetxt(args.trace_out, res.trace, delimiter=",", header=",".join(T_COLUMNS),
                    comments="", fmt="%.6g")
     if args.json:
         out = res.to_dict()
-        out.update(seed=args.seed, preset=cfg.preset, tasks=[t.name for t in world.tasks])
+        out.update(seed=src.seed, preset=cfg.preset, tasks=[t.name for t in world.tasks])
+        if src.run is not None and src.best is not None:
+            out.update(run_dir=str(src.run.path), recorded_fitness=src.best["fitness"])
         print(json.dumps(out))
         return 0
-    print(f"fitness {res.fitness:.4f}  (seed {args.seed}, preset {cfg.preset})")
+    print(f"fitness {res.fitness:.4f}  (seed {src.seed}, preset {cfg.preset})")
     for t, s, m in zip(world.tasks, res.successes, res.max_successes, strict=True):
         print(f"  {t.name}: {int(s):4d} / {int(m)} successes in the last "
               f"{cfg.lifetime.fitness_window:,} steps")
@@ -85,52 +250,47 @@ def cmd_lifetime(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from evoimrl.bench import format_bench, run_bench
 
-    load_config(args.preset, None, args.overrides)  # validate before timing
-    r = run_bench(args.preset, tuple(args.overrides), repeats=args.repeats,
-                  compile=not args.no_compile, memory=not args.no_compile)
+    preset = args.preset or "paper"
+    cfg = load_config(preset, args.config, args.overrides)  # validate before timing
+    _compile_notice(args, cfg.experts.n_experts)
+    if not args.no_compile:
+        print("evoimrl: bench also times a cold compile and a full lifetime in fresh processes "
+              "(about a minute; --no-compile skips them)", file=sys.stderr, flush=True)
+    r = run_bench(preset, tuple(args.overrides), repeats=args.repeats,
+                  compile=not args.no_compile, memory=not args.no_compile,
+                  config_file=args.config)
     print(json.dumps(r) if args.json else format_bench(r))
     return 0
 
 
-def _positive(text: str) -> int:
-    v = _seed(text)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return v
-
-
 def cmd_evolve(args: argparse.Namespace) -> int:
-    import json as _json
-    import tomllib
-
-    from evoimrl.config import config_from_dict
     from evoimrl.evolution.executors import (
         dask_executor,
         default_workers,
         executor_factory,
         local_executor,
     )
-    from evoimrl.evolution.rundir import RunDir
     from evoimrl.evolution.runner import evolve
 
     if args.resume and args.out:
         raise ConfigError("--resume and --out: give one of them (resume continues its own DIR)")
-    asked = args.preset is not None or args.config is not None or args.overrides
+    if args.scheduler:
+        _check_scheduler(args.scheduler)
+        if args.workers is not None:
+            raise ConfigError("--workers: local workers only; with --scheduler the Dask "
+                              "cluster's workers evaluate")
     if args.resume:
-        run = RunDir(args.resume)
-        saved = config_from_dict(tomllib.loads(run.saved_config()))
-        cfg = load_config(args.preset or saved.preset, args.config, args.overrides) if asked \
-            else saved
-        try:
-            saved_seed = int(_json.loads((run.path / "run.json").read_text())["seed"])
-        except (OSError, ValueError, KeyError) as e:
-            raise ConfigError(f"--resume {run.path}: run.json is missing or corrupt ({e})") \
-                from None
+        run = RunDir(args.resume, "--resume")
+        saved = run.read_config()
+        cfg = load_config(args.preset or saved.preset, args.config, args.overrides) \
+            if _config_given(args) else saved
+        saved_seed = run.read_seed()
         seed = saved_seed if args.seed is None else args.seed
     else:
-        cfg = load_config(args.preset or "paper", args.config, args.overrides)
+        cfg = _config(args)
         seed = 0 if args.seed is None else args.seed
-        run = RunDir(args.out or f"runs/{cfg.preset}-seed{seed}")
+        run = RunDir(args.out or f"runs/{cfg.preset}-seed{seed}", "--out")
+        _check_out_dir(run.path, "--out")
     from evoimrl.lifetime.run import build_world
     build_world(cfg)  # validate the world before starting anything
     if args.resume:
@@ -149,6 +309,7 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     else:
         from evoimrl.evolution.evaluate import warm_up
         n = cfg.experts.n_experts
+        _compile_notice(args, n)
         warm_up(n)  # compile (or load) the kernel once here, before the workers start
         workers = args.workers or default_workers()
         executor, restart = local_executor(workers, n), executor_factory(workers, n)
@@ -160,6 +321,13 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     try:
         evolve(cfg, run, seed, executor, resume=bool(args.resume), restart=restart,
                quiet=args.quiet)
+    except KeyboardInterrupt:
+        if run.has_checkpoint():
+            print(f"evoimrl: interrupted; continue with: evoimrl evolve --resume {run.path}",
+                  file=sys.stderr)
+        else:
+            print("evoimrl: interrupted before the run directory was written", file=sys.stderr)
+        return 130
     finally:
         try:
             executor.shutdown(wait=False, cancel_futures=True)
@@ -168,62 +336,90 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         if client is not None:
             client.close()
     if not args.quiet:
-        best = _json.loads((run.path / "best.json").read_text())
+        best = run.read_best()
         print(f"done: best fitness {best['fitness']:.4f} (generation {best['generation']}, "
               f"index {best['index']}); results in {run.path}", file=sys.stderr)
+        print(f"next: evoimrl report {run.path}   (figures and an HTML page)\n"
+              f"      evoimrl lifetime {run.path}   (replay the best individual)",
+              file=sys.stderr)
     return 0
 
 
-def cmd_figures(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from evoimrl.plots.make import draw_all, load_run, read_generations
-
-    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+def _formats(text: str) -> tuple[str, ...]:
+    formats = tuple(f.strip() for f in text.split(",") if f.strip())
     bad = [f for f in formats if f not in ("png", "svg", "pdf")]
     if bad or not formats:
         raise ConfigError(f"--format: must be a comma-separated list of png, svg, pdf, got "
-                          f"{args.format!r}")
-    if args.genome:
-        cfg = _config(args)
-        genome = _genome(args, cfg)
-        out = Path(args.out or "figures")
-        paths = draw_all(cfg, genome, args.seed, out, None, formats, args.quiet)
+                          f"{text!r}")
+    return formats
+
+
+def _need_matplotlib() -> None:
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        raise ConfigError("figures need matplotlib: pip install 'evoimrl[plots]'") from None
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    from evoimrl.plots.make import draw_all
+
+    formats = _formats(args.format)
+    _need_matplotlib()
+    if args.run_dir and not args.genome:
+        default_out = RunDir(args.run_dir).figures_dir
     else:
-        if args.run_dir is None:
-            raise ConfigError("figures: give RUN_DIR or --genome FILE")
-        run = Path(args.run_dir)
-        cfg, genome, seed = load_run(run)
-        out = Path(args.out) if args.out else run / "figures"
-        paths = draw_all(cfg, genome, seed, out, [read_generations(run)], formats, args.quiet)
+        default_out = Path("figures")
+    out = _check_out_dir(Path(args.out) if args.out else default_out, "--out")
+    src = _source(args, "figures")
+    gens = [src.run.read_generations()] if src.run is not None else None
+    src.announce(args)
+    _compile_notice(args, src.cfg.experts.n_experts)
+    paths = draw_all(src.cfg, src.genome, src.seed, out, gens, formats, args.quiet)
     if not args.quiet:
         print(f"wrote {len(paths)} files to {out}", file=sys.stderr)
     return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from evoimrl.plots.report import build_report
 
-    build_report(Path(args.run_dir), Path(args.out) if args.out else None, args.quiet)
+    _need_matplotlib()
+    run = RunDir(args.run_dir)
+    cfg, _, _, _ = run.best_replay()  # a clear error for a broken run, before drawing
+    run.read_generations()
+    out = _check_out_file(args.out if args.out else run.report_file, "--out", (".html",))
+    _check_out_dir(run.figures_dir, "RUN_DIR")
+    _compile_notice(args, cfg.experts.n_experts)
+    build_report(run.path, out, args.quiet)
     return 0
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from evoimrl.plots.animate import animate
 
-    if args.genome or args.reinforcers:
-        cfg, genome, seed = _config(args), None, args.seed
-        genome = _genome(args, cfg)
-    elif args.run_dir:
-        from evoimrl.plots.make import load_run
-        cfg, genome, seed = load_run(Path(args.run_dir))
+    out = _check_out_file(args.out, "--out", (".gif", ".mp4"))
+    if out.suffix == ".mp4":
+        try:
+            import imageio.v2  # noqa: F401
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            raise ConfigError("--out .mp4 needs imageio and imageio-ffmpeg: pip install "
+                              "'evoimrl[video]' imageio-ffmpeg (or write a .gif)") from None
     else:
-        raise ConfigError("animate: give RUN_DIR, --genome FILE or --reinforcers")
-    animate(cfg, genome, seed, Path(args.out), args.phase, args.steps, args.every, args.fps,
+        try:
+            import PIL  # noqa: F401
+        except ImportError:
+            raise ConfigError("--out .gif needs Pillow: pip install 'evoimrl[plots]'") from None
+    src = _source(args, "animate")
+    from evoimrl.lifetime.run import build_world
+    names = [t.name for t in build_world(src.cfg).tasks]
+    if args.phase not in ("child-start", "child-end", *names):
+        raise ConfigError(f"--phase: must be child-start, child-end or one of {names}, "
+                          f"got {args.phase!r}")
+    src.announce(args)
+    _compile_notice(args, src.cfg.experts.n_experts)
+    animate(src.cfg, src.genome, src.seed, out, args.phase, args.steps, args.every, args.fps,
             args.quiet)
     return 0
 
@@ -233,15 +429,18 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     from evoimrl.lifetime.run import build_world, run_lifetime
     from evoimrl.world.floor import COLOUR_NAMES
 
-    cfg = _config(args)
-    genome = _genome(args, cfg)
+    src = _source(args, "diagnose")
+    cfg = src.cfg
     tasks = build_world(cfg).tasks
-    res = run_lifetime(cfg, genome, args.seed)
+    src.announce(args)
+    _compile_notice(args, cfg.experts.n_experts)
+    res = run_lifetime(cfg, src.genome, src.seed)
     skills = skill_table(cfg, res)
     n = cfg.experts.n_experts
     if args.json:
         print(json.dumps({
-            "fitness": res.fitness, "successes": res.successes.astype(int).tolist(),
+            "fitness": res.fitness, "seed": src.seed,
+            "successes": res.successes.astype(int).tolist(),
             "max_successes": res.max_successes.astype(int).tolist(),
             "skills": [{COLOUR_NAMES[c]: {"on_colour": skills[k, c, 0],
                                           "speed": skills[k, c, 1]} for c in range(3)}
@@ -253,7 +452,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             "curves": {t.name: res.curves[i].astype(int).tolist() for i, t in enumerate(tasks)},
         }))
         return 0
-    print(f"fitness {res.fitness:.4f} (seed {args.seed}, preset {cfg.preset})\n")
+    print(f"fitness {res.fitness:.4f} (seed {src.seed}, preset {cfg.preset})\n")
     print("Each expert driving alone after childhood, on the trails of each colour:")
     print("  on-colour fraction / mean speed (cm/step); targets for a follower: >= 0.8, >= 1.5")
     print("            " + "".join(f"{c:>16}" for c in COLOUR_NAMES))
@@ -280,6 +479,26 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- the parser ------------------------------------------------------------------------------
+
+_RUN_DIR_HELP = "an evoimrl evolve directory: replay its best individual with the run's " \
+                "config.toml and lifetime seed"
+_GENOME_HELP = "reinforcer weights (.npz or .json); a run's best.npz / best.json is replayed " \
+               "with the run's config and seed unless --preset/--config/--set are given"
+_REINF_HELP = "hand-coded one-colour reinforcers, or random ones drawn from --seed"
+_SEED_HELP = "lifetime seed (default 0; a run's recorded seed when replaying a run)"
+_RUN_NOTE = "; a run's config.toml when replaying a run"
+
+
+def _add_source_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help=_RUN_DIR_HELP)
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--reinforcers", choices=["handcoded", "random"], help=_REINF_HELP)
+    src.add_argument("--genome", metavar="FILE", help=_GENOME_HELP)
+    p.add_argument("--seed", type=_seed, default=None, help=_SEED_HELP)
+    _add_config_args(p, _RUN_NOTE)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="evoimrl", description="Evolved internal reinforcers for an intrinsically "
                 "motivated RL robot (Schembri, Mirolli & Baldassarre, ICDL 2007).")
@@ -288,36 +507,31 @@ def build_parser() -> argparse.ArgumentParser:
 
     lt = sub.add_parser("lifetime", help="run one full lifetime and print its fitness",
                         description="Run one robot's life (childhood, then every task) and "
-                        "print fitness and successes per task.")
-    src = lt.add_mutually_exclusive_group(required=True)
-    src.add_argument("--reinforcers", choices=["handcoded", "random"],
-                     help="hand-coded one-colour reinforcers, or random ones drawn from --seed")
-    src.add_argument("--genome", metavar="FILE", help="reinforcer weights (.npz or .json)")
-    lt.add_argument("--seed", type=_seed, default=0, help="lifetime seed (default 0)")
-    _add_config_args(lt)
+                        "print fitness and successes per task. Give RUN_DIR, --genome FILE or "
+                        "--reinforcers.")
+    _add_source_args(lt)
     lt.add_argument("--json", action="store_true", help="print one JSON object")
     lt.add_argument("--trace-every", type=_seed, default=0, metavar="K",
-                    help="record the pose, chosen expert and surprise every K steps")
-    lt.add_argument("--trace-out", metavar="FILE.csv", help="write the trace as CSV")
+                    help="record the pose (heading in radians), chosen expert and surprise "
+                    "every K steps (with --trace-out)")
+    lt.add_argument("--trace-out", metavar="FILE.csv",
+                    help="write the trace as CSV (with --trace-every)")
     lt.set_defaults(func=cmd_lifetime)
 
     dg = sub.add_parser("diagnose", help="why a lifetime fails: expert skills, learning curves",
                         description="Run one lifetime and print each expert's skill at "
                         "following each colour alone after childhood, childhood statistics, "
-                        "and each task's learning curve.")
-    src3 = dg.add_mutually_exclusive_group(required=True)
-    src3.add_argument("--reinforcers", choices=["handcoded", "random"])
-    src3.add_argument("--genome", metavar="FILE", help="reinforcer weights (.npz or .json)")
-    dg.add_argument("--seed", type=_seed, default=0, help="lifetime seed (default 0)")
-    _add_config_args(dg)
+                        "and each task's learning curve. Give RUN_DIR, --genome FILE or "
+                        "--reinforcers.")
+    _add_source_args(dg)
     dg.add_argument("--json", action="store_true", help="print one JSON object")
     dg.set_defaults(func=cmd_diagnose)
 
     b = sub.add_parser("bench", help="time the compiled lifetime kernel (ns per step)",
-                       description="Time the default lifetime on a reduced number of steps: "
-                       "ns per step, steps per second, compile time cold and cached.")
+                       description="Time the lifetime of the configuration on a reduced number "
+                       "of steps: ns per step, steps per second, compile time cold and cached.")
     _add_config_args(b)
-    b.add_argument("--repeats", type=_seed, default=5, help="timed runs (default 5)")
+    b.add_argument("--repeats", type=_positive, default=5, help="timed runs (default 5)")
     b.add_argument("--no-compile", action="store_true",
                    help="skip the compile-time and memory measurements (subprocesses)")
     b.add_argument("--json", action="store_true", help="print one JSON object")
@@ -327,10 +541,11 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Run the genetic algorithm over the reinforcer weights, "
                        "evaluating lifetimes on local cores or a Dask cluster. The run "
                        "directory is resumable after a crash.")
-    _add_config_args(e, preset_default=None)
+    _add_config_args(e, "; with --resume, the run's config.toml")
     e.add_argument("--out", metavar="DIR", help="new run directory (default runs/PRESET-seedS)")
     e.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
-    e.add_argument("--seed", type=_seed, default=None, help="run seed (default 0)")
+    e.add_argument("--seed", type=_seed, default=None,
+                   help="run seed (default 0; with --resume, the run's)")
     e.add_argument("--workers", type=_positive, default=None,
                    help="local worker processes (default: all cores)")
     e.add_argument("--scheduler", metavar="ADDRESS",
@@ -341,41 +556,37 @@ def build_parser() -> argparse.ArgumentParser:
     f = sub.add_parser("figures", help="draw the paper's figures for a run or a genome",
                        description="Fig. 1 (floor and tasks), Fig. 3 (trajectories in childhood "
                        "and one trial per task in adulthood, a marker per expert), fitness per "
-                       "generation, reinforcer weights, selector probabilities.")
-    f.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="an evoimrl evolve directory")
-    f.add_argument("--genome", metavar="FILE", help="draw for this genome instead (.npz/.json)")
-    f.add_argument("--seed", type=_seed, default=0, help="lifetime seed with --genome")
-    _add_config_args(f)
-    f.add_argument("--out", metavar="DIR", help="output folder (default RUN_DIR/figures)")
+                       "generation, reinforcer weights, selector probabilities. Give RUN_DIR, "
+                       "--genome FILE or --reinforcers.")
+    _add_source_args(f)
+    f.add_argument("--out", metavar="DIR",
+                   help="output folder (default RUN_DIR/figures, or ./figures)")
     f.add_argument("--format", default="png,svg", help="png,svg,pdf (default png,svg)")
-    f.add_argument("--quiet", action="store_true")
-    f.set_defaults(func=cmd_figures, reinforcers=None)
+    f.add_argument("--quiet", action="store_true", help="no progress output")
+    f.set_defaults(func=cmd_figures)
 
     r = sub.add_parser("report", help="one self-contained HTML page of a run",
                        description="Draw the figures of RUN_DIR and write RUN_DIR/report.html: "
                        "figures embedded, the paper's claims beside the run's, the "
                        "per-generation table and the configuration.")
-    r.add_argument("run_dir", metavar="RUN_DIR")
+    r.add_argument("run_dir", metavar="RUN_DIR", help="an evoimrl evolve directory")
     r.add_argument("--out", metavar="FILE.html", help="default RUN_DIR/report.html")
-    r.add_argument("--quiet", action="store_true")
+    r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_report)
 
     a = sub.add_parser("animate", help="a GIF or MP4 of the robot with its retina",
                        description="Replay a lifetime and animate the robot, its retina "
-                       "points and the chosen expert's colour.")
-    a.add_argument("run_dir", nargs="?", metavar="RUN_DIR", help="animate the run's best genome")
-    src2 = a.add_mutually_exclusive_group()
-    src2.add_argument("--genome", metavar="FILE")
-    src2.add_argument("--reinforcers", choices=["handcoded", "random"])
-    a.add_argument("--seed", type=_seed, default=0, help="lifetime seed with --genome")
-    _add_config_args(a)
+                       "points and the chosen expert's colour. Give RUN_DIR, --genome FILE or "
+                       "--reinforcers.")
+    _add_source_args(a)
     a.add_argument("--phase", default="child-end",
                    help="child-start, child-end, or a task name such as T0 (default child-end)")
     a.add_argument("--steps", type=_positive, default=600, help="steps shown (default 600)")
     a.add_argument("--every", type=_positive, default=3, help="steps per frame (default 3)")
-    a.add_argument("--fps", type=_positive, default=20)
-    a.add_argument("--out", default="robot.gif", help="FILE.gif or FILE.mp4")
-    a.add_argument("--quiet", action="store_true")
+    a.add_argument("--fps", type=_positive, default=20, help="frames per second (default 20)")
+    a.add_argument("--out", default="robot.gif",
+                   help="FILE.gif, or FILE.mp4 with imageio-ffmpeg (default robot.gif)")
+    a.add_argument("--quiet", action="store_true", help="no progress output")
     a.set_defaults(func=cmd_animate)
     return p
 
@@ -391,6 +602,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("evoimrl: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `evoimrl lifetime ... | head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 if __name__ == "__main__":

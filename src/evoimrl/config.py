@@ -423,11 +423,22 @@ def load_config(preset: str = "paper", config_file: str | Path | None = None,
     if config_file is not None:
         path = Path(config_file)
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise ConfigError(f"--config {path}: file not found") from None
+        except IsADirectoryError:
+            raise ConfigError(f"--config {path}: is a directory; expected a TOML file") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"--config {path}: not UTF-8 text; expected a TOML file of "
+                              "[section] key = value") from None
+        except OSError as e:
+            raise ConfigError(f"--config {path}: cannot be read ({e.strerror})") from None
         except tomllib.TOMLDecodeError as e:
             raise ConfigError(f"--config {path}: not valid TOML ({e})") from None
+        if "preset" in data and (not isinstance(data["preset"], str)
+                                 or data["preset"] not in PRESETS):
+            raise ConfigError(f"preset: must be one of {', '.join(PRESETS)}, got "
+                              f"{data['preset']!r} in --config {path}")
         if "preset" in data and data["preset"] != preset:
             cfg = _apply(Config(preset=data["preset"]), preset_updates(str(data["preset"])),
                          f"preset {data['preset']!r}")

@@ -10,6 +10,7 @@ RUN_DIR/
   genomes/gen_0000.npz genomes (P, N, D), fitness, successes, parent, seed of one generation
   best.npz, best.json  the best genome so far, with fitness, generation, index and seed
   checkpoint.json      completed generations; written last, atomically, after each generation
+  figures/, report.html  written by ``evoimrl figures`` and ``evoimrl report`` (not by evolve)
 ```
 All tables are rebuilt from the per-generation ``.npz`` files and replaced atomically, so they
 never hold a half-written row. Nothing is read with pickle.
@@ -23,13 +24,14 @@ import io
 import json
 import os
 import secrets
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from evoimrl.config import ConfigError
+from evoimrl.config import Config, ConfigError
 
 CHECKPOINT = "checkpoint.json"
 
@@ -72,13 +74,40 @@ class Generation:
     wall_s: float
 
 
+BEST_FILES = ("best.npz", "best.json")
+
+
 class RunDir:
-    def __init__(self, path: str | Path) -> None:
+    """One run directory: where each file lives, how it is written and how it is read. Nothing
+    else in evoimrl builds a path inside a run directory. ``label`` names the argument that gave
+    the directory in error messages (``RUN_DIR``, ``--resume``)."""
+
+    def __init__(self, path: str | Path, label: str = "RUN_DIR") -> None:
         self.path = Path(path)
+        self.label = label
+
+    @classmethod
+    def of_best_file(cls, path: str | Path) -> RunDir | None:
+        """The run directory whose ``best.npz`` / ``best.json`` is ``path``, or ``None``."""
+        path = Path(path)
+        parent = path.parent
+        if path.name in BEST_FILES and (parent / "config.toml").is_file() and (
+                parent / "run.json").is_file():
+            return cls(parent, "--genome")
+        return None
 
     @property
     def genomes_dir(self) -> Path:
         return self.path / "genomes"
+
+    @property
+    def figures_dir(self) -> Path:
+        """Where ``evoimrl figures`` and ``evoimrl report`` draw by default."""
+        return self.path / "figures"
+
+    @property
+    def report_file(self) -> Path:
+        return self.path / "report.html"
 
     def gen_file(self, g: int) -> Path:
         return self.genomes_dir / f"gen_{g:04d}.npz"
@@ -93,7 +122,7 @@ class RunDir:
         """The number of completed generations, if this run can go on with this config."""
         ck = self.read_checkpoint()
         if ck["config_sha256"] != config_digest(config_toml, seed):
-            raise ConfigError(f"--resume {self.path}: the configuration or seed differs from "
+            raise ConfigError(f"{self._where()}: the configuration or seed differs from "
                               "the run's (config.toml, run.json); drop --set/--preset/--seed or "
                               "use another --out")
         return int(ck["completed_generations"])
@@ -105,24 +134,106 @@ class RunDir:
         atomic_write(self.path / "run.json", json.dumps({"seed": seed, **meta}, indent=2) + "\n")
         self.write_checkpoint(0, config_toml, seed)
 
+    def has_checkpoint(self) -> bool:
+        """Whether the run was created (and can be resumed)."""
+        return (self.path / CHECKPOINT).is_file()
+
     def read_checkpoint(self) -> dict[str, Any]:
         f = self.path / CHECKPOINT
         if not f.is_file():
-            raise ConfigError(f"--resume {self.path}: no {CHECKPOINT} (not a run directory?)")
+            raise ConfigError(f"{self._where()}: no {CHECKPOINT} (not a run directory?)")
         try:
-            ck = json.loads(f.read_text())
+            ck = json.loads(f.read_text(encoding="utf-8"))
             int(ck["completed_generations"])
             str(ck["config_sha256"])
             int(ck["seed"])
         except (ValueError, KeyError, TypeError) as e:
-            raise ConfigError(f"--resume {self.path}: {CHECKPOINT} is corrupt ({e})") from None
+            raise ConfigError(f"{self._where()}: {CHECKPOINT} is corrupt ({e})") from None
         return ck
 
     def saved_config(self) -> str:
-        f = self.path / "config.toml"
+        return self._read_text("config.toml")
+
+    # --- readers (every error is a ConfigError naming the file) ---
+    def _where(self) -> str:
+        return f"{self.label} {self.path}"
+
+    def _read_text(self, name: str) -> str:
+        f = self.path / name
+        if not self.path.is_dir():
+            raise ConfigError(f"{self._where()}: not a directory, so no {name} (give an "
+                              "evoimrl evolve run directory)")
         if not f.is_file():
-            raise ConfigError(f"--resume {self.path}: config.toml is missing")
-        return f.read_text()
+            raise ConfigError(f"{self._where()}: no {name} (not a run directory, or no "
+                              "generation finished yet)")
+        try:
+            return f.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            raise ConfigError(f"{self._where()}: {name} is unreadable "
+                              f"({type(e).__name__})") from None
+
+    def _read_json(self, name: str, keys: tuple[str, ...]) -> dict[str, Any]:
+        try:
+            data = json.loads(self._read_text(name))
+            if not isinstance(data, dict) or any(k not in data for k in keys):
+                raise ValueError(f"needs keys {', '.join(keys)}")
+        except ValueError as e:
+            raise ConfigError(f"{self._where()}: {name} is corrupt ({e})") from None
+        return data
+
+    def read_config(self) -> Config:
+        """The run's resolved configuration (config.toml)."""
+        from evoimrl.config import config_from_dict
+
+        try:
+            return config_from_dict(tomllib.loads(self._read_text("config.toml")))
+        except tomllib.TOMLDecodeError as e:
+            raise ConfigError(f"{self._where()}: config.toml is not valid TOML ({e})") from None
+        except ConfigError as e:
+            raise ConfigError(f"{self._where()}: config.toml: {e}") from None
+
+    def read_seed(self) -> int:
+        """The run seed (run.json)."""
+        data = self._read_json("run.json", ("seed",))
+        try:
+            return int(data["seed"])
+        except (TypeError, ValueError):
+            raise ConfigError(f"{self._where()}: run.json is corrupt (seed "
+                              f"{data['seed']!r})") from None
+
+    def read_best(self) -> dict[str, Any]:
+        """best.json: fitness, generation, index, lifetime seed, successes, genome."""
+        data = self._read_json("best.json", ("fitness", "generation", "index", "seed", "genome"))
+        try:
+            data["genome"] = np.asarray(data["genome"], dtype=np.float64)
+            data["seed"] = int(data["seed"])
+            data["fitness"] = float(data["fitness"])
+        except (TypeError, ValueError) as e:
+            raise ConfigError(f"{self._where()}: best.json is corrupt ({e})") from None
+        return data
+
+    def read_generations(self) -> dict[str, np.ndarray]:
+        """generations.csv as arrays: best, mean, median, std per generation."""
+        text = self._read_text("generations.csv")
+        try:
+            rows = list(csv.DictReader(io.StringIO(text)))
+            return {k: np.array([float(r[k]) for r in rows])
+                    for k in ("best", "mean", "median", "std")}
+        except (KeyError, TypeError, ValueError) as e:
+            raise ConfigError(f"{self._where()}: generations.csv is corrupt "
+                              f"({type(e).__name__}: {e})") from None
+
+    def best_replay(self) -> tuple[Config, np.ndarray, int, dict[str, Any]]:
+        """(config, best genome, its lifetime seed, best.json) to replay the best individual."""
+        from evoimrl.learners.reinforcer import check_genome
+
+        cfg = self.read_config()
+        best = self.read_best()
+        try:
+            genome = check_genome(cfg, best["genome"])
+        except ConfigError as e:
+            raise ConfigError(f"{self._where()}: best.json: {e}") from None
+        return cfg, genome, best["seed"], best
 
     def write_checkpoint(self, completed: int, config_toml: str, seed: int) -> None:
         atomic_write(self.path / CHECKPOINT, json.dumps({

@@ -2,39 +2,25 @@
 
 from __future__ import annotations
 
-import csv
-import json
 import sys
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from evoimrl.config import Config, ConfigError, config_from_dict
+from evoimrl.config import Config
+from evoimrl.evolution.rundir import RunDir
 
 FIGURES = ("floor", "childhood", "adult_trials", "reinforcers", "selector", "fitness")
 
 
 def read_generations(run_dir: Path) -> dict[str, np.ndarray]:
-    f = run_dir / "generations.csv"
-    if not f.is_file():
-        raise ConfigError(f"{run_dir}: no generations.csv (not a run directory?)")
-    with f.open() as fh:
-        rows = list(csv.DictReader(fh))
-    return {k: np.array([float(r[k]) for r in rows]) for k in ("best", "mean", "median", "std")}
+    return RunDir(run_dir).read_generations()
 
 
 def load_run(run_dir: Path) -> tuple[Config, np.ndarray, int]:
     """(config, best genome, its lifetime seed) of a run directory."""
-    try:
-        cfg = config_from_dict(tomllib.loads((run_dir / "config.toml").read_text()))
-        best = json.loads((run_dir / "best.json").read_text())
-        return cfg, np.asarray(best["genome"], dtype=np.float64), int(best["seed"])
-    except FileNotFoundError as e:
-        raise ConfigError(f"{run_dir}: missing {Path(e.filename).name} (not a run "
-                          "directory, or no generation finished yet)") from None
-    except (KeyError, ValueError, tomllib.TOMLDecodeError) as e:
-        raise ConfigError(f"{run_dir}: unreadable run files ({type(e).__name__}: {e})") from None
+    cfg, genome, seed, _ = RunDir(run_dir).best_replay()
+    return cfg, genome, seed
 
 
 def draw_all(cfg: Config, genome: np.ndarray, seed: int, out_dir: Path,

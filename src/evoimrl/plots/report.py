@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from evoimrl.plots.make import draw_all, load_run, read_generations
+from evoimrl.evolution.rundir import RunDir
+from evoimrl.plots.make import draw_all
 
 CAPTIONS = {
     "floor": "Fig. 1: the floor and the tasks (cross = start, circle = target).",
@@ -33,9 +34,11 @@ def build_report(run_dir: Path, out: Path | None = None, quiet: bool = False) ->
     from evoimrl.plots.figures import reinforcer_verdict
 
     run_dir = Path(run_dir)
-    cfg, genome, seed = load_run(run_dir)
-    gens = read_generations(run_dir)
-    fig_dir = run_dir / "figures"
+    run = RunDir(run_dir)
+    cfg, genome, seed, _ = run.best_replay()
+    gens = run.read_generations()
+    config_text = run.saved_config()
+    fig_dir = run.figures_dir
     draw_all(cfg, genome, seed, fig_dir, [gens], ("png",), quiet)
     verdicts = [reinforcer_verdict(w) for w in genome]
     best, mean = gens["best"], gens["mean"]
@@ -78,13 +81,13 @@ def build_report(run_dir: Path, out: Path | None = None, quiet: bool = False) ->
         parts.append(f"<tr><td>{g}</td><td>{best[g]:.4f}</td><td>{mean[g]:.4f}</td>"
                      f"<td>{gens['median'][g]:.4f}</td><td>{gens['std'][g]:.4f}</td></tr>")
     parts.append("</table><h2>Configuration</h2><pre>"
-                 f"{html.escape((run_dir / 'config.toml').read_text())}</pre>")
+                 f"{html.escape(config_text)}</pre>")
     # after loading, the page records how many figures decoded (read by the browser test)
     parts.append("<script>window.addEventListener('load',function(){var i=document.images,"
                  "n=0;for(var k=0;k<i.length;k++){if(i[k].complete&&i[k].naturalWidth>0)n++;}"
                  "document.body.setAttribute('data-images-loaded',n+'/'+i.length);});</script>"
                  "</body></html>")
-    out = Path(out) if out else run_dir / "report.html"
+    out = Path(out) if out else run.report_file
     out.write_text("\n".join(parts))
     if not quiet:
         print(f"wrote {out}", file=sys.stderr)
