@@ -17,13 +17,21 @@ $(STAMP): pyproject.toml
 install: $(STAMP)  ## set-up only: .venv with the package and its test tools
 
 RUN_DIR := runs/paper
+RUN_PRESET := paper
 
-run: $(STAMP)  ## the paper's experiment with the default (paper) preset; resumes if interrupted
+run: $(STAMP)  ## the paper's experiment (paper preset), then its figures and report; resumes if interrupted
 	@if [ -f $(RUN_DIR)/checkpoint.json ]; then \
 		$(BIN)/evoimrl evolve --resume $(RUN_DIR); \
 	else \
-		$(BIN)/evoimrl evolve --preset paper --out $(RUN_DIR); \
+		$(BIN)/evoimrl evolve --preset $(RUN_PRESET) --out $(RUN_DIR); \
 	fi
+	$(BIN)/evoimrl figures $(RUN_DIR) --quiet
+	$(BIN)/evoimrl report $(RUN_DIR) --quiet
+	@echo "figures: $(RUN_DIR)/figures/  (PNG and SVG)"
+	@echo "report:  $(RUN_DIR)/report.html  (open in a browser)"
+	@echo "next:    $(BIN)/evoimrl lifetime $(RUN_DIR)   # replay the best individual"
+	@echo "         $(BIN)/evoimrl diagnose $(RUN_DIR)   # its experts' skills and learning curves"
+	@echo "         $(BIN)/evoimrl animate $(RUN_DIR) --phase T0 --out robot.gif"
 
 test: $(STAMP)  ## the test suite
 	$(BIN)/python -m pytest
