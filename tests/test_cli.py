@@ -26,7 +26,7 @@ def test_lifetime_trace_csv(tmp_path):
             "--trace-every", "10", "--trace-out", str(f))
     assert r.returncode == 0, r.stderr
     lines = f.read_text().splitlines()
-    assert lines[0].startswith("phase,step,x,y") and len(lines) > 100
+    assert lines[0].startswith("phase,step,x,y,heading_deg") and len(lines) > 100
 
 
 def test_diagnose_reports_skills_and_curves():

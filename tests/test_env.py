@@ -120,3 +120,8 @@ def test_seeding_is_through_reset_only():
         o1, *_, i1 = e1.step(a)
         o2, *_, i2 = e2.step(a)
     assert i1["pose"] == i2["pose"]
+
+
+def test_the_registered_envs_set_max_episode_steps():
+    env = gym.make("evoimrl/HexFloor-v0")
+    assert env.spec.max_episode_steps == 5000

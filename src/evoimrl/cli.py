@@ -230,9 +230,12 @@ def cmd_lifetime(args: argparse.Namespace) -> int:
     _compile_notice(args, cfg.experts.n_experts)
     res = run_lifetime(cfg, src.genome, src.seed, trace_every=args.trace_every)
     if args.trace_out and res.trace is not None:
-        from evoimrl.lifetime.kernels import T_COLUMNS
-        np.savetxt(args.trace_out, res.trace, delimiter=",", header=",".join(T_COLUMNS),
-                   comments="", fmt="%.6g")
+        from evoimrl.lifetime.kernels import T_COLUMNS, T_HEADING
+        # headings in degrees, as the Gymnasium environment's info["pose"]; the unit is named
+        trace = res.trace.copy()
+        trace[:, T_HEADING] = np.degrees(trace[:, T_HEADING])
+        header = ",".join("heading_deg" if i == T_HEADING else c for i, c in enumerate(T_COLUMNS))
+        np.savetxt(args.trace_out, trace, delimiter=",", header=header, comments="", fmt="%.6g")
     if args.json:
         out = res.to_dict()
         out.update(seed=src.seed, preset=cfg.preset, tasks=[t.name for t in world.tasks])
@@ -358,7 +361,8 @@ def _need_matplotlib() -> None:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        raise ConfigError("figures need matplotlib: pip install 'evoimrl[plots]'") from None
+        raise ConfigError("figures need matplotlib: pip install -e '.[plots]' in the evoimrl "
+                          "clone") from None
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
@@ -404,13 +408,15 @@ def cmd_animate(args: argparse.Namespace) -> int:
             import imageio.v2  # noqa: F401
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
-            raise ConfigError("--out .mp4 needs imageio and imageio-ffmpeg: pip install "
-                              "'evoimrl[video]' imageio-ffmpeg (or write a .gif)") from None
+            raise ConfigError("--out .mp4 needs imageio and imageio-ffmpeg: pip install -e "
+                              "'.[video]' imageio-ffmpeg in the evoimrl clone (or write a "
+                              ".gif)") from None
     else:
         try:
             import PIL  # noqa: F401
         except ImportError:
-            raise ConfigError("--out .gif needs Pillow: pip install 'evoimrl[plots]'") from None
+            raise ConfigError("--out .gif needs Pillow: pip install -e '.[plots]' in the evoimrl "
+                              "clone") from None
     src = _source(args, "animate")
     from evoimrl.lifetime.run import build_world
     names = [t.name for t in build_world(src.cfg).tasks]
@@ -512,8 +518,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_source_args(lt)
     lt.add_argument("--json", action="store_true", help="print one JSON object")
     lt.add_argument("--trace-every", type=_seed, default=0, metavar="K",
-                    help="record the pose (heading in radians), chosen expert and surprise "
-                    "every K steps (with --trace-out)")
+                    help="record the pose (x, y in cm, heading in degrees), chosen expert and "
+                    "surprise every K steps (with --trace-out)")
     lt.add_argument("--trace-out", metavar="FILE.csv",
                     help="write the trace as CSV (with --trace-every)")
     lt.set_defaults(func=cmd_lifetime)
@@ -549,7 +555,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--workers", type=_positive, default=None,
                    help="local worker processes (default: all cores)")
     e.add_argument("--scheduler", metavar="ADDRESS",
-                   help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs evoimrl[dask])")
+                   help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs the dask extra: "
+                   "pip install -e '.[dask]')")
     e.add_argument("--quiet", action="store_true", help="no progress output")
     e.set_defaults(func=cmd_evolve)
 

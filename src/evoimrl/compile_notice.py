@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import sys
 
-# measured: `NUMBA_CACHE_DIR=$(mktemp -d) evoimrl lifetime --reinforcers handcoded --preset smoke`
-# took 41 s on a 2-core machine shared with other work (docs/performance.md has the details)
+# measured: the first `time evoimrl lifetime --reinforcers handcoded --preset smoke` after
+# `make install` in a fresh clone took 41.0 s on a 2-core machine shared with other work
 COMPILE_SECONDS = 40
 
 

@@ -83,7 +83,13 @@ class HexFloorEnv(gym.Env):
 
     ## Episode End
     Truncated after ``max_steps`` steps (default 5,000); ``terminate_on_success=True`` ends the
-    episode at the first success instead of returning to the start.
+    episode at the first success instead of returning to the start. Through ``gym.make`` the
+    TimeLimit wrapper truncates too (``env.spec.max_episode_steps``, default 5,000): for longer
+    episodes pass both, e.g. ``gym.make(id, max_steps=20_000, max_episode_steps=20_000)``.
+
+    ## Info
+    ``pose``: (x cm, y cm, heading in degrees), the unit of the ``heading_deg`` column of
+    ``evoimrl lifetime --trace-out``; ``successes`` so far; ``task`` name; ``target`` (x, y) cm.
 
     ## Arguments
     ``floor`` ("hexagon", "triangles", "squares"), ``tasks`` (task set; default: the floor's),

@@ -45,7 +45,8 @@ def dask_executor(address: str, timeout: float = 10.0) -> tuple[Executor, Any]:
     try:
         from distributed import Client
     except ImportError:
-        raise ConfigError("--scheduler needs Dask: pip install 'evoimrl[dask]'") from None
+        raise ConfigError("--scheduler needs Dask: pip install -e '.[dask]' in the evoimrl "
+                          "clone") from None
     try:
         client = Client(address, timeout=timeout)
     except (OSError, TimeoutError) as e:

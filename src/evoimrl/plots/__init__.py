@@ -1,1 +1,1 @@
-"""Figures and reports (``pip install "evoimrl[plots]"``)."""
+"""Figures and reports (``pip install -e ".[plots]"`` in a clone)."""

@@ -65,7 +65,8 @@ def write_animation(images: list[np.ndarray], out: Path, fps: int) -> None:
             import imageio.v2 as imageio
         except ImportError:
             raise ConfigError("--out .mp4 needs imageio and imageio-ffmpeg: "
-                              "pip install 'evoimrl[video]' imageio-ffmpeg") from None
+                              "pip install -e '.[video]' imageio-ffmpeg in the evoimrl "
+                              "clone") from None
         imageio.mimwrite(out, images, fps=fps)
     else:
         raise ConfigError(f"--out {out}: must end in .gif or .mp4")
