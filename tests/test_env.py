@@ -138,3 +138,8 @@ def test_a_config_keeps_its_fields_on_another_floor():
     assert env.cfg.world.floor == "squares" and env.cfg.world.tasks == "squares4"
     assert env.cfg.robot.sensor_noise == 0.05 and env.cfg.world.target_radius == 12.0
     assert env.cfg.selector == cfg.selector and env.cfg.experts == cfg.experts
+
+
+def test_the_registered_envs_set_max_episode_steps():
+    env = gym.make("evoimrl/HexFloor-v0")
+    assert env.spec.max_episode_steps == 5000
