@@ -96,3 +96,35 @@ def test_bad_study_files_name_the_field(text, needle, tmp_path):
     p.write_text(text)
     with pytest.raises(ConfigError, match=needle.replace("[", r"\[").replace("]", r"\]")):
         load_study(p)
+
+
+def _cli(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "evoimrl.cli", *args], capture_output=True,
+                          text=True)
+
+
+def test_study_command_runs_and_resumes(tmp_path, smoke_run):
+    out = tmp_path / "s"
+    r = _cli("study", str(SMOKE), "--out", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    assert "3 conditions x 3 seeds" in r.stderr and "ETA" in r.stderr
+    assert rows(out / "runs.csv") == rows(smoke_run / "runs.csv")
+    assert _cli("study", str(SMOKE), "--resume", str(out), "--quiet").returncode == 0
+    assert rows(out / "runs.csv") == rows(smoke_run / "runs.csv")
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--out", "{tmp}/a", "--resume", "{tmp}/b"], "exactly one"),
+    ([], "exactly one"),
+    (["--out", "{tmp}/a", "--workers", "0"], "--workers"),
+    (["--out", "{tmp}/a", "--scheduler", "foo"], "--scheduler"),
+    (["--resume", "{tmp}/nowhere"], "study.json"),
+])
+def test_bad_study_arguments_exit_2_with_one_line(args, needle, tmp_path):
+    r = _cli("study", str(SMOKE), *[a.format(tmp=tmp_path) for a in args])
+    assert r.returncode == 2 and needle in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert not (tmp_path / "a").exists()

@@ -348,6 +348,55 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_study(args: argparse.Namespace) -> int:
+    from evoimrl.evolution.executors import dask_executor, default_workers, local_executor
+    from evoimrl.studies.run import check_study_dir, run_study
+    from evoimrl.studies.spec import load_study
+
+    if bool(args.resume) == bool(args.out):
+        raise ConfigError("--out DIR or --resume DIR: give exactly one")
+    study = load_study(args.study)
+    out = Path(args.resume or args.out)
+    _check_out_dir(out, "--resume" if args.resume else "--out")
+    check_study_dir(study, out, bool(args.resume))
+    if args.scheduler:
+        _check_scheduler(args.scheduler)
+        if args.workers is not None:
+            raise ConfigError("--workers: local workers only; with --scheduler the Dask "
+                              "cluster's workers evaluate")
+    n = len(study.conditions) * len(study.seeds)
+    client = None
+    if args.scheduler:
+        executor, client = dask_executor(args.scheduler)
+        where = f"Dask scheduler {args.scheduler}"
+    else:
+        from evoimrl.evolution.evaluate import warm_up
+        experts = sorted({c.config.experts.n_experts for c in study.conditions})
+        for k in experts:
+            _compile_notice(args, k)
+            warm_up(k)
+        workers = args.workers or default_workers()
+        executor = local_executor(workers, experts[0])
+        where = f"{workers} local worker{'s' if workers > 1 else ''}"
+    _say(args, f"study {study.name}: {len(study.conditions)} conditions x "
+         f"{len(study.seeds)} seeds = {n} lifetimes on {where} -> {out}")
+    try:
+        run_study(study, out, executor, resume=bool(args.resume), quiet=args.quiet)
+    except KeyboardInterrupt:
+        print(f"evoimrl: interrupted; continue with: evoimrl study {args.study} --resume {out}",
+              file=sys.stderr)
+        return 130
+    finally:
+        try:
+            executor.shutdown(wait=False, cancel_futures=True)
+        except TypeError:
+            executor.shutdown(wait=False)
+        if client is not None:
+            client.close()
+    _say(args, f"done: {out}/summary.md, runs.csv, tests.csv")
+    return 0
+
+
 def _formats(text: str) -> tuple[str, ...]:
     formats = tuple(f.strip() for f in text.split(",") if f.strip())
     bad = [f for f in formats if f not in ("png", "svg", "pdf")]
@@ -565,6 +614,22 @@ def build_parser() -> argparse.ArgumentParser:
                    "pip install -e '.[dask]')")
     e.add_argument("--quiet", action="store_true", help="no progress output")
     e.set_defaults(func=cmd_evolve)
+
+    st = sub.add_parser("study", help="run a study file: conditions x seeds, with statistics",
+                        description="Run every condition of a study file (a base preset, "
+                        "seeds, and conditions as --set overrides) for every seed, on local "
+                        "cores or a Dask cluster, into DIR: runs.csv, summary.csv/md (mean, "
+                        "sd, 95 %% bootstrap CI), tests.csv (Mann-Whitney U, Cliff's delta, "
+                        "Holm). Resumable after a crash.")
+    st.add_argument("study", metavar="FILE.toml", help="the study file (e.g. studies/smoke.toml)")
+    st.add_argument("--out", metavar="DIR", help="new study directory")
+    st.add_argument("--resume", metavar="DIR", help="finish the study in DIR")
+    st.add_argument("--workers", type=_positive, default=None,
+                    help="local worker processes (default: all cores)")
+    st.add_argument("--scheduler", metavar="ADDRESS",
+                    help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs the dask extra)")
+    st.add_argument("--quiet", action="store_true", help="no progress output")
+    st.set_defaults(func=cmd_study)
 
     f = sub.add_parser("figures", help="draw the paper's figures for a run or a genome",
                        description="Fig. 1 (floor and tasks), Fig. 3 (trajectories in childhood "

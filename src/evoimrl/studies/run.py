@@ -188,11 +188,10 @@ class StudyProgress:
         sys.stderr.flush()
 
 
-def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
-              quiet: bool = False) -> Path:
-    """Run every (condition, seed) not yet in ``out/runs.csv``; write the study's files."""
+def check_study_dir(study: Study, out: Path, resume: bool) -> None:
+    """ConfigError unless ``out`` can start (empty or new) or resume (the same study) it."""
     out = Path(out)
-    meta_path, runs_path = out / "study.json", out / "runs.csv"
+    meta_path = out / "study.json"
     if resume:
         if not meta_path.exists():
             raise ConfigError(f"--resume {out}: no study.json (not a study directory)")
@@ -205,6 +204,14 @@ def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
                               "directory was started with")
     elif out.exists() and any(out.iterdir()):
         raise ConfigError(f"--out {out}: exists and is not empty (use --resume {out})")
+
+
+def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
+              quiet: bool = False) -> Path:
+    """Run every (condition, seed) not yet in ``out/runs.csv``; write the study's files."""
+    out = Path(out)
+    meta_path, runs_path = out / "study.json", out / "runs.csv"
+    check_study_dir(study, out, resume)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(meta_path, json.dumps(study_meta(study), indent=1) + "\n")
     done = _read_runs(runs_path) if resume else {}
