@@ -82,8 +82,8 @@ def test_trajectory_windows_hold_the_expected_points():
 def test_reinforcer_verdicts():
     cfg = load_config("smoke")
     g = handcoded_genome(cfg)
-    assert [F.reinforcer_verdict(w) for w in g] == ["red", "green", "blue"]
-    assert F.reinforcer_verdict(np.zeros(37)) == "mixed"
+    assert [F.reinforcer_verdict(w, cfg) for w in g] == ["red", "green", "blue"]
+    assert F.reinforcer_verdict(np.zeros(37), cfg) == "none"
 
 
 def test_bad_format_and_missing_run_are_clear(tmp_path, run_dir):

@@ -213,3 +213,39 @@ def test_colour_context_of_bits():
     from evoimrl.world.robot import context_of_bits
 
     assert [context_of_bits(b) for b in (1, 2, 4, 0, 3, 5, 6, 7)] == [0, 1, 2, 3, 4, 4, 4, 4]
+
+
+# --- reinforcer verdicts (model.md#reinforcer-verdicts) ---
+
+def _patterns():
+    from evoimrl.learners.reinforcer import colour_patterns
+
+    return colour_patterns((17.0, 21.0), (10.0, 6.0, 2.0, -2.0, -6.0, -10.0), 6.0)
+
+
+def test_colour_patterns_light_the_trail_under_the_axis():
+    p = _patterns()
+    assert np.flatnonzero(p["trail_green"]).tolist() == [3 * 2 + 1, 3 * 3 + 1, 3 * 8 + 1,
+                                                         3 * 9 + 1]
+    assert p["full_blue"].sum() == 12 and p["full_blue"][2::3].all() and p["none"].sum() == 0
+
+
+def test_verdicts_of_hand_built_reinforcers():
+    from evoimrl.learners.reinforcer import reinforcer_verdict
+
+    p = _patterns()
+    for c, name in enumerate(("red", "green", "blue")):
+        w = np.zeros(37)
+        w[c:36:3], w[-1] = 4.0, -2.0  # the hand-coded reinforcer of colour c
+        assert reinforcer_verdict(w, p) == name
+    both = np.zeros(37)
+    both[0:36:3] = both[1:36:3] = 4.0  # red and green alike
+    both[-1] = -2.0
+    assert reinforcer_verdict(both, p) == "mixed"
+    assert reinforcer_verdict(np.zeros(37), p) == "none"  # r = 0 everywhere
+    weak = np.zeros(37)
+    weak[2:36:3], weak[-1] = 0.05, 0.0  # prefers blue, by far less than the margin
+    assert reinforcer_verdict(weak, p) == "none"
+    averse = np.zeros(37)
+    averse[0:36:3], averse[-1] = -4.0, 2.0  # punishes red, indifferent to the rest
+    assert reinforcer_verdict(averse, p) == "none"

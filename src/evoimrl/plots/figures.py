@@ -183,14 +183,16 @@ def fig_fitness(tables: list[dict[str, np.ndarray]], labels: list[str] | None = 
     return fig
 
 
-def reinforcer_verdict(w: np.ndarray, margin: float = 1.0) -> str:
-    """The colour a reinforcer rewards seeing: the colour whose mean receptor weight is
-    highest, if it exceeds the other two by ``margin``; otherwise "mixed"."""
-    means = np.array([w[c:-1:3].mean() for c in range(3)])
-    order = np.argsort(means)[::-1]
-    if means[order[0]] - means[order[1]] >= margin and means[order[0]] > 0:
-        return COLOUR_NAMES[order[0]]
-    return "mixed"
+def reinforcer_verdict(w: np.ndarray, cfg: Config | None = None) -> str:
+    """What a reinforcer rewards (:func:`evoimrl.learners.reinforcer.reinforcer_verdict`,
+    with the patterns of ``cfg``'s retina and trail width; the paper preset's by default)."""
+    from evoimrl.config import load_config
+    from evoimrl.learners.reinforcer import colour_patterns
+    from evoimrl.learners.reinforcer import reinforcer_verdict as verdict
+
+    cfg = cfg or load_config("paper")
+    return verdict(w, colour_patterns(cfg.robot.retina_rows, cfg.robot.retina_columns,
+                                      cfg.world.trail_width))
 
 
 def fig_reinforcers(cfg: Config, genome: np.ndarray):
@@ -211,7 +213,7 @@ def fig_reinforcers(cfg: Config, genome: np.ndarray):
             if k == 0:
                 ax.set_title(COLOUR_NAMES[c], color=TRAIL[COLOUR_NAMES[c]])
             if c == 0:
-                ax.set_ylabel(f"expert {k}: '{reinforcer_verdict(genome[k])}'\n"
+                ax.set_ylabel(f"expert {k}: '{reinforcer_verdict(genome[k], cfg)}'\n"
                               f"bias {genome[k, -1]:+.2f}\nahead (cm)", fontsize=8)
             if k == n - 1:
                 ax.set_xlabel("lateral (cm, + = left)", fontsize=7)
