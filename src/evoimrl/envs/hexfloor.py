@@ -6,7 +6,6 @@ import math
 from typing import Any
 
 import gymnasium as gym
-import numba
 import numpy as np
 from gymnasium import spaces
 
@@ -14,36 +13,10 @@ from evoimrl.config import Config, load_config
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.run import build_world, kernel_params
 
-
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
-def world_step(P, raster, ahead, lateral, pose, action, task, active, rng):
-    """One adult step of the lifetime kernel with an external action: motor mapping and noise,
-    rotation then translation (wall rule), target check (then back to the start pose), new
-    retina reading. The same compiled functions as :func:`evoimrl.lifetime.kernels.adulthood_task`
-    uses when it computes a command directly (its pattern cache turns the heading by
-    rotation instead, equal to rounding). Returns (number of active inputs, reached the
-    target)."""
-    turn, dist = K.motor(P, action, rng)
-    K.move(pose, turn, dist, P[K.P_ARENA], P[K.P_MARGIN], rng)
-    dx = pose[0] - task[3]
-    dy = pose[1] - task[4]
-    success = dx * dx + dy * dy <= P[K.P_TARGET_R] * P[K.P_TARGET_R]
-    if success:
-        pose[0] = task[0]
-        pose[1] = task[1]
-        K.set_heading(pose, task[2])
-    n = K.sense(pose, raster, P[K.P_INV_RES], P[K.P_PAD], ahead, lateral, active,
-                P[K.P_SENSOR_NOISE], rng)
-    return n, success
-
-
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
-def world_reset(P, raster, ahead, lateral, pose, task, active, rng):
-    pose[0] = task[0]
-    pose[1] = task[1]
-    K.set_heading(pose, task[2])
-    return K.sense(pose, raster, P[K.P_INV_RES], P[K.P_PAD], ahead, lateral, active,
-                   P[K.P_SENSOR_NOISE], rng)
+# compiled beside the lifetime kernel (a cached numba function must live in the file of
+# everything it inlines)
+world_step = K.world_step
+world_reset = K.world_reset
 
 
 TRAIL_RGB = np.array([[224, 32, 32], [32, 160, 32], [32, 64, 224]], dtype=np.uint8)

@@ -1,5 +1,7 @@
-"""Evaluating one individual: a picklable job, run by any ``concurrent.futures``-style executor
-(a local process pool, a Dask cluster, or in-process)."""
+"""Evaluating individuals: a picklable job of one or a few individuals, run by any
+``concurrent.futures``-style executor (a local process pool, a Dask cluster, or in-process).
+The individuals of a job are lived together (``lifetime.run.run_lifetimes``), each exactly as
+it would be alone, so results do not depend on how a generation is cut into jobs."""
 
 from __future__ import annotations
 
@@ -13,14 +15,28 @@ import numpy as np
 
 from evoimrl.config import Config, config_from_dict
 
+# individuals per job: lifetimes are stepped two at a time in one loop
+# (``kernels.lifetime_kernel_pair``), so a pair is the unit of work that pays
+DEFAULT_BATCH = 2
+
 
 @dataclass(frozen=True)
 class Job:
     generation: int
-    index: int
+    indices: tuple[int, ...]  # the individuals' indices in the generation
     config_toml: str  # the resolved configuration, as saved in the run directory
-    genome: np.ndarray
-    seed: int  # the lifetime seed (derived from the run seed, generation and index)
+    genomes: np.ndarray  # (len(indices), N, D + 1)
+    seeds: tuple[int, ...]  # the lifetime seeds (from the run seed, generation and index)
+
+
+def make_jobs(generation: int, config_toml: str, genomes: np.ndarray, seeds: np.ndarray,
+              batch: int = DEFAULT_BATCH) -> list[Job]:
+    """The generation's individuals in order, ``batch`` to a job (the last may hold fewer)."""
+    if batch < 1:
+        raise ValueError(f"batch must be at least 1, got {batch}")
+    return [Job(generation, tuple(range(i, min(i + batch, len(genomes)))), config_toml,
+                genomes[i:i + batch], tuple(int(s) for s in seeds[i:i + batch]))
+            for i in range(0, len(genomes), batch)]
 
 
 @functools.lru_cache(maxsize=4)
@@ -28,13 +44,14 @@ def _config(text: str) -> Config:
     return config_from_dict(tomllib.loads(text))
 
 
-def evaluate(job: Job) -> dict[str, Any]:
-    """Run the individual's lifetime; return its fitness and successes per task."""
-    from evoimrl.lifetime.run import run_lifetime
+def evaluate(job: Job) -> list[dict[str, Any]]:
+    """Run the job's lifetimes; for each individual its fitness and successes per task."""
+    from evoimrl.lifetime.run import run_lifetimes
 
-    res = run_lifetime(_config(job.config_toml), job.genome, job.seed)
-    return {"generation": job.generation, "index": job.index, "fitness": res.fitness,
-            "successes": res.successes.astype(int).tolist()}
+    results = run_lifetimes(_config(job.config_toml), list(job.genomes), list(job.seeds))
+    return [{"generation": job.generation, "index": i, "fitness": res.fitness,
+             "successes": res.successes.astype(int).tolist()}
+            for i, res in zip(job.indices, results, strict=True)]
 
 
 def warm_up(n_experts: int = 3) -> None:
@@ -46,7 +63,8 @@ def warm_up(n_experts: int = 3) -> None:
     from evoimrl.lifetime import run
 
     cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
-    run.run_lifetime(cfg, handcoded_genome(cfg), 0)
+    g = handcoded_genome(cfg)
+    run.run_lifetimes(cfg, [g, g, g], [0, 1, 2])  # the paired and the single kernel
 
 
 class InlineExecutor(Executor):

@@ -13,7 +13,7 @@ import numpy as np
 
 from evoimrl import __version__
 from evoimrl.config import Config
-from evoimrl.evolution.evaluate import Job, evaluate
+from evoimrl.evolution.evaluate import DEFAULT_BATCH, Job, evaluate, make_jobs
 from evoimrl.evolution.ga import initial_population, lifetime_seed, next_generation
 from evoimrl.evolution.rundir import Generation, RunDir
 from evoimrl.progress import GenerationProgress
@@ -28,31 +28,37 @@ def lifetime_int_seed(seed: int, generation: int, index: int) -> int:
 
 def evaluate_all(executor: Executor, jobs: list[Job], on_result: Callable[[dict], None],
                  restart: Callable[[], Executor] | None = None) -> tuple[Executor, list[dict]]:
-    """Evaluate every job; results in job order. If the executor breaks (a local worker
-    process was killed) and ``restart`` is given, the unfinished jobs go to a new one."""
+    """Evaluate every job; one result per individual, in index order. If the executor breaks
+    (a local worker process was killed) and ``restart`` is given, the unfinished jobs go to a
+    new one."""
     results: dict[int, dict] = {}
-    while len(results) < len(jobs):
-        pending = [j for j in jobs if j.index not in results]
-        futures: dict[Future, Job] = {executor.submit(evaluate, j): j for j in pending}
+    done: set[int] = set()
+    while len(done) < len(jobs):
+        pending = [n for n in range(len(jobs)) if n not in done]
+        futures: dict[Future, int] = {executor.submit(evaluate, jobs[n]): n for n in pending}
         try:
             for f in as_completed(futures):
-                r = f.result()
-                results[r["index"]] = r
-                on_result(r)
+                for r in f.result():
+                    results[r["index"]] = r
+                    on_result(r)
+                done.add(futures[f])
         except BrokenProcessPool:
             if restart is None:
                 raise
             executor = restart()
-    return executor, [results[j.index] for j in jobs]
+    return executor, [results[i] for i in sorted(results)]
 
 
 def evolve(cfg: Config, run: RunDir, seed: int, executor: Executor, *, resume: bool = False,
            restart: Callable[[], Executor] | None = None, quiet: bool = False,
-           task_names: list[str] | None = None) -> dict[str, Any]:
+           task_names: list[str] | None = None, batch: int = DEFAULT_BATCH) -> dict[str, Any]:
     """Evolve ``cfg.evolution.generations`` generations into ``run``. With ``resume``, continue
-    after the last completed generation; the config and seed must be those of the run."""
+    after the last completed generation; the config and seed must be those of the run.
+    ``batch``: individuals per job, lived together (the results do not depend on it)."""
     from evoimrl.lifetime.run import build_world
 
+    if batch < 1:
+        raise ValueError(f"batch must be at least 1, got {batch}")
     config_toml = cfg.to_toml()
     names = task_names or [t.name for t in build_world(cfg).tasks]
     ev = cfg.evolution
@@ -72,7 +78,7 @@ def evolve(cfg: Config, run: RunDir, seed: int, executor: Executor, *, resume: b
             genomes, parent = next_generation(prev.genomes, prev.fitness, cfg, seed, g)
         seeds = np.array([lifetime_int_seed(seed, g, i) for i in range(len(genomes))],
                          dtype=np.int64)
-        jobs = [Job(g, i, config_toml, genomes[i], int(seeds[i])) for i in range(len(genomes))]
+        jobs = make_jobs(g, config_toml, genomes, seeds, batch)
         progress.start_generation(g)
         executor, results = evaluate_all(executor, jobs,
                                          lambda r: progress.individual_done(r["fitness"]),

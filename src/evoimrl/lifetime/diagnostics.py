@@ -37,57 +37,11 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from evoimrl.config import Config
 from evoimrl.lifetime import kernels as K  # noqa: N812
 from evoimrl.lifetime.run import LifetimeResult, build_world, kernel_params
-
-
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
-def _drive_alone(P, raster, ahead, lateral, starts, A, k, colour, steps, rng, active, fwork,
-                 out):
-    """For each start (x, y, heading, segment direction, exit progress) let expert k drive
-    ``steps`` steps; out[i] = (traversal steps, of which with ``colour`` in view, traversal
-    distance, steps with ``colour`` in view, distance), the traversal ending when the progress
-    along the segment direction reaches the exit progress."""
-    y, a, pose = fwork[3], fwork[4], fwork[7]
-    for i in range(starts.shape[0]):
-        pose[0] = starts[i, 0]
-        pose[1] = starts[i, 1]
-        K.set_heading(pose, starts[i, 2])
-        ux = math.cos(starts[i, 3])
-        uy = math.sin(starts[i, 3])
-        seen = 0.0
-        dist_sum = 0.0
-        traversing = True
-        for t in range(steps):
-            if traversing and ((pose[0] - starts[i, 0]) * ux + (pose[1] - starts[i, 1]) * uy
-                               >= starts[i, 4]):
-                traversing = False
-                out[i, 0] = t
-                out[i, 1] = seen
-                out[i, 2] = dist_sum
-            n = K.sense(pose, raster, P[K.P_INV_RES], P[K.P_PAD], ahead, lateral, active,
-                        0.0, rng)
-            for j in range(n):
-                if active[j] % 3 == colour:
-                    seen += 1.0
-                    break
-            K.expert_act(A, k, active, n, 0.0, y, a, rng)
-            turn = (2.0 * a[0] - 1.0) * P[K.P_MAX_TURN]
-            d = a[1] * P[K.P_MAX_SPEED]
-            x0 = pose[0]
-            y0 = pose[1]
-            K.move(pose, turn, d, P[K.P_ARENA], P[K.P_MARGIN], rng)
-            dist_sum += math.hypot(pose[0] - x0, pose[1] - y0)
-        if traversing:
-            out[i, 0] = steps
-            out[i, 1] = seen
-            out[i, 2] = dist_sum
-        out[i, 3] = seen
-        out[i, 4] = dist_sum
 
 
 def trial_starts(cfg: Config, colour: int, inset: float = 20.0,
@@ -130,10 +84,10 @@ def expert_skill(cfg: Config, actors: LifetimeResult | np.ndarray, expert: int, 
     world = build_world(cfg)
     P, _ = kernel_params(cfg)
     starts = trial_starts(cfg, colour)
-    iwork, fwork, *_ = K.workspace(cfg.experts.n_experts, cfg.robot.n_inputs + 1)
+    work = K.workspace(cfg.experts.n_experts, cfg.robot.n_inputs + 1)
     out = np.zeros((starts.shape[0], 5))
-    _drive_alone(P, world.raster, world.ahead, world.lateral, starts, _actor_array(cfg, actors),
-                 expert, colour, steps, np.random.default_rng(seed), iwork[0], fwork, out)
+    K.drive_alone(P, world.raster, world.ahead, world.lateral, starts, _actor_array(cfg, actors),
+                  expert, colour, steps, np.random.default_rng(seed), work.bufs[0], work, out)
     trav = max(1.0, float(out[:, 0].sum()))
     total = steps * max(1, starts.shape[0])
     return {"on_colour": float(out[:, 1].sum() / trav), "speed": float(out[:, 2].sum() / trav),

@@ -27,6 +27,7 @@ Design rules:
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numba
 import numpy as np
@@ -92,15 +93,35 @@ N_T = 8
 T_COLUMNS = ("phase", "step", "x", "y", "heading", "expert", "surprise", "successes")
 
 
+# --- grouped kernel arguments (numba compiles a named tuple's fields as separate arguments) ---
+# shared by every lifetime of one configuration: parameters (P, I: see above), the floor
+# raster with its border, the retina's sampling points, the tasks (T, 5)
+Setting = namedtuple("Setting", "P I raster ahead lateral tasks")
+# one lifetime's weights (input-major, see the module docstring), its random generator, its
+# childhood start pose, its outputs (successes (T,), curves (T, bins), trace (rows, N_T),
+# stats (N, 3)) and its scratch space (:class:`Work`)
+Lane = namedtuple("Lane", "R A V SU su rng start_pose successes curves trace stats work")
+# scratch space of one lifetime (:func:`workspace`): the two active-input buffers (current and
+# previous or next, swapped every step), the choice's (pi, z) now and at the previous step,
+# the selector's per-expert factors, the packed update vector and the packed sums
+# (:func:`learn_and_score`), the actor outputs y and actions a now and at the previous step,
+# the pose (x, y, heading, cos, sin), the lazy-trace scalars (TS_*), the selector's traces
+# EU, eu, the packed selector G and the adult pattern cache (:func:`actor_cache`)
+Work = namedtuple("Work", "bufs probs probs_prev grad upd y a y_prev a_prev pose ts EU eu G "
+                          "ckeys cvals")
+
+
 def workspace(n_experts, n_weights):
-    """Scratch arrays for :func:`lifetime_kernel`: (iwork, fwork, EU, eu, G)."""
+    """Scratch space of one lifetime (:class:`Work`); the kernel allocates nothing."""
+    m = 2 * n_experts + 5  # (pi, z) and 2 N + 2 packed columns, with room to spare
+    ckeys, cvals = actor_cache(n_experts)
     # active-index buffers get 3 spare slots for the branch-free writes of sense()
-    # fwork rows: probabilities, previous probabilities (childhood; adulthood: the update
-    # vector of learn_and_score), gradient (+ scratch), y, a, y_prev, a_prev, pose (x, y,
-    # heading, cos, sin), lazy-trace scalars (TS_*)
-    return (np.zeros((2, n_weights + 3), dtype=np.int64), np.zeros((9, 2 * n_experts + 5)),
-            np.zeros((n_weights, n_experts)), np.zeros((n_weights, 1)),
-            packed_selector(n_experts, n_weights))
+    return Work(bufs=np.zeros((2, n_weights + 3), dtype=np.int64), probs=np.zeros(m),
+                probs_prev=np.zeros(m), grad=np.zeros(m), upd=np.zeros(m), y=np.zeros(2),
+                a=np.zeros(2), y_prev=np.zeros(2), a_prev=np.zeros(2), pose=np.zeros(5),
+                ts=np.zeros(N_TS), EU=np.zeros((n_weights, n_experts)),
+                eu=np.zeros((n_weights, 1)), G=packed_selector(n_experts, n_weights),
+                ckeys=ckeys, cvals=cvals)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -361,16 +382,37 @@ def selector_actor_grad(probs, k, ne, policy, grad):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def trace_fold(W, E, ts, ic, ib, clear):
-    """Make a lazily traced weight matrix explicit: W <- W + beta E, then E <- c E (the true
-    trace) or 0 (``clear``), c <- 1, beta <- 0 (``ts[ic]`` = c, ``ts[ib]`` = beta)."""
+def _fold(W, w0, E, e0, m, ts, ic, ib, clear):
+    """Make lazily traced weights explicit: columns w0 .. w0 + m - 1 of W (their traces in
+    columns e0 .. of E; W and E may be one packed array) get W <- W + beta E, then
+    E <- c E (the true trace) or 0 (``clear``), c <- 1, beta <- 0 (``ts[ic]`` = c,
+    ``ts[ib]`` = beta)."""
     beta, c = ts[ib], ts[ic]
     for i in range(W.shape[0]):
-        for j in range(W.shape[1]):
-            W[i, j] += beta * E[i, j]
-            E[i, j] = 0.0 if clear else c * E[i, j]
+        for j in range(m):
+            W[i, w0 + j] += beta * E[i, e0 + j]
+            E[i, e0 + j] = 0.0 if clear else c * E[i, e0 + j]
     ts[ic] = 1.0
     ts[ib] = 0.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def trace_fold(W, E, ts, ic, ib, clear):
+    """:func:`_fold` of every column of W with its trace E (same shape)."""
+    _fold(W, 0, E, 0, W.shape[1], ts, ic, ib, clear)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _decayed_scale(W, w0, E, e0, m, ts, ic, ib, decay):
+    """The lazy trace's next scale c decay (``ts[ic]`` = c). Below 1e-3 the trace is folded
+    into the weights (:func:`_fold`, keeping E within range) and the scale restarts at 1.
+    Returns the new scale; the caller stores it in ``ts[ic]``."""
+    c = ts[ic] * decay
+    if c < 1e-3:
+        ts[ic] = c
+        _fold(W, w0, E, e0, m, ts, ic, ib, False)
+        c = 1.0
+    return c
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -382,11 +424,7 @@ def trace_step(W, E, ts, ic, ib, prev, n_prev, grad, col0, m, decay, step):
     W + beta E: decaying is c <- c decay; adding g x~ to the true trace adds g x~ / c to E and
     subtracts beta g x~ / c from W (so that W + beta E does not move); the update is
     beta <- beta + step c. Columns col0 .. col0 + m - 1 get factors grad[0 .. m - 1]."""
-    c = ts[ic] * decay
-    if c < 1e-3:  # keep E within range: fold and restart the scale
-        ts[ic] = c
-        trace_fold(W, E, ts, ic, ib, False)
-        c = 1.0
+    c = _decayed_scale(W, 0, E, 0, W.shape[1], ts, ic, ib, decay)
     ts[ic] = c
     beta = ts[ib]
     inv = 1.0 / c
@@ -453,16 +491,8 @@ def _learn_both_traced(SU, su, EU, eu, ts, prev, n_prev, probs, grad, ne, decay_
                        step_a, step_v, entropy_step):
     """:func:`trace_step` for the actor and the evaluator, and the entropy bonus, fused into
     one pass over the active inputs (the same arithmetic, in one loop)."""
-    ca = ts[TS_C_A] * decay_a
-    if ca < 1e-3:
-        ts[TS_C_A] = ca
-        trace_fold(SU, EU, ts, TS_C_A, TS_BETA_A, False)
-        ca = 1.0
-    cv = ts[TS_C_V] * decay_v
-    if cv < 1e-3:
-        ts[TS_C_V] = cv
-        trace_fold(su, eu, ts, TS_C_V, TS_BETA_V, False)
-        cv = 1.0
+    ca = _decayed_scale(SU, 0, EU, 0, ne, ts, TS_C_A, TS_BETA_A, decay_a)
+    cv = _decayed_scale(su, 0, eu, 0, 1, ts, TS_C_V, TS_BETA_V, decay_v)
     ba = ts[TS_BETA_A]
     bv = ts[TS_BETA_V]
     ent = grad[ne:2 * ne]  # scratch
@@ -527,24 +557,12 @@ def unpack_selector(G, SU, su, ne):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _fold_packed(G, ts, ic, ib, w0, e0, m, clear):
-    """:func:`trace_fold` of columns w0 .. w0 + m - 1 of G with their traces at e0 .. ."""
-    beta, c = ts[ib], ts[ic]
-    for i in range(G.shape[0]):
-        for j in range(m):
-            G[i, w0 + j] += beta * G[i, e0 + j]
-            G[i, e0 + j] = 0.0 if clear else c * G[i, e0 + j]
-    ts[ic] = 1.0
-    ts[ib] = 0.0
-
-
-@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def traces_end_packed(G, ts, ne):
     """:func:`traces_end` on the packed selector."""
     if ts[TS_BETA_A] != 0.0 or ts[TS_C_A] != 1.0:
-        _fold_packed(G, ts, TS_C_A, TS_BETA_A, 0, ne, ne, True)
+        _fold(G, 0, G, ne, ne, ts, TS_C_A, TS_BETA_A, True)
     if ts[TS_BETA_V] != 0.0 or ts[TS_C_V] != 1.0:
-        _fold_packed(G, ts, TS_C_V, TS_BETA_V, 2 * ne, 2 * ne + 1, 1, True)
+        _fold(G, 2 * ne, G, 2 * ne + 1, 1, ts, TS_C_V, TS_BETA_V, True)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -589,16 +607,8 @@ def learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, terminal, v
     as :func:`choose` left them."""
     decay_a = gamma * lam_actor
     decay_v = gamma * lam_critic
-    ca = ts[TS_C_A] * decay_a
-    if ca < 1e-3:
-        ts[TS_C_A] = ca
-        _fold_packed(G, ts, TS_C_A, TS_BETA_A, 0, ne, ne, False)
-        ca = 1.0
-    cv = ts[TS_C_V] * decay_v
-    if cv < 1e-3:
-        ts[TS_C_V] = cv
-        _fold_packed(G, ts, TS_C_V, TS_BETA_V, 2 * ne, 2 * ne + 1, 1, False)
-        cv = 1.0
+    ca = _decayed_scale(G, 0, G, ne, ne, ts, TS_C_A, TS_BETA_A, decay_a)
+    cv = _decayed_scale(G, 2 * ne, G, 2 * ne + 1, 1, ts, TS_C_V, TS_BETA_V, decay_v)
     ba = ts[TS_BETA_A]
     bv = ts[TS_BETA_V]
     selector_actor_grad(probs, k, ne, policy, grad)
@@ -754,10 +764,24 @@ def motor(P, a, rng):
     return turn, dist
 
 
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _record(trace, row, phase, t, pose, k, surprise, successes):
+    """Write one trace row (columns T_*); returns the next free row."""
+    trace[row, T_PHASE] = phase
+    trace[row, T_STEP] = t
+    trace[row, T_X] = pose[0]
+    trace[row, T_Y] = pose[1]
+    trace[row, T_HEADING] = pose[2]
+    trace[row, T_EXPERT] = k
+    trace[row, T_SURPRISE] = surprise
+    trace[row, T_SUCCESS] = successes
+    return row + 1
+
+
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
-def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, trace_row,
-              stats, iwork, fwork, EU, eu, experts):
-    """Sec. III-C childhood, steps 0..I_CHILD_STEPS-1, in the order of SPEC §4:
+def childhood(w, L, experts):
+    """Sec. III-C childhood of lane ``L`` (:class:`Lane`) from its start pose, steps
+    0..I_CHILD_STEPS-1, in the order of SPEC §4:
 
     1. x_t = retina; choose k_t from the selector on x_t (one uniform);
     2. if k_t == k_{t-1}: expert k learns from x_{t-1} -> x_t, its surprise is the selector's
@@ -765,22 +789,27 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
     3. the actor of k_t acts with noise sigma_t (two normals), the robot moves (a uniform at a
        wall).
 
-    ``stats[k]`` accumulates (choices, learning steps, sum of surprise) per expert.
+    ``L.stats[k]`` accumulates (choices, learning steps, sum of surprise) per expert.
     ``experts``: see :func:`lifetime_kernel`. Returns the next free trace row."""
     ne = len(experts)
+    P, I, rng, work = w.P, w.I, L.rng, L.work
+    pose, ts, probs, probs_prev, grad = work.pose, work.ts, work.probs, work.probs_prev, work.grad
+    y, a, y_prev, a_prev = work.y, work.a, work.y_prev, work.a_prev
+    R, A, V, SU, su, EU, eu = L.R, L.A, L.V, L.SU, L.su, work.EU, work.eu
+    pose[0] = L.start_pose[0]
+    pose[1] = L.start_pose[1]
+    set_heading(pose, L.start_pose[2])
     steps = I[I_CHILD_STEPS]
     every = I[I_TRACE_EVERY]
-    cur, prev = iwork[0], iwork[1]
-    probs, probs_prev, grad = fwork[0], fwork[1], fwork[2]
-    y, a, y_prev, a_prev = fwork[3], fwork[4], fwork[5], fwork[6]
-    ts = fwork[8]
+    cur, prev = work.bufs[0], work.bufs[1]
     _clear_traces(EU, eu, ts)
     n_prev = 0
     k_prev = -1
+    row = 0
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
     for t in range(steps):
-        n_cur = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
+        n_cur = sense(pose, w.raster, P[P_INV_RES], P[P_PAD], w.ahead, w.lateral, cur,
                       P[P_SENSOR_NOISE], rng)
         k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng, ne)
         s = np.nan
@@ -791,21 +820,13 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
                            P[P_CHILD_REWARD_SCALE] * s, False, P[P_S_GAMMA], P[P_S_LR_CRITIC],
                            P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE], P[P_S_CRITIC_TRACE],
                            I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad, ne)
-            stats[k, 1] += 1.0
-            stats[k, 2] += s
-        stats[k, 0] += 1.0
+            L.stats[k, 1] += 1.0
+            L.stats[k, 2] += s
+        L.stats[k, 0] += 1.0
         sigma = sigma0 + (sigma1 - sigma0) * t / steps  # linear schedule: assumption
         expert_act(A, k, cur, n_cur, sigma, y, a, rng)
         if every > 0 and t % every == 0:
-            trace[trace_row, T_PHASE] = -1.0
-            trace[trace_row, T_STEP] = t
-            trace[trace_row, T_X] = pose[0]
-            trace[trace_row, T_Y] = pose[1]
-            trace[trace_row, T_HEADING] = pose[2]
-            trace[trace_row, T_EXPERT] = k
-            trace[trace_row, T_SURPRISE] = s
-            trace[trace_row, T_SUCCESS] = 0.0
-            trace_row += 1
+            row = _record(L.trace, row, -1.0, t, pose, k, s, 0.0)
         turn, dist = motor(P, a, rng)
         move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
         # the current input becomes the previous one: swap the two buffers (free: the kernel
@@ -815,13 +836,12 @@ def childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, t
         for o in range(2):
             y_prev[o] = y[o]
             a_prev[o] = a[o]
-        for j in range(ne):
-            probs_prev[j] = probs[j]
-        for j in range(ne, 2 * ne):
+        for j in range(2 * ne):
             probs_prev[j] = probs[j]
         k_prev = k
     traces_end(SU, su, EU, eu, ts)
-    return trace_row
+    work.ckeys[:] = -1  # the experts are frozen from here on: an empty pattern cache
+    return row
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
@@ -835,160 +855,345 @@ def reset_selector(SU, su, init, rng):
         su[i, 0] = rng.uniform(-init, init)
 
 
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
-def adulthood_task(P, I, raster, ahead, lateral, task, A, SU, su, rng, curve, trace,
-                   trace_row, task_index, iwork, fwork, EU, eu, G, ckeys, cvals, fill,
-                   experts):
-    """Sec. III-C adulthood on one task. Experts are frozen and act without noise. Each step:
-    choose an expert on x (one uniform), act, move; reward on reaching the target, then back to
-    the start (the value after a success is 0); the selector learns from x -> x'.
-    Assumption (``I_ADULT_TIMEOUT`` > 0): after that many steps without success the robot is
-    also put back at the start; that transition is not learned from (the trial was cut, not
-    ended) and the traces are cleared.
-    With both selector traces on (the ``paper`` preset) the selector learns packed in ``G``
-    (:func:`pack_selector`) with :func:`learn_and_score`; SU, su hold its weights at the end.
-    With ``I_ACTOR_CACHE`` the motor commands come from :func:`adult_commands` (``ckeys``,
-    ``cvals``: the cache, holding ``fill`` patterns) and the heading turns by rotation
-    (:func:`move_turned`).
-    ``experts``: see :func:`lifetime_kernel`.
-    Returns (successes in the fitness window, next free trace row, patterns cached)."""
-    ne = len(experts)
+# the constants of an adult task, read once per task
+AdultRules = namedtuple("AdultRules", "steps window_start cbin every requires_repeat timeout "
+                                      "policy cached packed r2 gamma lr_critic lr_actor lam_a "
+                                      "lam_v entropy")
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def adult_rules(w):
+    """:class:`AdultRules` of the setting ``w``. ``packed``: both selector traces on (the
+    ``paper`` preset's case), so the selector learns packed (:func:`packed_step`)."""
+    P, I = w.P, w.I
     steps = I[I_ADULT_STEPS]
-    window_start = steps - I[I_FITNESS_WINDOW]
-    cbin = I[I_CURVE_BIN]
-    every = I[I_TRACE_EVERY]
-    requires_repeat = I[I_ADULT_REQUIRES_REPEAT] != 0
-    cur, nxt = iwork[0], iwork[1]
-    probs, grad, a, pose, ts = fwork[0], fwork[2], fwork[4], fwork[7], fwork[8]
-    _clear_traces(EU, eu, ts)
-    reset_selector(SU, su, P[P_S_INIT], rng)
+    return AdultRules(steps, steps - I[I_FITNESS_WINDOW], I[I_CURVE_BIN], I[I_TRACE_EVERY],
+                      I[I_ADULT_REQUIRES_REPEAT] != 0, I[I_ADULT_TIMEOUT],
+                      I[I_SELECTOR_POLICY],
+                      I[I_ACTOR_CACHE] != 0,  # set only without motor noise (run.kernel_params)
+                      P[P_S_ACTOR_TRACE] > 0.0 and P[P_S_CRITIC_TRACE] > 0.0,
+                      P[P_TARGET_R] * P[P_TARGET_R], P[P_S_GAMMA], P[P_S_LR_CRITIC],
+                      P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE], P[P_S_CRITIC_TRACE], P[P_S_ENTROPY])
+
+
+# the state an adult step carries to the next: (active inputs and pattern of the current
+# input, V(current) on the packed path, previous choice (-1 after a reset), steps since the
+# last reset, successes so far, successes in the fitness window, patterns cached, next trace
+# row, which input buffer is the current one)
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def adult_begin(w, r, L, ti, fill, row, experts):
+    """Start task ``ti`` (Sec. III-C): traces cleared, a new random selector, the robot at the
+    task's start, its first input sensed. Returns the adult step state (see above)."""
+    ne = len(experts)
+    work = L.work
+    _clear_traces(work.EU, work.eu, work.ts)
+    reset_selector(L.SU, L.su, w.P[P_S_INIT], L.rng)
+    task = w.tasks[ti]
+    pose = work.pose
     pose[0] = task[0]
     pose[1] = task[1]
     set_heading(pose, task[2])
-    tx = task[3]
-    ty = task[4]
-    r2 = P[P_TARGET_R] * P[P_TARGET_R]
-    n_cur, key_cur = sense_key(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, cur,
-                               P[P_SENSOR_NOISE], rng)
-    cached = I[I_ACTOR_CACHE] != 0  # set only without motor noise (run.kernel_params)
-    policy = I[I_SELECTOR_POLICY]
-    lam_a = P[P_S_ACTOR_TRACE]
-    lam_v = P[P_S_CRITIC_TRACE]
-    fused = lam_a > 0.0 and lam_v > 0.0  # learn_and_score: the paper preset's case
+    cur = work.bufs[0]
+    n_cur, key_cur = sense_key(pose, w.raster, w.P[P_INV_RES], w.P[P_PAD], w.ahead, w.lateral,
+                               cur, w.P[P_SENSOR_NOISE], L.rng)
     v_cur = 0.0
-    U = fwork[1]
-    if fused:
-        pack_selector(SU, su, G, ne)
-        v_cur = scores(G, ts, cur, n_cur, probs, grad, ne)
-    successes = 0
-    total = 0
-    k_prev = -1
-    timeout = I[I_ADULT_TIMEOUT]
-    since = 0
-    y = fwork[3]
-    for t in range(steps):
-        slot = -1
-        if cached:  # (independent of the choice: overlaps with it)
-            slot, fill = adult_commands(P, A, ckeys, cvals, fill, key_cur, cur, n_cur, y, a,
-                                        rng, ne)
-        if fused:
-            k = choose(policy, ne, probs, rng)
-        else:
-            k = select(SU, EU, ts, cur, n_cur, policy, probs, rng, ne)
-        if every > 0 and t % every == 0:
-            trace[trace_row, T_PHASE] = task_index
-            trace[trace_row, T_STEP] = t
-            trace[trace_row, T_X] = pose[0]
-            trace[trace_row, T_Y] = pose[1]
-            trace[trace_row, T_HEADING] = pose[2]
-            trace[trace_row, T_EXPERT] = k
-            trace[trace_row, T_SURPRISE] = np.nan
-            trace[trace_row, T_SUCCESS] = total
-            trace_row += 1
-        if slot >= 0:
-            move_turned(pose, cvals[slot, 4 * k], cvals[slot, 4 * k + 2],
-                        cvals[slot, 4 * k + 3], cvals[slot, 4 * k + 1], P[P_ARENA],
-                        P[P_MARGIN], rng)
-        else:
-            expert_act(A, k, cur, n_cur, 0.0, y, a, rng)
-            turn, dist = motor(P, a, rng)
-            move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
-        reward = 0.0
-        done = False
-        dx = pose[0] - tx
-        dy = pose[1] - ty
-        if dx * dx + dy * dy <= r2:
-            reward = P[P_ADULT_REWARD]
-            done = True
-            total += 1
-            if t >= window_start:
-                successes += 1
-            curve[t // cbin] += 1.0
-        since += 1
-        cut = (not done) and timeout > 0 and since >= timeout
-        if done or cut:
-            since = 0
-            pose[0] = task[0]
-            pose[1] = task[1]
-            set_heading(pose, task[2])
-        n_nxt, key_nxt = sense_key(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, nxt,
-                                   P[P_SENSOR_NOISE], rng)
-        learn = ((not requires_repeat) or k == k_prev) and not cut
-        if fused and learn:
-            v_cur = learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
-                                    v_cur, P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR],
-                                    lam_a, lam_v, policy, P[P_S_ENTROPY], grad, U, ne)
-        elif fused:
-            v_cur = scores(G, ts, nxt, n_nxt, probs, grad, ne)
-        elif learn:
-            selector_learn(SU, su, EU, eu, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, done,
-                           P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a, lam_v,
-                           policy, P[P_S_ENTROPY], grad, ne)
-        if done or cut:  # (folding the lazy weights leaves the outputs, v_cur, unchanged)
-            if fused:
-                traces_end_packed(G, ts, ne)
-            else:
-                traces_end(SU, su, EU, eu, ts)
-            k_prev = -1
-        else:
-            k_prev = k
-        cur, nxt = nxt, cur
-        n_cur = n_nxt
-        key_cur = key_nxt
-    if fused:
-        traces_end_packed(G, ts, ne)
-        unpack_selector(G, SU, su, ne)
-    else:
-        traces_end(SU, su, EU, eu, ts)
-    return successes, trace_row, fill
+    if r.packed:
+        pack_selector(L.SU, L.su, work.G, ne)
+        v_cur = scores(work.G, work.ts, cur, n_cur, work.probs, work.grad, ne)
+    return n_cur, key_cur, v_cur, -1, 0, 0, 0, fill, row, 0
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
-def lifetime_kernel(P, I, raster, ahead, lateral, start_pose, tasks, R, A, V, SU, su, rng,
-                    successes, curves, trace, stats, iwork, fwork, EU, eu, G, ckeys, cvals,
-                    experts):
-    """A whole life: childhood from ``start_pose``, then each task in order. Weights are
-    updated in place (SU, su hold the last task's selector). Returns the number of trace rows
-    written. ``iwork`` (2, D + 3) ints, ``fwork`` (9, 2 N + 5) floats, ``EU`` (D, N), ``eu``
-    (D, 1) and ``G`` (D, 2 N + 2) are scratch space (see :func:`workspace`), ``ckeys`` and
-    ``cvals`` the adult actor cache (see :func:`actor_cache`; used with ``I_ACTOR_CACHE``):
-    the kernel allocates nothing, so it runs without reference counting.
+def adult_end(r, L, ti, state, experts):
+    """End task ``ti``: fold the traces, SU and su hold the selector's weights; store the
+    successes in the fitness window. Returns (patterns cached, next trace row)."""
+    ne = len(experts)
+    work = L.work
+    if r.packed:
+        traces_end_packed(work.G, work.ts, ne)
+        unpack_selector(work.G, L.SU, L.su, ne)
+    else:
+        traces_end(L.SU, L.su, work.EU, work.eu, work.ts)
+    L.successes[ti] = state[6]
+    return state[7], state[8]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _act_and_move(w, L, slot, k, cur, n_cur):
+    """Expert k's command, from the pattern cache (``slot`` >= 0, the heading turned by
+    rotation: :func:`move_turned`) or computed; then the move."""
+    P, work = w.P, L.work
+    if slot >= 0:
+        cv = work.cvals
+        move_turned(work.pose, cv[slot, 4 * k], cv[slot, 4 * k + 2], cv[slot, 4 * k + 3],
+                    cv[slot, 4 * k + 1], P[P_ARENA], P[P_MARGIN], L.rng)
+    else:
+        expert_act(L.A, k, cur, n_cur, 0.0, work.y, work.a, L.rng)
+        turn, dist = motor(P, work.a, L.rng)
+        move(work.pose, turn, dist, P[P_ARENA], P[P_MARGIN], L.rng)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _outcome(w, r, L, ti, t, since, total, successes):
+    """Reward on reaching the target (then back to the start; the value after a success is
+    0). Assumption (``I_ADULT_TIMEOUT`` > 0): after that many steps without success the robot
+    is also put back at the start (``cut``). Returns (reward, done, cut, since, total,
+    successes)."""
+    pose = L.work.pose
+    task = w.tasks[ti]
+    reward = 0.0
+    done = False
+    dx = pose[0] - task[3]
+    dy = pose[1] - task[4]
+    if dx * dx + dy * dy <= r.r2:
+        reward = w.P[P_ADULT_REWARD]
+        done = True
+        total += 1
+        if t >= r.window_start:
+            successes += 1
+        L.curves[ti, t // r.cbin] += 1.0
+    since += 1
+    cut = (not done) and r.timeout > 0 and since >= r.timeout
+    if done or cut:
+        since = 0
+        pose[0] = task[0]
+        pose[1] = task[1]
+        set_heading(pose, task[2])
+    return reward, done, cut, since, total, successes
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _sense_next(w, L, nxt):
+    return sense_key(L.work.pose, w.raster, w.P[P_INV_RES], w.P[P_PAD], w.ahead, w.lateral,
+                     nxt, w.P[P_SENSOR_NOISE], L.rng)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _commands(w, r, L, key, cur, n_cur, fill, ne):
+    """The pattern-cache slot of the current input (-1: compute the commands), and the
+    patterns cached; independent of the choice, so the processor overlaps the two."""
+    if r.cached:
+        work = L.work
+        return adult_commands(w.P, L.A, work.ckeys, work.cvals, fill, key, cur, n_cur, work.y,
+                              work.a, L.rng, ne)
+    return -1, fill
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def packed_step(w, r, L, ti, t, state, ne):
+    """Adult step t of task ti with the packed selector (both traces on): choose an expert on
+    x from the logits left by the previous step (one uniform), act, move, reward, sense x',
+    then the selector learns from x -> x' fused with its logits on x' (:func:`learn_and_score`)
+    or, when it does not learn, only scores x'. Returns the next state."""
+    n_cur, key_cur, v_cur, k_prev, since, total, successes, fill, row, p = state
+    work = L.work
+    cur, nxt = work.bufs[p], work.bufs[1 - p]
+    slot, fill = _commands(w, r, L, key_cur, cur, n_cur, fill, ne)
+    k = choose(r.policy, ne, work.probs, L.rng)
+    if r.every > 0 and t % r.every == 0:
+        row = _record(L.trace, row, ti, t, work.pose, k, np.nan, total)
+    _act_and_move(w, L, slot, k, cur, n_cur)
+    reward, done, cut, since, total, successes = _outcome(w, r, L, ti, t, since, total,
+                                                          successes)
+    n_nxt, key_nxt = _sense_next(w, L, nxt)
+    if ((not r.requires_repeat) or k == k_prev) and not cut:
+        v_cur = learn_and_score(work.G, work.ts, cur, n_cur, nxt, n_nxt, work.probs, k, reward,
+                                done, v_cur, r.gamma, r.lr_critic, r.lr_actor, r.lam_a,
+                                r.lam_v, r.policy, r.entropy, work.grad, work.upd, ne)
+    else:
+        v_cur = scores(work.G, work.ts, nxt, n_nxt, work.probs, work.grad, ne)
+    if done or cut:  # (folding the lazy weights leaves the outputs, v_cur, unchanged)
+        traces_end_packed(work.G, work.ts, ne)
+        k_prev = -1
+    else:
+        k_prev = k
+    return n_nxt, key_nxt, v_cur, k_prev, since, total, successes, fill, row, 1 - p
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def plain_step(w, r, L, ti, t, state, ne):
+    """Adult step t of task ti with the selector in SU, su (and lazy traces EU, eu): choose
+    an expert on x (one uniform), act, move, reward, sense x', learn from x -> x'
+    (:func:`selector_learn`). Returns the next state."""
+    n_cur, key_cur, v_cur, k_prev, since, total, successes, fill, row, p = state
+    work = L.work
+    cur, nxt = work.bufs[p], work.bufs[1 - p]
+    slot, fill = _commands(w, r, L, key_cur, cur, n_cur, fill, ne)
+    k = select(L.SU, work.EU, work.ts, cur, n_cur, r.policy, work.probs, L.rng, ne)
+    if r.every > 0 and t % r.every == 0:
+        row = _record(L.trace, row, ti, t, work.pose, k, np.nan, total)
+    _act_and_move(w, L, slot, k, cur, n_cur)
+    reward, done, cut, since, total, successes = _outcome(w, r, L, ti, t, since, total,
+                                                          successes)
+    n_nxt, key_nxt = _sense_next(w, L, nxt)
+    if ((not r.requires_repeat) or k == k_prev) and not cut:
+        selector_learn(L.SU, L.su, work.EU, work.eu, work.ts, cur, n_cur, nxt, n_nxt,
+                       work.probs, k, reward, done, r.gamma, r.lr_critic, r.lr_actor, r.lam_a,
+                       r.lam_v, r.policy, r.entropy, work.grad, ne)
+    if done or cut:
+        traces_end(L.SU, L.su, work.EU, work.eu, work.ts)
+        k_prev = -1
+    else:
+        k_prev = k
+    return n_nxt, key_nxt, v_cur, k_prev, since, total, successes, fill, row, 1 - p
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def adulthood_task(w, L, ti, fill, row, experts):
+    """Sec. III-C adulthood of lane ``L`` on task ``ti``. Experts are frozen and act without
+    noise; each step see :func:`packed_step` (both selector traces on, the ``paper``
+    preset) or :func:`plain_step`. With ``I_ACTOR_CACHE`` the motor commands come from
+    :func:`adult_commands` (``fill`` patterns cached so far). Returns (patterns cached, next
+    free trace row)."""
+    ne = len(experts)
+    r = adult_rules(w)
+    s = adult_begin(w, r, L, ti, fill, row, experts)
+    if r.packed:
+        for t in range(r.steps):
+            s = packed_step(w, r, L, ti, t, s, ne)
+    else:
+        for t in range(r.steps):
+            s = plain_step(w, r, L, ti, t, s, ne)
+    return adult_end(r, L, ti, s, experts)
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def adulthood_task_pair(w, L0, L1, ti, fill0, row0, fill1, row1, experts):
+    """:func:`adulthood_task` for two lifetimes of one setting in one loop: each step of one
+    is a long chain of dependent work, so the processor overlaps the two chains. Each lane
+    has its own generator and arrays and does exactly what it does alone (bit for bit).
+    Returns (fill0, row0, fill1, row1)."""
+    ne = len(experts)
+    r = adult_rules(w)
+    s0 = adult_begin(w, r, L0, ti, fill0, row0, experts)
+    s1 = adult_begin(w, r, L1, ti, fill1, row1, experts)
+    if r.packed:
+        for t in range(r.steps):
+            s0 = packed_step(w, r, L0, ti, t, s0, ne)
+            s1 = packed_step(w, r, L1, ti, t, s1, ne)
+    else:
+        for t in range(r.steps):
+            s0 = plain_step(w, r, L0, ti, t, s0, ne)
+            s1 = plain_step(w, r, L1, ti, t, s1, ne)
+    fill0, row0 = adult_end(r, L0, ti, s0, experts)
+    fill1, row1 = adult_end(r, L1, ti, s1, experts)
+    return fill0, row0, fill1, row1
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def lifetime_kernel(w, L, experts):
+    """A whole life of lane ``L`` (:class:`Lane`) in setting ``w`` (:class:`Setting`):
+    childhood from ``L.start_pose``, then each task in order. Weights are updated in place
+    (SU, su hold the last task's selector). Returns the number of trace rows written. The
+    kernel allocates nothing (``L.work``: :func:`workspace`), so it runs without reference
+    counting.
 
     ``experts`` is a tuple of N zeros (see :func:`experts_tag`): its length, the number of
     experts, is part of its type, so each N gets its own compiled (and cached) kernel in which
     N is a constant, and the loops over experts inside every loop over the active inputs are
     unrolled."""
-    pose = fwork[7]
-    pose[0] = start_pose[0]
-    pose[1] = start_pose[1]
-    set_heading(pose, start_pose[2])
-    row = childhood(P, I, raster, ahead, lateral, pose, R, A, V, SU, su, rng, trace, 0, stats,
-                    iwork, fwork, EU, eu, experts)
-    ckeys[:] = -1  # the experts are frozen from here on
+    row = childhood(w, L, experts)
     fill = 0
-    for ti in range(tasks.shape[0]):
-        s, row, fill = adulthood_task(P, I, raster, ahead, lateral, tasks[ti], A, SU, su, rng,
-                                      curves[ti], trace, row, ti, iwork, fwork, EU, eu, G,
-                                      ckeys, cvals, fill, experts)
-        successes[ti] = s
+    for ti in range(w.tasks.shape[0]):
+        fill, row = adulthood_task(w, L, ti, fill, row, experts)
     return row
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def lifetime_kernel_pair(w, L0, L1, experts):
+    """Two whole lives of one setting (:func:`lifetime_kernel` each), their adulthoods
+    stepped together (:func:`adulthood_task_pair`). Returns both numbers of trace rows."""
+    row0 = childhood(w, L0, experts)
+    row1 = childhood(w, L1, experts)
+    fill0 = 0
+    fill1 = 0
+    for ti in range(w.tasks.shape[0]):
+        fill0, row0, fill1, row1 = adulthood_task_pair(w, L0, L1, ti, fill0, row0, fill1, row1,
+                                                       experts)
+    return row0, row1
+
+
+# --- other users of the kernel's functions (kept in this file: numba's cache keys a cached
+# function on its own file only, so a cached caller elsewhere would keep running the old code
+# of what it inlines from here after this file changes) ---
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def drive_alone(P, raster, ahead, lateral, starts, A, k, colour, steps, rng, active, work,
+                out):
+    """For each start (x, y, heading, segment direction, exit progress) let expert k drive
+    ``steps`` steps; out[i] = (traversal steps, of which with ``colour`` in view, traversal
+    distance, steps with ``colour`` in view, distance), the traversal ending when the progress
+    along the segment direction reaches the exit progress. For
+    :func:`evoimrl.lifetime.diagnostics.expert_skill`."""
+    y, a, pose = work.y, work.a, work.pose
+    for i in range(starts.shape[0]):
+        pose[0] = starts[i, 0]
+        pose[1] = starts[i, 1]
+        set_heading(pose, starts[i, 2])
+        ux = math.cos(starts[i, 3])
+        uy = math.sin(starts[i, 3])
+        seen = 0.0
+        dist_sum = 0.0
+        traversing = True
+        for t in range(steps):
+            if traversing and ((pose[0] - starts[i, 0]) * ux + (pose[1] - starts[i, 1]) * uy
+                               >= starts[i, 4]):
+                traversing = False
+                out[i, 0] = t
+                out[i, 1] = seen
+                out[i, 2] = dist_sum
+            n = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, active,
+                      0.0, rng)
+            for j in range(n):
+                if active[j] % 3 == colour:
+                    seen += 1.0
+                    break
+            expert_act(A, k, active, n, 0.0, y, a, rng)
+            turn = (2.0 * a[0] - 1.0) * P[P_MAX_TURN]
+            d = a[1] * P[P_MAX_SPEED]
+            x0 = pose[0]
+            y0 = pose[1]
+            move(pose, turn, d, P[P_ARENA], P[P_MARGIN], rng)
+            dist_sum += math.hypot(pose[0] - x0, pose[1] - y0)
+        if traversing:
+            out[i, 0] = steps
+            out[i, 1] = seen
+            out[i, 2] = dist_sum
+        out[i, 3] = seen
+        out[i, 4] = dist_sum
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def world_step(P, raster, ahead, lateral, pose, action, task, active, rng):
+    """One adult step of the lifetime kernel with an external action: motor mapping and noise,
+    rotation then translation (wall rule), target check (then back to the start pose), new
+    retina reading. The same compiled functions as :func:`adulthood_task`
+    uses when it computes a command directly (its pattern cache turns the heading by
+    rotation instead, equal to rounding). Returns (number of active inputs, reached the
+    target)."""
+    turn, dist = motor(P, action, rng)
+    move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
+    dx = pose[0] - task[3]
+    dy = pose[1] - task[4]
+    success = dx * dx + dy * dy <= P[P_TARGET_R] * P[P_TARGET_R]
+    if success:
+        pose[0] = task[0]
+        pose[1] = task[1]
+        set_heading(pose, task[2])
+    n = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, active,
+                P[P_SENSOR_NOISE], rng)
+    return n, success
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def world_reset(P, raster, ahead, lateral, pose, task, active, rng):
+    """Put the robot at the task's start and sense; returns the number of active inputs
+    (:class:`evoimrl.envs.hexfloor.HexFloorEnv`)."""
+    pose[0] = task[0]
+    pose[1] = task[1]
+    set_heading(pose, task[2])
+    return sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, active,
+                   P[P_SENSOR_NOISE], rng)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -152,6 +153,56 @@ def as_generator(seed: int | np.random.SeedSequence | np.random.Generator) -> np
     return np.random.Generator(np.random.PCG64(seed))
 
 
+def _prepare(cfg: Config, world: World, genome: np.ndarray,
+             seed: int | np.random.SeedSequence | np.random.Generator, trace_every: int,
+             actors: np.ndarray | None) -> K.Lane:
+    """One lifetime's kernel lane: its initial weights and start pose drawn from its own
+    generator (which the kernel then draws from), its outputs and its scratch space."""
+    R = check_genome(cfg, genome)
+    rng = as_generator(seed)
+    st = initial_state(cfg, rng)
+    if actors is not None:
+        given = np.asarray(actors, dtype=np.float64)
+        if given.shape != st.A.shape:
+            raise ValueError(f"actors: shape must be {st.A.shape}, got {given.shape}")
+        st.A[:] = given
+    n_tasks = len(world.tasks)
+    steps = cfg.lifetime.adulthood_steps_per_task
+    bins = math.ceil(steps / cfg.lifetime.curve_bin)
+    rows = 0
+    if trace_every > 0:
+        rows = math.ceil(cfg.childhood_steps / trace_every) + n_tasks * math.ceil(
+            steps / trace_every)
+    # the kernel keeps weights input-major (D, units): one pass over the active inputs
+    # computes every unit of a network
+    n, d = st.A.shape[0], st.A.shape[2]
+    return K.Lane(R=np.ascontiguousarray(R.T),
+                  A=np.ascontiguousarray(st.A.transpose(2, 0, 1).reshape(d, 2 * n)),
+                  V=np.ascontiguousarray(st.V.T), SU=np.ascontiguousarray(st.SU.T),
+                  su=np.ascontiguousarray(st.su.reshape(d, 1)), rng=rng, start_pose=st.pose,
+                  successes=np.zeros(n_tasks, dtype=np.int64), curves=np.zeros((n_tasks, bins)),
+                  trace=np.zeros((rows, K.N_T)), stats=np.zeros((n, 3)),
+                  work=K.workspace(n, d))
+
+
+def _result(cfg: Config, world: World, lane: K.Lane, used: int,
+            trace_every: int) -> LifetimeResult:
+    d, n = lane.V.shape
+    mx = max_successes_per_task(cfg, world.tasks)
+    return LifetimeResult(
+        fitness=fitness_from_successes(lane.successes, mx), successes=lane.successes,
+        max_successes=mx, curves=lane.curves,
+        trace=lane.trace[:used] if trace_every > 0 else None, stats=lane.stats,
+        actors=lane.A.reshape(d, n, 2).transpose(1, 2, 0).copy(), evaluators=lane.V.T.copy(),
+        selector=lane.SU.T.copy())
+
+
+def _setting(cfg: Config, world: World, trace_every: int) -> K.Setting:
+    P, I = kernel_params(cfg)
+    I[K.I_TRACE_EVERY] = trace_every
+    return K.Setting(P, I, world.raster, world.ahead, world.lateral, world.task_array)
+
+
 def run_lifetime(cfg: Config, genome: np.ndarray,
                  seed: int | np.random.SeedSequence | np.random.Generator = 0,
                  trace_every: int = 0, actors: np.ndarray | None = None) -> LifetimeResult:
@@ -160,45 +211,30 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     ``actors`` (N, 2, D), if given, replace the drawn initial actor weights (the draws are
     still made, so the rest of the run sees the same random stream); with
     ``lifetime.childhood_steps_per_expert = 0`` this runs adulthood with given experts."""
-    R = check_genome(cfg, genome)
     world = build_world(cfg)
-    rng = as_generator(seed)
-    st = initial_state(cfg, rng)
-    if actors is not None:
-        given = np.asarray(actors, dtype=np.float64)
-        if given.shape != st.A.shape:
-            raise ValueError(f"actors: shape must be {st.A.shape}, got {given.shape}")
-        st.A[:] = given
-    P, I = kernel_params(cfg)
-    I[K.I_TRACE_EVERY] = trace_every
-    n_tasks = len(world.tasks)
-    steps = cfg.lifetime.adulthood_steps_per_task
-    bins = math.ceil(steps / cfg.lifetime.curve_bin)
-    rows = 0
-    if trace_every > 0:
-        rows = math.ceil(cfg.childhood_steps / trace_every) + n_tasks * math.ceil(
-            steps / trace_every)
-    trace = np.zeros((rows, K.N_T))
-    successes = np.zeros(n_tasks, dtype=np.int64)
-    curves = np.zeros((n_tasks, bins))
-    stats = np.zeros((cfg.experts.n_experts, 3))
-    # the kernel keeps weights input-major (D, units): one pass over the active inputs
-    # computes every unit of a network
-    n, d = st.A.shape[0], st.A.shape[2]
-    Rt = np.ascontiguousarray(R.T)
-    At = np.ascontiguousarray(st.A.transpose(2, 0, 1).reshape(d, 2 * n))
-    Vt = np.ascontiguousarray(st.V.T)
-    SUt = np.ascontiguousarray(st.SU.T)
-    sut = np.ascontiguousarray(st.su.reshape(d, 1))
-    used = K.lifetime_kernel(P, I, world.raster, world.ahead, world.lateral, st.pose,
-                             world.task_array, Rt, At, Vt, SUt, sut, rng, successes, curves,
-                             trace, stats, *K.workspace(n, d),
-                             *K.actor_cache(n), K.experts_tag(n))
-    A = At.reshape(d, n, 2).transpose(1, 2, 0).copy()
-    V = Vt.T.copy()
-    SU = SUt.T.copy()
-    mx = max_successes_per_task(cfg, world.tasks)
-    return LifetimeResult(
-        fitness=fitness_from_successes(successes, mx), successes=successes, max_successes=mx,
-        curves=curves, trace=trace[:used] if trace_every > 0 else None, stats=stats, actors=A,
-        evaluators=V, selector=SU)
+    lane = _prepare(cfg, world, genome, seed, trace_every, actors)
+    used = K.lifetime_kernel(_setting(cfg, world, trace_every), lane,
+                             K.experts_tag(cfg.experts.n_experts))
+    return _result(cfg, world, lane, used, trace_every)
+
+
+def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
+                  seeds: Sequence[int | np.random.SeedSequence | np.random.Generator],
+                  trace_every: int = 0) -> list[LifetimeResult]:
+    """The lives of robots with reinforcers ``genomes[i]`` and seeds ``seeds[i]``, stepped two
+    at a time in one loop (``kernels.lifetime_kernel_pair``: the processor overlaps their
+    chains of dependent work). Each result is the one :func:`run_lifetime` gives for that
+    genome and seed alone, bit for bit, whatever the batch and its order."""
+    if len(genomes) != len(seeds):
+        raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
+    world = build_world(cfg)
+    setting = _setting(cfg, world, trace_every)
+    tag = K.experts_tag(cfg.experts.n_experts)
+    lanes = [_prepare(cfg, world, g, s, trace_every, None)
+             for g, s in zip(genomes, seeds, strict=True)]
+    used = [0] * len(lanes)
+    for i in range(0, len(lanes) - 1, 2):
+        used[i], used[i + 1] = K.lifetime_kernel_pair(setting, lanes[i], lanes[i + 1], tag)
+    if len(lanes) % 2:
+        used[-1] = K.lifetime_kernel(setting, lanes[-1], tag)
+    return [_result(cfg, world, lane, u, trace_every) for lane, u in zip(lanes, used, strict=True)]
