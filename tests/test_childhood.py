@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from evoimrl.lifetime.childhood import assignment, share, specialisation, time_to_skill
+from evoimrl.lifetime.childhood import assignment, share, specialisation
 
 
 def counts(rows):
@@ -48,10 +48,3 @@ def test_share_is_per_bin():
     s = share([[1, 0, 3], [3, 0, 1]])
     np.testing.assert_allclose(s[:, 0], [0.25, 0.75])
     assert np.isnan(s[:, 1]).all()
-
-
-def test_time_to_skill_is_the_first_check_meeting_both_targets():
-    unskilled = np.array([[[0.5, 2.0], [0.9, 1.0], [0.3, 0.3]]])
-    on_green = np.array([[[0.5, 2.0], [0.9, 1.6], [0.3, 0.3]]])
-    assert time_to_skill([unskilled, unskilled, on_green, unskilled], 5000) == [10_000]
-    assert time_to_skill([unskilled, unskilled], 5000) == [None]

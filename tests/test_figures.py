@@ -41,7 +41,8 @@ def test_figures_command_writes_every_figure(run_dir):
     r = subprocess.run([*EVOIMRL, "figures", str(run_dir)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "[6/6]" in r.stderr  # progress shown
-    for name in ("floor", "childhood", "adult_trials", "reinforcers", "selector", "fitness"):
+    for name in ("floor", "childhood", "childhood_measures", "adult_trials", "reinforcers",
+                 "selector", "fitness"):
         png, svg = run_dir / "figures" / f"{name}.png", run_dir / "figures" / f"{name}.svg"
         w, h = png_size(png)
         assert w > 400 and h > 300, name

@@ -34,7 +34,58 @@ VARIANTS = {
     "paper-motor-noise": ["preset-paper", "robot.motor_noise_turn_deg=3.0"],
     "paper-repeat-rule": ["preset-paper", "lifetime.adult_requires_repeat=true"],
     "literal-with-traces": ["selector.actor_trace=0.9", "selector.critic_trace=0.9"],
+    # the selector's childhood rewards (learners/intrinsic.py), at full strength
+    "child-none": ["preset-paper", "selector.child_reward=none"],
+    "child-prediction-error": ["preset-paper", "selector.child_reward=prediction_error",
+                               "selector.child_reward_scale=1", "selector.predictor_lr=0.05"],
+    "child-competence-progress": ["preset-paper", "selector.child_reward=competence_progress",
+                                  "selector.child_reward_scale=1", "selector.progress_fast=0.2",
+                                  "selector.progress_slow=0.02"],
+    "child-surprise-positive": ["preset-paper", "selector.child_reward=surprise_positive",
+                                "selector.child_reward_scale=1"],
+    "child-surprise-corrected": ["preset-paper", "selector.child_reward=surprise_corrected",
+                                 "selector.child_reward_scale=1", "selector.progress_fast=0.5",
+                                 "selector.progress_slow=0.05"],
+    "useless-random": ["preset-paper", "experts.n_experts=6", "experts.useless_reinforcers=2",
+                       "experts.useless_kind=random"],
+    "useless-constant": ["experts.n_experts=6", "experts.useless_reinforcers=3"],
+    # a dynamic noise region (readings drawn at every step), with and without sensor noise
+    "noise-dynamic": ["preset-paper", "world.noise_region=[0, 0, 140, 140]",
+                      "world.noise_region_mode=dynamic", "world.noise_region_density=0.5"],
+    "noise-dynamic-sensor": ["world.noise_region=[60, 40, 200, 200]",
+                             "world.noise_region_mode=dynamic", "robot.sensor_noise=0.05"],
+    "noise-fixed": ["preset-paper", "world.noise_region=[0, 0, 140, 140]"],
 }
+
+
+def reference_childhood(cfg, trace):
+    """The childhood measures from the reference's trace (definitions of
+    evoimrl.lifetime.childhood): counts of (expert, colour under the retina) in the window,
+    choices per bin, steps with the retina's centre in the noise region."""
+    import math
+
+    from evoimrl.lifetime.childhood import WINDOW, measures
+    from evoimrl.world.robot import colour_context, in_region, retina_centre
+    from evoimrl.world.world import build_world
+
+    floor = build_world(cfg.world, cfg.robot).floor
+    n, steps = cfg.experts.n_experts, cfg.childhood_steps
+    start = steps - math.ceil(WINDOW * steps)
+    counts = np.zeros((n, 5))
+    bins = np.zeros((n, max(1, math.ceil(steps / cfg.lifetime.curve_bin))))
+    noise = 0
+    a, lat = retina_centre(cfg.robot)
+    for phase, t, x, y, h, k, *_ in trace:
+        if phase != -1:
+            continue
+        t, k = int(t), int(k)
+        if t >= start:
+            counts[k, colour_context(floor, cfg.robot, x, y, h)] += 1
+        bins[k, t // cfg.lifetime.curve_bin] += 1
+        cx = x + a * math.cos(h) - lat * math.sin(h)
+        cy = y + a * math.sin(h) + lat * math.cos(h)
+        noise += in_region(cfg.world.noise_region, cx, cy)
+    return measures(counts, bins, noise, steps, bool(cfg.world.noise_region))
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
@@ -62,6 +113,8 @@ def test_kernel_matches_reference_step_by_step(variant, genome_kind):
     np.testing.assert_allclose(fast.evaluators, ref["evaluators"], atol=1e-9)
     np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
     np.testing.assert_array_equal(fast.successes, ref["successes"])
+    assert fast.childhood == reference_childhood(cfg, rt)
+    assert fast.diverged is None
     # the comparison is not vacuous: the actors learned and the robot moved
     start = initial_state(cfg, as_generator(11))
     assert np.abs(fast.actors - start.A).max() > 1e-4
@@ -122,3 +175,39 @@ def test_kernel_matches_reference_when_the_pattern_cache_is_full(monkeypatch):
                                ref["trace"][:, [K.T_X, K.T_Y, K.T_HEADING]], atol=1e-9)
     np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
     np.testing.assert_array_equal(fast.successes, ref["successes"])
+
+
+def test_the_dynamic_region_draws_fresh_readings():
+    """Inside a dynamic region the same place reads differently from visit to visit; the
+    fixed texture reads the same."""
+    cfg = load_config("paper", overrides=SHORT + ["world.noise_region=[0, 0, 240, 240]",
+                                                  "world.noise_region_mode=dynamic"])
+    res = run_lifetime(cfg, handcoded_genome(cfg), seed=3, measures=False)
+    assert res.childhood["noise_share"] == 1.0  # the whole arena is the region
+    from evoimrl.lifetime.reference import ReferenceState, _sense
+    from evoimrl.world.world import build_world
+
+    floor = build_world(cfg.world, cfg.robot).floor
+    rng = np.random.default_rng(0)
+    pose = np.array([120.0, 120.0, 0.3])
+    reads = {tuple(_sense(cfg, floor, pose, rng)) for _ in range(20)}
+    assert len(reads) > 10
+    fixed = load_config("paper", overrides=["world.noise_region=[0, 0, 240, 240]"])
+    ffloor = build_world(fixed.world, fixed.robot).floor
+    assert len({tuple(_sense(fixed, ffloor, pose, rng)) for _ in range(20)}) == 1
+    assert ReferenceState  # (imported for the state's fields above)
+
+
+@pytest.mark.parametrize("overrides,phase,network", [
+    (["experts.lr_critic=1e6"], "childhood", "expert"),
+    (["selector.child_reward=none", "selector.lr_critic=1e6", "selector.lr_actor=1e6"], "T0",
+     "selector"),
+])
+def test_a_diverging_life_says_where_and_scores_zero(overrides, phase, network):
+    cfg = load_config("paper", overrides=SHORT + overrides)
+    res = run_lifetime(cfg, handcoded_genome(cfg), seed=11)
+    assert res.fitness == 0.0
+    assert res.diverged["phase"] == phase and res.diverged["network"].startswith(network)
+    assert res.diverged["step"] >= 0
+    healthy = run_lifetime(load_config("paper", overrides=SHORT), handcoded_genome(cfg), 11)
+    assert healthy.diverged is None

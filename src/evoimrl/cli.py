@@ -228,7 +228,8 @@ def cmd_lifetime(args: argparse.Namespace) -> int:
     world = build_world(cfg.world, cfg.robot)
     src.announce(args)
     _compile_notice(args, cfg.experts.n_experts)
-    res = run_lifetime(cfg, src.genome, src.seed, trace_every=args.trace_every)
+    res = run_lifetime(cfg, src.genome, src.seed, trace_every=args.trace_every,
+                       measures=args.json)
     if args.trace_out and res.trace is not None:
         from evoimrl.lifetime.kernels import T_COLUMNS, T_HEADING
         # headings in degrees, as the Gymnasium environment's info["pose"]; the unit is named
@@ -244,9 +245,19 @@ def cmd_lifetime(args: argparse.Namespace) -> int:
         print(json.dumps(out))
         return 0
     print(f"fitness {res.fitness:.4f}  (seed {src.seed}, preset {cfg.preset})")
+    if res.diverged:
+        d = res.diverged
+        print(f"  diverged: {d['network']}'s weights became non-finite in {d['phase']} at step "
+              f"{d['step']:,} (fitness 0); smaller learning rates avoid it")
     for t, s, m in zip(world.tasks, res.successes, res.max_successes, strict=True):
         print(f"  {t.name}: {int(s):4d} / {int(m)} successes in the last "
               f"{cfg.lifetime.fitness_window:,} steps")
+    ch = res.childhood
+    if ch is not None:
+        print(f"  childhood: specialisation {ch['specialisation']:.3f} (colour under the "
+              f"retina vs chosen expert, last 10 %)"
+              + (f", noise share {ch['noise_share']:.3f}" if ch["noise_share"] is not None
+                 else ""))
     return 0
 
 
@@ -495,9 +506,10 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     tasks = build_world(cfg.world, cfg.robot).tasks
     src.announce(args)
     _compile_notice(args, cfg.experts.n_experts)
-    res = run_lifetime(cfg, src.genome, src.seed)
+    res = run_lifetime(cfg, src.genome, src.seed, measures=True)
     skills = skill_table(cfg, res)
     n = cfg.experts.n_experts
+    ch = res.childhood
     if args.json:
         print(json.dumps({
             "fitness": res.fitness, "seed": src.seed,
@@ -506,9 +518,11 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             "skills": [{COLOUR_NAMES[c]: {"on_colour": skills[k, c, 0],
                                           "speed": skills[k, c, 1]} for c in range(3)}
                        for k in range(n)],
-            "childhood": [{"choices": int(res.stats[k, 0]), "learning_steps": int(res.stats[k, 1]),
-                           "mean_surprise": res.stats[k, 2] / max(1.0, res.stats[k, 1])}
-                          for k in range(n)],
+            "childhood": {**ch, "experts": [
+                {"choices": int(res.stats[k, 0]), "learning_steps": int(res.stats[k, 1]),
+                 "mean_surprise": res.stats[k, 2] / max(1.0, res.stats[k, 1])}
+                for k in range(n)]},
+            "diverged": res.diverged,
             "curve_bin": cfg.lifetime.curve_bin,
             "curves": {t.name: res.curves[i].astype(int).tolist() for i, t in enumerate(tasks)},
         }))
@@ -522,11 +536,25 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         cells = "".join(f"{skills[k, c, 0]:9.2f} / {skills[k, c, 1]:4.2f}" for c in range(3))
         good = [COLOUR_NAMES[c] for c in followed_colours(skills, k)]
         print(f"  expert {k}  {cells}   follows: {', '.join(good) or 'none'}")
-    print("\nChildhood: choices, learning steps (same expert twice in a row), mean surprise")
+    print(f"\nChildhood ({cfg.selector.child_reward} rewards the selector): choices, "
+          "learning steps (same expert twice in a row), mean surprise, time to skill (step), "
+          "P(expert | colour under the retina) in the last 10 %")
+    print("  " + " " * 48 + "".join(f"{c:>7}" for c in COLOUR_NAMES))
     for k in range(n):
         ls = res.stats[k, 1]
+        tts = ch["time_to_skill"][k]
+        cells = "".join("      -" if v is None else f"{v:7.2f}" for v in ch["assignment"][k])
         print(f"  expert {k}  {int(res.stats[k, 0]):9,d} {int(ls):9,d} "
-              f"{res.stats[k, 2] / max(1.0, ls):+9.4f}")
+              f"{res.stats[k, 2] / max(1.0, ls):+9.4f} {'never' if tts is None else tts:>9}"
+              f"{cells}")
+    print(f"  specialisation (normalised mutual information, colour vs expert): "
+          f"{ch['specialisation']:.3f}"
+          + (f"; share of childhood with the retina in the noise region: "
+             f"{ch['noise_share']:.3f}" if ch["noise_share"] is not None else ""))
+    if res.diverged:
+        d = res.diverged
+        print(f"  diverged: {d['network']}'s weights became non-finite in {d['phase']} at "
+              f"step {d['step']:,} (fitness 0)")
     from evoimrl.world.tasks import max_successes
     bin_max = max_successes(tasks[0], cfg.lifetime.curve_bin, cfg.world.target_radius,
                             cfg.robot.max_speed)

@@ -17,8 +17,8 @@ Definitions (assumptions; the paper shows them as pictures, Fig. 3a-b):
   every expert its colour;
 - ``share``: each expert's fraction of the childhood choices per ``lifetime.curve_bin`` steps;
 - ``time_to_skill``: per expert, the first childhood step at which, checked every
-  ``SKILL_EVERY`` steps, it meets the follower targets (:func:`diagnostics.is_follower`) on its
-  best colour; ``None`` if never;
+  ``SKILL_EVERY`` steps and at the end of childhood, it meets the follower targets
+  (:func:`diagnostics.is_follower`) on some colour; ``None`` if never;
 - ``noise_share``: the fraction of childhood steps with the retina's centre inside
   ``world.noise_region`` (``None`` when no region is set).
 
@@ -74,26 +74,10 @@ def share(choices_per_bin: np.ndarray) -> np.ndarray:
         return np.where(total > 0, c / total, np.nan)
 
 
-def time_to_skill(tables: list[np.ndarray], every: int) -> list[int | None]:
-    """First step (snapshot index x ``every``) at which each expert follows its best colour,
-    from the :func:`diagnostics.skill_table` of each snapshot (snapshot i: step i x every)."""
-    from evoimrl.lifetime.diagnostics import is_follower
-
-    if not tables:
-        return []
-    n = tables[0].shape[0]
-    out: list[int | None] = [None] * n
-    for i, tab in enumerate(tables):
-        for k in range(n):
-            if out[k] is None and any(is_follower(*tab[k, c]) for c in range(tab.shape[1])):
-                out[k] = i * every
-    return out
-
-
 def measures(counts: np.ndarray, choices_per_bin: np.ndarray, noise_steps: int,
-             child_steps: int, has_noise_region: bool,
-             skill_tables: list[np.ndarray] | None = None) -> dict[str, Any]:
-    """The ``childhood`` object of ``evoimrl lifetime --json`` (definitions above)."""
+             child_steps: int, has_noise_region: bool) -> dict[str, Any]:
+    """The ``childhood`` object of ``evoimrl lifetime --json`` (definitions above; the time to
+    skill is added by :func:`evoimrl.lifetime.run.run_lifetime` with ``measures=True``)."""
     a = assignment(counts)
     out: dict[str, Any] = {
         "window_steps": int(np.asarray(counts).sum()),
@@ -106,6 +90,4 @@ def measures(counts: np.ndarray, choices_per_bin: np.ndarray, noise_steps: int,
         "noise_share": (noise_steps / child_steps if child_steps else 0.0)
         if has_noise_region else None,
     }
-    if skill_tables is not None:
-        out["time_to_skill"] = time_to_skill(skill_tables, SKILL_EVERY)
     return out

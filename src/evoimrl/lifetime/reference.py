@@ -99,28 +99,27 @@ def child_reward(cfg: Config, st: ReferenceState, k: int, c: int, x: np.ndarray,
 
 
 def _sense(cfg: Config, floor: Floor, pose: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """The retina, point by point: the floor's colours (:func:`read_retina`), except inside a
-    dynamic noise region, where a point is lit with probability ``noise_region_density`` (one
-    uniform) in one colour drawn uniformly (a second uniform); then, with sensor noise, each of
-    the point's three receptors flips with that probability (one uniform each)."""
+    """The retina: the floor's colours (:func:`read_retina`); with sensor noise each input
+    flips with that probability (one uniform per input, in input order); then, in a dynamic
+    noise region, each sampling point inside it (in point order) reads a fresh draw instead:
+    lit with probability ``noise_region_density`` (one uniform), in one colour drawn uniformly
+    (a second uniform)."""
     robot, world = cfg.robot, cfg.world
     x = read_retina(floor, robot, float(pose[0]), float(pose[1]), float(pose[2]))
-    dynamic = bool(world.noise_region) and world.noise_region_mode == "dynamic"
-    if not dynamic and robot.sensor_noise == 0:
-        return x
-    ahead, lateral = retina_points(robot)
-    c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
-    for j in range(len(ahead)):
-        px = float(pose[0]) + ahead[j] * c - lateral[j] * s
-        py = float(pose[1]) + ahead[j] * s + lateral[j] * c
-        if dynamic and in_region(world.noise_region, px, py):
-            x[3 * j: 3 * j + 3] = 0.0
-            if rng.random() < world.noise_region_density:
-                x[3 * j + int(3.0 * rng.random())] = 1.0
-        if robot.sensor_noise > 0:
-            for col in range(3):
-                if rng.random() < robot.sensor_noise:
-                    x[3 * j + col] = 1.0 - x[3 * j + col]
+    if robot.sensor_noise > 0:
+        for i in range(len(x)):
+            if rng.random() < robot.sensor_noise:
+                x[i] = 1.0 - x[i]
+    if world.noise_region and world.noise_region_mode == "dynamic":
+        ahead, lateral = retina_points(robot)
+        c, s = math.cos(float(pose[2])), math.sin(float(pose[2]))
+        for j in range(len(ahead)):
+            px = float(pose[0]) + ahead[j] * c - lateral[j] * s
+            py = float(pose[1]) + ahead[j] * s + lateral[j] * c
+            if in_region(world.noise_region, px, py):
+                x[3 * j: 3 * j + 3] = 0.0
+                if rng.random() < world.noise_region_density:
+                    x[3 * j + int(3.0 * rng.random())] = 1.0
     return x
 
 

@@ -8,15 +8,18 @@ generator to the kernel for every later draw, and returns a :class:`LifetimeResu
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from evoimrl.config import ACTOR_RULES, SELECTOR_POLICIES, Config
+from evoimrl.config import ACTOR_RULES, CHILD_REWARDS, SELECTOR_POLICIES, Config
 from evoimrl.genomes import check_genome
 from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime.childhood import SKILL_EVERY, WINDOW
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
-from evoimrl.world.world import build_world
+from evoimrl.world.robot import retina_centre
+from evoimrl.world.world import World, build_world
 
 
 def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -46,6 +49,14 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     P[K.P_ADULT_REWARD] = cfg.selector.adult_reward
     P[K.P_CHILD_REWARD_SCALE] = cfg.selector.child_reward_scale
     P[K.P_S_ENTROPY] = cfg.selector.entropy
+    P[K.P_PROGRESS_FAST] = cfg.selector.progress_fast
+    P[K.P_PROGRESS_SLOW] = cfg.selector.progress_slow
+    P[K.P_PREDICTOR_LR] = cfg.selector.predictor_lr
+    region = cfg.world.noise_region
+    if region:
+        P[K.P_REGION_X0], P[K.P_REGION_Y0], P[K.P_REGION_X1], P[K.P_REGION_Y1] = region
+    P[K.P_REGION_DENSITY] = cfg.world.noise_region_density
+    P[K.P_CENTRE_AHEAD], P[K.P_CENTRE_LATERAL] = retina_centre(cfg.robot)
     I = np.zeros(K.N_I, dtype=np.int64)  # noqa: E741
     I[K.I_N_EXPERTS] = cfg.experts.n_experts
     I[K.I_CHILD_STEPS] = cfg.childhood_steps
@@ -56,6 +67,12 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     I[K.I_SELECTOR_POLICY] = SELECTOR_POLICIES[cfg.selector.policy]
     I[K.I_ADULT_REQUIRES_REPEAT] = int(cfg.lifetime.adult_requires_repeat)
     I[K.I_ADULT_TIMEOUT] = cfg.lifetime.adult_timeout
+    I[K.I_CHILD_REWARD] = CHILD_REWARDS[cfg.selector.child_reward]
+    I[K.I_USELESS] = cfg.experts.useless_reinforcers
+    I[K.I_USELESS_RANDOM] = int(cfg.experts.useless_kind == "random")
+    I[K.I_HAS_REGION] = int(bool(region))
+    I[K.I_REGION_DYNAMIC] = int(bool(region) and cfg.world.noise_region_mode == "dynamic")
+    I[K.I_WINDOW_START] = cfg.childhood_steps - math.ceil(WINDOW * cfg.childhood_steps)
     # without motor noise, adult commands depend on the (sensed) input pattern alone, a bit
     # mask of up to 63 inputs
     I[K.I_ACTOR_CACHE] = int(cfg.robot.n_inputs <= 63 and cfg.robot.motor_noise_turn_deg == 0
@@ -101,13 +118,19 @@ class LifetimeResult:
     actors: np.ndarray  # (N, 2, D) actor weights after childhood
     evaluators: np.ndarray  # (N, D)
     selector: np.ndarray  # (N, D) selector actor after the last task
+    childhood: dict | None = None  # measures of evoimrl.lifetime.childhood
+    diverged: dict | None = None  # the first non-finite value: phase, step, network
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "fitness": self.fitness,
             "successes": self.successes.astype(int).tolist(),
             "max_successes": self.max_successes.astype(int).tolist(),
+            "diverged": self.diverged,
         }
+        if self.childhood is not None:
+            out["childhood"] = self.childhood
+        return out
 
 
 def as_generator(seed: int | np.random.SeedSequence | np.random.Generator) -> np.random.Generator:
@@ -116,16 +139,12 @@ def as_generator(seed: int | np.random.SeedSequence | np.random.Generator) -> np
     return np.random.Generator(np.random.PCG64(seed))
 
 
-def run_lifetime(cfg: Config, genome: np.ndarray,
-                 seed: int | np.random.SeedSequence | np.random.Generator = 0,
-                 trace_every: int = 0, actors: np.ndarray | None = None) -> LifetimeResult:
-    """One full life (childhood then every task) of a robot with reinforcers ``genome``.
-
-    ``actors`` (N, 2, D), if given, replace the drawn initial actor weights (the draws are
-    still made, so the rest of the run sees the same random stream); with
-    ``lifetime.childhood_steps_per_expert = 0`` this runs adulthood with given experts."""
+def _prepare(cfg: Config, world: World, genome: np.ndarray,
+             seed: int | np.random.SeedSequence | np.random.Generator, trace_every: int,
+             actors: np.ndarray | None, measures: bool = False) -> K.Lane:
+    """One lifetime's kernel lane: its initial weights and start pose drawn from its own
+    generator (which the kernel then draws from), its outputs and its scratch space."""
     R = check_genome(cfg, genome)
-    world = build_world(cfg.world, cfg.robot)
     rng = as_generator(seed)
     st = initial_state(cfg, rng)
     if actors is not None:
@@ -133,8 +152,6 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
         if given.shape != st.A.shape:
             raise ValueError(f"actors: shape must be {st.A.shape}, got {given.shape}")
         st.A[:] = given
-    P, I = kernel_params(cfg)
-    I[K.I_TRACE_EVERY] = trace_every
     n_tasks = len(world.tasks)
     steps = cfg.lifetime.adulthood_steps_per_task
     bins = math.ceil(steps / cfg.lifetime.curve_bin)
@@ -142,27 +159,117 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     if trace_every > 0:
         rows = math.ceil(cfg.childhood_steps / trace_every) + n_tasks * math.ceil(
             steps / trace_every)
-    trace = np.zeros((rows, K.N_T))
-    successes = np.zeros(n_tasks, dtype=np.int64)
-    curves = np.zeros((n_tasks, bins))
-    stats = np.zeros((cfg.experts.n_experts, 3))
     # the kernel keeps weights input-major (D, units): one pass over the active inputs
     # computes every unit of a network
     n, d = st.A.shape[0], st.A.shape[2]
-    Rt = np.ascontiguousarray(R.T)
-    At = np.ascontiguousarray(st.A.transpose(2, 0, 1).reshape(d, 2 * n))
-    Vt = np.ascontiguousarray(st.V.T)
-    SUt = np.ascontiguousarray(st.SU.T)
-    sut = np.ascontiguousarray(st.su.reshape(d, 1))
-    used = K.lifetime_kernel(P, I, world.raster, world.ahead, world.lateral, st.pose,
-                             world.task_array, Rt, At, Vt, SUt, sut, rng, successes, curves,
-                             trace, stats, *K.workspace(n, d),
-                             *K.actor_cache(n), K.experts_tag(n))
-    A = At.reshape(d, n, 2).transpose(1, 2, 0).copy()
-    V = Vt.T.copy()
-    SU = SUt.T.copy()
+    return K.Lane(R=np.ascontiguousarray(R.T),
+                  A=np.ascontiguousarray(st.A.transpose(2, 0, 1).reshape(d, 2 * n)),
+                  V=np.ascontiguousarray(st.V.T), SU=np.ascontiguousarray(st.SU.T),
+                  su=np.ascontiguousarray(st.su.reshape(d, 1)), rng=rng, start_pose=st.pose,
+                  successes=np.zeros(n_tasks, dtype=np.int64), curves=np.zeros((n_tasks, bins)),
+                  trace=np.zeros((rows, K.N_T)), stats=np.zeros((n, 3)),
+                  work=K.workspace(n, d),
+                  child=K.childhood_space(n, d, cfg.childhood_steps, cfg.lifetime.curve_bin,
+                                          SKILL_EVERY if measures else 0))
+
+
+def _divergence(cfg: Config, world: World, d: np.ndarray) -> dict | None:
+    """The kernel's record of the first non-finite value, in words (None: none)."""
+    if d[0] == -2.0:
+        return None
+    phase = "childhood" if d[0] == -1.0 else world.tasks[int(d[0])].name
+    network = "selector" if d[2] == -1.0 else f"expert {int(d[2])}"
+    return {"phase": phase, "step": int(d[1]), "network": network}
+
+
+def _time_to_skill(cfg: Config, lane: K.Lane) -> list[int | None]:
+    """Per expert, the first actor snapshot (every SKILL_EVERY childhood steps, then the
+    actors at the end of childhood) at which it meets the follower targets on some colour."""
+    from evoimrl.lifetime.diagnostics import expert_skill, is_follower
+
+    d, n = lane.V.shape
+    snaps = [*lane.child.snaps, lane.A]
+    steps = [i * SKILL_EVERY for i in range(len(snaps) - 1)] + [cfg.childhood_steps]
+    out: list[int | None] = [None] * n
+    for snap, t in zip(snaps, steps, strict=True):
+        actors = snap.reshape(d, n, 2).transpose(1, 2, 0)
+        for k in range(n):
+            if out[k] is not None:
+                continue
+            for c in range(3):
+                sk = expert_skill(cfg, actors, k, c)
+                if is_follower(sk["on_colour"], sk["speed"]):
+                    out[k] = t
+                    break
+        if all(v is not None for v in out):
+            break
+    return out
+
+
+def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int,
+            measures: bool = False) -> LifetimeResult:
+    from evoimrl.lifetime.childhood import measures as childhood_measures
+
+    d, n = lane.V.shape
     mx = max_successes_per_task(cfg, world.tasks)
+    diverged = _divergence(cfg, world, lane.child.diverged)
+    ch = lane.child
+    childhood = childhood_measures(ch.counts, ch.bins, int(ch.noise[0]), cfg.childhood_steps,
+                                   bool(cfg.world.noise_region))
+    if measures:
+        childhood["time_to_skill"] = _time_to_skill(cfg, lane)
     return LifetimeResult(
-        fitness=fitness_from_successes(successes, mx), successes=successes, max_successes=mx,
-        curves=curves, trace=trace[:used] if trace_every > 0 else None, stats=stats, actors=A,
-        evaluators=V, selector=SU)
+        fitness=0.0 if diverged else fitness_from_successes(lane.successes, mx),
+        successes=lane.successes, max_successes=mx, curves=lane.curves,
+        trace=lane.trace[:used] if trace_every > 0 else None, stats=lane.stats,
+        actors=lane.A.reshape(d, n, 2).transpose(1, 2, 0).copy(), evaluators=lane.V.T.copy(),
+        selector=lane.SU.T.copy(), childhood=childhood, diverged=diverged)
+
+
+def _setting(cfg: Config, world: World, trace_every: int, measures: bool = False
+             ) -> K.Setting:
+    P, I = kernel_params(cfg)
+    I[K.I_TRACE_EVERY] = trace_every
+    I[K.I_SNAP_EVERY] = SKILL_EVERY if measures else 0
+    return K.Setting(P, I, world.raster, world.ahead, world.lateral, world.task_array)
+
+
+def run_lifetime(cfg: Config, genome: np.ndarray,
+                 seed: int | np.random.SeedSequence | np.random.Generator = 0,
+                 trace_every: int = 0, actors: np.ndarray | None = None,
+                 measures: bool = False) -> LifetimeResult:
+    """One full life (childhood then every task) of a robot with reinforcers ``genome``.
+
+    ``actors`` (N, 2, D), if given, replace the drawn initial actor weights (the draws are
+    still made, so the rest of the run sees the same random stream); with
+    ``lifetime.childhood_steps_per_expert = 0`` this runs adulthood with given experts.
+    ``measures``: also each expert's time to skill (``result.childhood["time_to_skill"]``;
+    the rest of the childhood measures are always there). A life whose weights become
+    non-finite has fitness 0 and says where (``result.diverged``)."""
+    world = build_world(cfg.world, cfg.robot)
+    lane = _prepare(cfg, world, genome, seed, trace_every, actors, measures)
+    used = K.lifetime_kernel(_setting(cfg, world, trace_every, measures), lane,
+                             K.experts_tag(cfg.experts.n_experts))
+    return _result(cfg, world, lane, used, trace_every, measures)
+
+
+def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
+                  seeds: Sequence[int | np.random.SeedSequence | np.random.Generator],
+                  trace_every: int = 0) -> list[LifetimeResult]:
+    """The lives of robots with reinforcers ``genomes[i]`` and seeds ``seeds[i]``, stepped two
+    at a time in one loop (``kernels.lifetime_kernel_pair``: the processor overlaps their
+    chains of dependent work). Each result is the one :func:`run_lifetime` gives for that
+    genome and seed alone, bit for bit, whatever the batch and its order."""
+    if len(genomes) != len(seeds):
+        raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
+    world = build_world(cfg.world, cfg.robot)
+    setting = _setting(cfg, world, trace_every)
+    tag = K.experts_tag(cfg.experts.n_experts)
+    lanes = [_prepare(cfg, world, g, s, trace_every, None)
+             for g, s in zip(genomes, seeds, strict=True)]
+    used = [0] * len(lanes)
+    for i in range(0, len(lanes) - 1, 2):
+        used[i], used[i + 1] = K.lifetime_kernel_pair(setting, lanes[i], lanes[i + 1], tag)
+    if len(lanes) % 2:
+        used[-1] = K.lifetime_kernel(setting, lanes[-1], tag)
+    return [_result(cfg, world, lane, u, trace_every) for lane, u in zip(lanes, used, strict=True)]

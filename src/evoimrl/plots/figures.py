@@ -267,3 +267,59 @@ def fig_selector(cfg: Config, result: LifetimeResult):
     _draw_path(ax2, trial, cfg.experts.n_experts)
     ax2.set_title("the trial", fontsize=9)
     return fig
+
+
+def fig_childhood_measures(cfg: Config, result: LifetimeResult):
+    """Whom childhood trains, and where (docs of :mod:`evoimrl.lifetime.childhood`): each
+    expert's share of the choices over childhood, P(expert | colour under the retina) in the
+    last 10 %, and where the robot spent childhood (from the trace), the noise region
+    outlined."""
+    ch = result.childhood
+    n = cfg.experts.n_experts
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), gridspec_kw={"width_ratios": [1.4, 0.8,
+                                                                                      1]})
+    ax = axes[0]
+    share = np.array([[np.nan if v is None else v for v in row] for row in ch["share"]])
+    x = (np.arange(share.shape[1]) + 0.5) * cfg.lifetime.curve_bin
+    tts = ch.get("time_to_skill") or [None] * n
+    for k in range(n):
+        label = f"expert {k}" + ("" if tts[k] is None else f" (skilled at {tts[k]:,})")
+        ax.plot(x, share[k], color=EXPERT_COLOURS[k % len(EXPERT_COLOURS)], label=label)
+    ax.axhline(1 / n, color="grey", lw=0.8, ls=":", label="uniform")
+    ax.set_xlabel("childhood step")
+    ax.set_ylabel("share of the choices")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=7, loc="upper right")
+    ax.set_title(f"Choices ({cfg.selector.child_reward})")
+    ax = axes[1]
+    a = np.array([[np.nan if v is None else v for v in row] for row in ch["assignment"]])
+    ax.imshow(a, cmap="Greys", vmin=0, vmax=1, aspect="auto")
+    for k in range(n):
+        for c in range(3):
+            if not np.isnan(a[k, c]):
+                ax.text(c, k, f"{a[k, c]:.2f}", ha="center", va="center", fontsize=8,
+                        color="white" if a[k, c] > 0.5 else "black")
+    ax.set_xticks(range(3), COLOUR_NAMES)
+    ax.set_yticks(range(n), [f"expert {k}" for k in range(n)])
+    ax.set_title(f"P(expert | colour), last 10 %\nspecialisation {ch['specialisation']:.2f}",
+                 fontsize=9)
+    ax = axes[2]
+    draw_floor(ax, cfg, tasks=False, alpha=0.35)
+    if result.trace is not None:
+        rows = result.trace[result.trace[:, K.T_PHASE] == -1]
+        size = cfg.world.arena_size
+        h, xe, ye = np.histogram2d(rows[:, K.T_X], rows[:, K.T_Y], bins=24,
+                                   range=[[0, size], [0, size]])
+        ax.imshow(h.T / max(1.0, h.sum()), origin="lower", extent=(0, size, 0, size),
+                  cmap="magma_r", alpha=0.75)
+    if cfg.world.noise_region:
+        x0, y0, x1, y1 = cfg.world.noise_region
+        ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="black",
+                                   lw=1.5, ls="--", label="noise region"))
+        ax.legend(fontsize=7, loc="upper right")
+    title = "Where childhood is spent"
+    if ch["noise_share"] is not None:
+        title += f"\nnoise share {ch['noise_share']:.2f}"
+    ax.set_title(title, fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -10,7 +10,8 @@ import numpy as np
 from evoimrl.config import Config
 from evoimrl.evolution.rundir import RunDir
 
-FIGURES = ("floor", "childhood", "adult_trials", "reinforcers", "selector", "fitness")
+FIGURES = ("floor", "childhood", "childhood_measures", "adult_trials", "reinforcers",
+           "selector", "fitness")
 
 
 def read_generations(run_dir: Path) -> dict[str, np.ndarray]:
@@ -35,10 +36,11 @@ def draw_all(cfg: Config, genome: np.ndarray, seed: int, out_dir: Path,
             print(msg, file=sys.stderr, flush=True)
 
     say(f"replaying the lifetime (seed {seed}) ...")
-    res = run_lifetime(cfg, genome, seed, trace_every=5)
+    res = run_lifetime(cfg, genome, seed, trace_every=5, measures=True)
     say(f"  fitness {res.fitness:.4f}")
     jobs = [("floor", lambda: F.fig_floor(cfg)),
             ("childhood", lambda: F.fig_childhood(cfg, res)),
+            ("childhood_measures", lambda: F.fig_childhood_measures(cfg, res)),
             ("adult_trials", lambda: F.fig_adult_trials(cfg, res)),
             ("reinforcers", lambda: F.fig_reinforcers(cfg, genome)),
             ("selector", lambda: F.fig_selector(cfg, res))]

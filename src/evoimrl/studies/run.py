@@ -72,7 +72,7 @@ def run_job(job: StudyJob) -> dict[str, Any]:
 
     cfg = config_from_dict(job.config)
     t0 = time.perf_counter()
-    res = run_lifetime(cfg, job.genome, job.seed)
+    res = run_lifetime(cfg, job.genome, job.seed, measures=True)
     row: dict[str, Any] = {"condition": job.condition, "seed": job.seed, "kind": "lifetimes",
                            "fitness": res.fitness}
     for t, s in zip(build_world(cfg.world, cfg.robot).tasks, res.successes, strict=True):
@@ -80,6 +80,7 @@ def run_job(job: StudyJob) -> dict[str, Any]:
     choices = res.stats[:, 0]
     row["max_share"] = float(choices.max() / max(1.0, choices.sum()))
     row.update(childhood_row(res))
+    row["diverged"] = int(res.diverged is not None)
     row["wall_s"] = round(time.perf_counter() - t0, 3)
     return row
 
@@ -92,8 +93,8 @@ def childhood_row(res: Any) -> dict[str, Any]:
     tts = [t for t in ch.get("time_to_skill", []) if t is not None]
     return {"specialisation": ch["specialisation"],
             "noise_share": ch["noise_share"] if ch["noise_share"] is not None else "",
-            "skilled": len(tts),
-            "time_to_skill": float(np.mean(tts)) if tts else ""}
+            "skilled": len(tts),  # experts that met the follower targets in childhood
+            "time_to_skill": float(np.mean(tts)) if tts else ""}  # mean over those
 
 
 def _commit() -> str:
