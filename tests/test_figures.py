@@ -40,7 +40,7 @@ def png_size(path: Path) -> tuple[int, int]:
 def test_figures_command_writes_every_figure(run_dir):
     r = subprocess.run([*EVOIMRL, "figures", str(run_dir)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert "[6/6]" in r.stderr  # progress shown
+    assert "[7/7]" in r.stderr  # progress shown
     for name in ("floor", "childhood", "childhood_measures", "adult_trials", "reinforcers",
                  "selector", "fitness"):
         png, svg = run_dir / "figures" / f"{name}.png", run_dir / "figures" / f"{name}.svg"
