@@ -119,13 +119,15 @@ def test_report_renders_in_headless_chromium(run_dir, tmp_path):
 def test_animate_writes_a_gif_with_one_frame_per_sample(tmp_path):
     from PIL import Image
 
+    from evoimrl.plots.animate import HEADER_PX
+
     out = tmp_path / "robot.gif"
     r = subprocess.run([*EVOIMRL, "animate", "--reinforcers", "handcoded", "--preset", "smoke",
                         "--phase", "child-end", "--steps", "300", "--every", "5", "--out",
                         str(out), "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     with Image.open(out) as im:
-        assert im.n_frames == 60 and im.size == (480, 480)
+        assert im.n_frames == 60 and im.size == (480, 480 + HEADER_PX)  # text strip on top
     r = subprocess.run([*EVOIMRL, "animate", "--reinforcers", "handcoded", "--preset", "smoke",
                         "--out", str(tmp_path / "x.avi")], capture_output=True, text=True)
     assert r.returncode == 2 and ".gif or .mp4" in r.stderr

@@ -29,12 +29,43 @@ def _disc(img, x, y, r, colour, ring=False):
     img[y0:y1, x0:x1][mask] = colour
 
 
+HEADER_PX = 40  # the text strip above the floor: step, phase, chosen expert, legend
+
+
+def _header(width: int, n_experts: int, text: str, chosen: int) -> np.ndarray:
+    """A white strip with ``text`` on the first line and a legend of expert colours (the chosen
+    one underlined) on the second."""
+    from PIL import Image, ImageDraw
+
+    img = Image.new("RGB", (width, HEADER_PX), (255, 255, 255))
+    d = ImageDraw.Draw(img)
+    d.text((6, 3), text, fill=(0, 0, 0))
+    x = 6
+    for k in range(n_experts):
+        col = tuple(int(v) for v in EXPERT_RGB[k % len(EXPERT_RGB)])
+        d.rectangle((x, 24, x + 9, 33), fill=col)
+        label = f"expert {k}"
+        d.text((x + 13, 23), label, fill=(0, 0, 0))
+        w = int(d.textlength(label)) + 13
+        if k == chosen:
+            d.line((x, 37, x + w, 37), fill=(0, 0, 0), width=2)
+        x += w + 14
+    return np.asarray(img)
+
+
+def _phase_text(phase: int, task_names: list[str]) -> str:
+    return "childhood" if phase < 0 else f"adulthood, task {task_names[phase]}"
+
+
 def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
-    """One RGB frame per trace row: floor, robot ring in the chosen expert's colour, the retina
-    sampling points, and the path so far."""
+    """One RGB frame per trace row: a strip with the step, the phase (or task) and the chosen
+    expert above a legend of expert colours; below it the floor, the robot ring in the chosen
+    expert's colour, the retina sampling points, and the path so far."""
     from evoimrl.plots.figures import floor_image
 
     world = build_world(cfg)
+    names = [t.name for t in world.tasks]
+    n_experts = cfg.experts.n_experts
     base = np.kron(floor_image(world.floor), np.ones((scale, scale, 1), dtype=np.uint8))
     path = base.copy()
     out = []
@@ -49,7 +80,10 @@ def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
         for a, lat in zip(world.ahead, world.lateral, strict=True):
             _disc(img, (x + a * c - lat * s) * scale, (y + a * s + lat * c) * scale,
                   1.3 * scale, col)
-        out.append(np.ascontiguousarray(img[::-1]))
+        text = (f"step {int(row[K.T_STEP]):,} of {_phase_text(int(row[K.T_PHASE]), names)}"
+                f"   chosen: expert {k}")
+        head = _header(img.shape[1], n_experts, text, k)
+        out.append(np.ascontiguousarray(np.concatenate([head, img[::-1]], axis=0)))
     return out
 
 

@@ -48,19 +48,12 @@ def floor_image(floor: Floor) -> np.ndarray:
     return img
 
 
-def draw_floor(ax, cfg: Config, tasks: bool = True, alpha: float = 1.0) -> None:
+def draw_floor(ax, cfg: Config, alpha: float = 1.0) -> None:
+    """The floor texture, in cm, without tasks (see :func:`draw_route`)."""
     world = build_world(cfg)
     size = world.floor.size
     ax.imshow(floor_image(world.floor), origin="lower", extent=(0, size, 0, size), alpha=alpha,
               interpolation="nearest")
-    if tasks:
-        for t in world.tasks:
-            (sx, sy), (tx, ty) = t.start, t.target
-            ax.annotate("", xy=(tx, ty), xytext=(sx, sy),
-                        arrowprops={"arrowstyle": "->", "lw": 1.2, "color": "black"})
-            ax.plot(sx, sy, "x", color="black", ms=8, mew=2)
-            ax.plot(tx, ty, "o", mfc="none", mec="black", ms=10, mew=1.5)
-            ax.text(sx + 3, sy + 3, t.name, fontsize=8)
     ax.set_xlim(0, size)
     ax.set_ylim(0, size)
     ax.set_aspect("equal")
@@ -68,12 +61,69 @@ def draw_floor(ax, cfg: Config, tasks: bool = True, alpha: float = 1.0) -> None:
     ax.set_ylabel("y (cm)")
 
 
+START_STYLE = {"marker": "H", "color": "white", "mec": "black", "mew": 2, "ms": 11, "ls": "none"}
+TARGET_STYLE = {"marker": "*", "color": "#ffd000", "mec": "black", "ms": 15, "ls": "none"}
+
+
+def draw_route(ax, task, colour: str = "black") -> None:
+    """A task's route (its zigzag of edges from start to target), an arrow on each edge in the
+    direction of travel, the start (square) and the target (star)."""
+    pts = task.waypoints
+    ax.plot(pts[:, 0], pts[:, 1], "-", color=colour, lw=2.5, alpha=0.9, solid_capstyle="round")
+    for p, q in zip(pts[:-1], pts[1:], strict=True):
+        mid = p + 0.55 * (q - p)
+        ax.annotate("", xy=mid, xytext=p + 0.35 * (q - p),
+                    arrowprops={"arrowstyle": "-|>", "lw": 2, "color": colour,
+                                "mutation_scale": 16})
+    ax.plot(*task.start, **START_STYLE)
+    ax.plot(*task.target, **TARGET_STYLE)
+
+
+def marker_legend_handles(target_radius: float) -> list:
+    from matplotlib.lines import Line2D
+
+    return [Line2D([], [], label="start (initial heading along the first edge)", **START_STYLE),
+            Line2D([], [], label=f"target (success within {target_radius:g} cm)",
+                   **TARGET_STYLE),
+            Line2D([], [], color="black", lw=2.5, marker=">", label="route, in the direction "
+                   "of travel")]
+
+
 def fig_floor(cfg: Config):
-    """Fig. 1: the floor and the tasks (cross = start, circle = target)."""
-    fig, ax = plt.subplots(figsize=(6, 6))
-    draw_floor(ax, cfg)
-    ax.set_title(f"Floor '{cfg.world.floor}' and tasks '{cfg.world.tasks}'")
+    """Fig. 1: the floor and one panel per task: its route from start to target (opposite
+    tasks share their trails, so they get panels of their own)."""
+    tasks = build_world(cfg).tasks
+    cols = min(3, len(tasks))
+    rows_n = math.ceil(len(tasks) / cols)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(3.6 * cols, 3.6 * rows_n + 0.8),
+                             squeeze=False, layout="constrained")
+    for i, t in enumerate(tasks):
+        ax = axes[i // cols][i % cols]
+        draw_floor(ax, cfg, alpha=0.6)
+        draw_route(ax, t)
+        ax.set_title(f"{t.name}: {len(t.route)} edges, {t.distance:.0f} cm", fontsize=10)
+        if i % cols:
+            ax.set_ylabel("")
+        if i // cols < rows_n - 1:
+            ax.set_xlabel("")
+    for j in range(len(tasks), rows_n * cols):
+        axes[j // cols][j % cols].axis("off")
+    fig.legend(handles=marker_legend_handles(cfg.world.target_radius), loc="outside lower center",
+               ncol=3, fontsize=8)
+    fig.suptitle(f"Floor '{cfg.world.floor}' and tasks '{cfg.world.tasks}'")
     return fig
+
+
+def expert_legend_handles(n_experts: int) -> list:
+    from matplotlib.lines import Line2D
+
+    out = []
+    for k in range(n_experts):
+        st = expert_style(k)
+        kw = {"mfc": "none", "mec": st["edgecolors"]} if "edgecolors" in st else \
+            {"color": st["color"]}
+        out.append(Line2D([], [], marker=st["marker"], ls="none", label=st["label"], **kw))
+    return out
 
 
 def _draw_path(ax, rows: np.ndarray, n_experts: int, robot_radius: float | None = None) -> None:
@@ -104,13 +154,15 @@ def childhood_windows(result: LifetimeResult, steps: int = 300) -> tuple[np.ndar
 def fig_childhood(cfg: Config, result: LifetimeResult, steps: int = 300):
     """Fig. 3a-b: about ``steps`` steps at the start and at the end of childhood."""
     first, last = childhood_windows(result, steps)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 5.5))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 6.2), layout="constrained")
     for ax, rows, title in ((axes[0], first, "start of childhood"),
                             (axes[1], last, "end of childhood")):
-        draw_floor(ax, cfg, tasks=False, alpha=0.55)
+        draw_floor(ax, cfg, alpha=0.55)
         _draw_path(ax, rows, cfg.experts.n_experts, cfg.robot.diameter / 2)
         ax.set_title(f"{title} ({len(rows)} samples)")
-    axes[1].legend(loc="upper right", fontsize=8)
+    fig.legend(handles=expert_legend_handles(cfg.experts.n_experts), loc="outside lower center",
+               ncol=min(8, cfg.experts.n_experts), fontsize=8,
+               title="chosen expert (one sample every 5 steps)", title_fontsize=8)
     return fig
 
 
@@ -142,20 +194,22 @@ def fig_adult_trials(cfg: Config, result: LifetimeResult):
     tasks = build_world(cfg).tasks
     cols = 3
     rows_n = math.ceil(len(tasks) / cols)
-    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.2 * rows_n), squeeze=False)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.2 * rows_n + 0.8),
+                             squeeze=False, layout="constrained")
     for i, t in enumerate(tasks):
         ax = axes[i // cols][i % cols]
-        draw_floor(ax, cfg, tasks=False, alpha=0.55)
+        draw_floor(ax, cfg, alpha=0.55)
         trial = last_trial(result, i, cfg.robot.max_speed)
         _draw_path(ax, trial, cfg.experts.n_experts)
-        (sx, sy), (tx, ty) = t.start, t.target
-        ax.plot(sx, sy, "x", color="black", ms=9, mew=2)
-        ax.plot(tx, ty, "o", mfc="none", mec="black", ms=12, mew=1.5)
+        ax.plot(*t.start, **START_STYLE)
+        ax.plot(*t.target, **TARGET_STYLE)
         ax.set_title(f"{t.name}: {int(result.successes[i])}/{int(result.max_successes[i])} "
                      f"successes", fontsize=10)
     for j in range(len(tasks), rows_n * cols):
         axes[j // cols][j % cols].axis("off")
-    axes[0][0].legend(loc="upper left", fontsize=7)
+    fig.legend(handles=[*expert_legend_handles(cfg.experts.n_experts),
+                        *marker_legend_handles(cfg.world.target_radius)[:2]],
+               loc="outside lower center", ncol=min(5, cfg.experts.n_experts + 2), fontsize=8)
     return fig
 
 
@@ -196,7 +250,9 @@ def fig_reinforcers(cfg: Config, genome: np.ndarray):
     """What each reinforcer rewards: its weights as a 2 x 6 map per colour, and a verdict."""
     n = genome.shape[0]
     rows, cols = len(cfg.robot.retina_rows), len(cfg.robot.retina_columns)
-    fig, axes = plt.subplots(n, 3, figsize=(9, 1.9 * n + 0.6), squeeze=False)
+    # a 2 x 6 map is 3 times wider than tall: rows of ~1.2 in leave no empty band between them
+    fig, axes = plt.subplots(n, 3, figsize=(10, 1.05 * n + 0.9), squeeze=False,
+                             layout="constrained")
     lim = float(np.abs(genome[:, :-1]).max()) or 1.0
     for k in range(n):
         for c in range(3):
@@ -214,7 +270,7 @@ def fig_reinforcers(cfg: Config, genome: np.ndarray):
                               f"bias {genome[k, -1]:+.2f}\nahead (cm)", fontsize=8)
             if k == n - 1:
                 ax.set_xlabel("lateral (cm, + = left)", fontsize=7)
-    fig.colorbar(im, ax=axes, shrink=0.6, label="weight")
+    fig.colorbar(im, ax=axes, shrink=0.8, label="weight")
     fig.suptitle("Reinforcer weights (receptor of each colour at each sampling point)")
     return fig
 
@@ -260,7 +316,12 @@ def fig_selector(cfg: Config, result: LifetimeResult):
     ax.set_title(f"{world.tasks[ti].name}, last trial: final selector's probabilities "
                  "(markers: expert chosen)", fontsize=9)
     ax.legend(fontsize=8, loc="lower right")
-    draw_floor(ax2, cfg, tasks=False, alpha=0.55)
+    draw_floor(ax2, cfg, alpha=0.55)
     _draw_path(ax2, trial, cfg.experts.n_experts)
-    ax2.set_title("the trial", fontsize=9)
+    ax2.plot(*world.tasks[ti].start, **START_STYLE)
+    ax2.plot(*world.tasks[ti].target, **TARGET_STYLE)
+    ax2.legend(handles=[*expert_legend_handles(cfg.experts.n_experts),
+                        *marker_legend_handles(cfg.world.target_radius)[:2]], fontsize=6,
+               loc="upper right")
+    ax2.set_title("the trial: chosen expert at each sample", fontsize=9)
     return fig

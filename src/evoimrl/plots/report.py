@@ -13,7 +13,8 @@ from evoimrl.evolution.rundir import RunDir
 from evoimrl.plots.make import draw_all
 
 CAPTIONS = {
-    "floor": "Fig. 1: the floor and the tasks (cross = start, circle = target).",
+    "floor": "Fig. 1: the floor and one panel per task: its route from start (square) to "
+             "target (star), arrows in the direction of travel.",
     "childhood": "Fig. 3a-b: about 300 steps at the start and at the end of childhood; one "
                  "marker per chosen expert, one sample every 5 steps.",
     "adult_trials": "Fig. 3c-h: one trial per task at the end of adulthood.",
