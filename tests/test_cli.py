@@ -78,3 +78,20 @@ def test_genome_files_are_checked(tmp_path):
     js = tmp_path / "g.json"
     js.write_text(json.dumps({"genome": np.zeros((3, 37)).tolist()}))
     assert run("lifetime", "--genome", str(js), "--preset", "smoke").returncode == 0
+
+
+def test_every_option_of_every_command_has_help_text():
+    import argparse
+
+    from evoimrl.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    missing = [(name, a.option_strings or a.dest) for name, p in sub.choices.items()
+               for a in p._actions if not a.help and not isinstance(a, argparse._HelpAction)]
+    assert not missing
+
+
+def test_python_m_evoimrl_is_the_command():
+    r = subprocess.run([sys.executable, "-m", "evoimrl", "--version"], capture_output=True,
+                       text=True)
+    assert r.returncode == 0 and r.stdout.startswith("evoimrl ")
