@@ -58,7 +58,7 @@ def test_a_genome_with_an_explicit_config_uses_that_config(run_dir, capsys):
     assert main(["lifetime", "--genome", str(run_dir / "best.npz"), "--preset", "smoke",
                  "--json"]) == 0
     cap = capsys.readouterr()
-    assert json.loads(cap.out)["seed"] == 0 and "replaying" not in cap.err
+    assert json.loads(cap.out)["seed"] == 0 and "drop them to replay it" in cap.err
 
 
 def test_figures_of_a_best_genome_use_the_runs_config(run_dir, tmp_path, monkeypatch):

@@ -200,7 +200,13 @@ def _source(args: argparse.Namespace, command: str) -> Source:
         seed = best["seed"]
     else:
         cfg = _config(args)
-        return Source(cfg, _genome(args, cfg), 0 if args.seed is None else args.seed)
+        note = ""
+        if args.genome and RunDir.of_best_file(args.genome):
+            note = f"--genome {args.genome} is a run's best individual, run here with " \
+                   "--preset/--config/--set as given; drop them to replay it with the run's " \
+                   "config and seed"
+        return Source(cfg, _genome(args, cfg), 0 if args.seed is None else args.seed,
+                      note=note)
     what = f"the best individual of {run.path} (generation {best['generation']}, index " \
            f"{best['index']}, recorded fitness {best['fitness']:.4f})"
     if args.seed is not None and args.seed != seed:
