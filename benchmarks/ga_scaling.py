@@ -65,7 +65,7 @@ def main() -> None:
         finally:
             pool.shutdown()
         run = RunDir(Path(d) / "pool")
-        names = json.loads((run.path / "run.json").read_text())["tasks"]
+        names = run.read_run_info()["tasks"]
         gen_wall = float(np.mean([run.load_generation(g).wall_s
                                   for g in range(a.generations)]))
         overhead = bookkeeping_seconds(cfg, run, a.seed, a.generations - 1, names)

@@ -134,3 +134,27 @@ def test_animate_writes_a_gif_with_one_frame_per_sample(tmp_path):
     r = subprocess.run([*EVOIMRL, "animate", "--reinforcers", "handcoded", "--preset", "smoke",
                         "--phase", "T9", "--out", str(out)], capture_output=True, text=True)
     assert r.returncode == 2 and "--phase" in r.stderr
+
+
+def test_floor_has_one_panel_per_task_with_its_route_and_a_legend():
+    cfg = load_config("smoke")
+    tasks = build_world(cfg).tasks
+    fig = F.fig_floor(cfg)
+    panels = [ax for ax in fig.axes if ax.axison]
+    assert len(panels) == len(tasks) and len(fig.legends) == 1
+    for ax, t in zip(panels, tasks, strict=True):
+        route = ax.lines[0].get_xydata()
+        np.testing.assert_allclose(route, t.waypoints)  # the zigzag, not a straight arrow
+        assert len(route) == len(t.route) + 1
+    labels = [tx.get_text() for tx in fig.legends[0].get_texts()]
+    assert any("start" in s for s in labels) and any("target" in s for s in labels)
+
+
+def test_multi_panel_figures_have_one_legend_for_all_panels():
+    cfg = load_config("smoke")
+    res = run_lifetime(cfg, handcoded_genome(cfg), 1, trace_every=5)
+    for fig in (F.fig_childhood(cfg, res), F.fig_adult_trials(cfg, res)):
+        assert len(fig.legends) == 1
+        labels = [tx.get_text() for tx in fig.legends[0].get_texts()]
+        assert [s for s in labels if s.startswith("expert")] == ["expert 0", "expert 1",
+                                                                  "expert 2"]

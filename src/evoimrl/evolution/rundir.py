@@ -192,9 +192,13 @@ class RunDir:
         except ConfigError as e:
             raise ConfigError(f"{self._where()}: config.toml: {e}") from None
 
+    def read_run_info(self) -> dict[str, Any]:
+        """run.json: run seed, evoimrl version, task names."""
+        return self._read_json("run.json", ("seed",))
+
     def read_seed(self) -> int:
         """The run seed (run.json)."""
-        data = self._read_json("run.json", ("seed",))
+        data = self.read_run_info()
         try:
             return int(data["seed"])
         except (TypeError, ValueError):

@@ -29,12 +29,16 @@ def _disc(img, x, y, r, colour, ring=False):
     img[y0:y1, x0:x1][mask] = colour
 
 
-HEADER_PX = 40  # the text strip above the floor: step, phase, chosen expert, legend
+HEADER_PX = 56  # the text strip above the floor: step, phase, chosen expert, legend
+START_RGB = np.array([0, 0, 0], dtype=np.uint8)
+TARGET_RGB = np.array([255, 200, 0], dtype=np.uint8)
 
 
-def _header(width: int, n_experts: int, text: str, chosen: int) -> np.ndarray:
-    """A white strip with ``text`` on the first line and a legend of expert colours (the chosen
-    one underlined) on the second."""
+def _header(width: int, n_experts: int, text: str, chosen: int, task_legend: str = ""
+            ) -> np.ndarray:
+    """A white strip with ``text`` on the first line, a legend of expert colours (the chosen
+    one underlined) on the second, and ``task_legend`` (start and target rings) on the
+    third."""
     from PIL import Image, ImageDraw
 
     img = Image.new("RGB", (width, HEADER_PX), (255, 255, 255))
@@ -50,6 +54,12 @@ def _header(width: int, n_experts: int, text: str, chosen: int) -> np.ndarray:
         if k == chosen:
             d.line((x, 37, x + w, 37), fill=(0, 0, 0), width=2)
         x += w + 14
+    if task_legend:
+        d.ellipse((6, 41, 16, 51), outline=tuple(int(v) for v in START_RGB), width=2)
+        d.text((20, 40), "start", fill=(0, 0, 0))
+        x = 26 + int(d.textlength("start"))
+        d.ellipse((x, 41, x + 10, 51), outline=tuple(int(v) for v in TARGET_RGB), width=3)
+        d.text((x + 14, 40), task_legend, fill=(0, 0, 0))
     return np.asarray(img)
 
 
@@ -67,6 +77,14 @@ def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
     names = [t.name for t in world.tasks]
     n_experts = cfg.experts.n_experts
     base = np.kron(floor_image(world.floor), np.ones((scale, scale, 1), dtype=np.uint8))
+    task_legend = ""
+    if len(rows) and rows[0, K.T_PHASE] >= 0:  # a task: its start and target rings
+        task = world.tasks[int(rows[0, K.T_PHASE])]
+        (sx, sy), (tx, ty) = task.start, task.target
+        _disc(base, sx * scale, sy * scale, 6 * scale, START_RGB, ring=True)
+        rt = cfg.world.target_radius
+        _disc(base, tx * scale, ty * scale, rt * scale, TARGET_RGB, ring=True)
+        task_legend = f"target (success within {rt:g} cm)"
     path = base.copy()
     out = []
     r = cfg.robot.diameter / 2
@@ -82,7 +100,7 @@ def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
                   1.3 * scale, col)
         text = (f"step {int(row[K.T_STEP]):,} of {_phase_text(int(row[K.T_PHASE]), names)}"
                 f"   chosen: expert {k}")
-        head = _header(img.shape[1], n_experts, text, k)
+        head = _header(img.shape[1], n_experts, text, k, task_legend)
         out.append(np.ascontiguousarray(np.concatenate([head, img[::-1]], axis=0)))
     return out
 
