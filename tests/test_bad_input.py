@@ -69,6 +69,12 @@ def corpus(tmp_path_factory):
                            ("run_badgens", ("generations.csv", b"generation,best\n0,x\n"))]:
         shutil.copytree(run, d / name)
         (d / name / breakage[0]).write_bytes(breakage[1])
+    shutil.copytree(run, d / "run_badgen")  # a generation file cut short, resumed after it
+    gen1 = d / "run_badgen" / "genomes" / "gen_0001.npz"
+    gen1.write_bytes(gen1.read_bytes()[:300])
+    ck = json.loads((d / "run_badgen" / "checkpoint.json").read_text())
+    (d / "run_badgen" / "checkpoint.json").write_text(
+        json.dumps({**ck, "completed_generations": 2}))
     shutil.copytree(run, d / "run_nobest")
     (d / "run_nobest" / "best.json").unlink()
     return d
@@ -114,6 +120,7 @@ CASES = [
     (["evolve", "--resume", "{d}/run_latin1"], "config.toml"),
     (["evolve", "--resume", "{d}/run_badrun"], "run.json"),
     (["evolve", "--resume", "{d}/afile"], "--resume"),
+    (["evolve", "--resume", "{d}/run_badgen", "--quiet"], "gen_0001.npz"),
     (["lifetime", "{d}/run_badtoml"], "config.toml"),
     (["lifetime", "{d}/run_badbest"], "best.json"),
     (["lifetime", "{d}/run_nobest"], "best.json"),

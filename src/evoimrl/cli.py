@@ -304,6 +304,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     build_world(cfg)  # validate the world before starting anything
     if args.resume:
         done = run.check_resumable(cfg.to_toml(), seed)
+        for g in range(done):  # every table is rebuilt from these: check them before any work
+            run.load_generation(g)
         if done >= cfg.evolution.generations:
             if not args.quiet:
                 print(f"{run.path}: all {done} generations already done", file=sys.stderr)

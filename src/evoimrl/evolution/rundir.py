@@ -25,6 +25,7 @@ import json
 import os
 import secrets
 import tomllib
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -257,8 +258,8 @@ class RunDir:
             with np.load(f, allow_pickle=False) as z:
                 return Generation(z["genomes"], z["fitness"], z["successes"], z["parent"],
                                   z["seed"], float(z["wall_s"]))
-        except (OSError, KeyError, ValueError) as e:
-            raise ConfigError(f"--resume {self.path}: {f.name} is missing or corrupt "
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:
+            raise ConfigError(f"{self._where()}: genomes/{f.name} is missing or corrupt "
                               f"({type(e).__name__})") from None
 
     def write_tables(self, completed: int, task_names: list[str]) -> None:
