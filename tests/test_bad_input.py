@@ -61,6 +61,7 @@ def corpus(tmp_path_factory):
     (d / "badvalue.toml").write_text("[experts]\nn_experts = 'three'\n")
     (d / "badpreset.toml").write_text("preset = 'fast'\n")
     (d / "folder.toml").mkdir()
+    (d / "badregion.toml").write_text("[world]\nnoise_region = [10, 10, 5, 5]\n")
     (d / "afile").write_text("not a folder\n")
     for name, breakage in [("run_badtoml", ("config.toml", b"[lifetime\nx = ")),
                            ("run_latin1", ("config.toml", "preset = '\xe9'".encode("latin-1"))),
@@ -163,6 +164,8 @@ CASES = [
     (["animate", *H, "--every", "0", "--out", "{d}/a.gif"], "--every"),
     (["animate", *H, "--fps", "0", "--out", "{d}/a.gif"], "--fps"),
     (["animate", *H, "--phase", "T9", "--out", "{d}/a.gif"], "--phase"),
+    (["animate", *H, "--steps", "2", "--every", "3", "--out", "{d}/a.gif"], "--steps"),
+    (["lifetime", *H, "--config", "{d}/badregion.toml"], "world.noise_region"),
     (["figures", "{d}/run", "--format", "gif"], "--format"),
     # addresses
     (["evolve", *S, "--scheduler", "foo", "--out", "{d}/never"], "--scheduler"),

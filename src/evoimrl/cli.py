@@ -410,6 +410,9 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_animate(args: argparse.Namespace) -> int:
     from evoimrl.plots.animate import animate
 
+    if args.steps < args.every:
+        raise ConfigError(f"--steps: must be >= --every ({args.every}, the steps per frame), "
+                          f"got {args.steps}")
     out = _check_out_file(args.out, "--out", (".gif", ".mp4"))
     if out.suffix == ".mp4":
         try:

@@ -67,6 +67,12 @@ class WorldConfig:
                  self.target_radius)
         _require(len(self.noise_region) in (0, 4), "world.noise_region",
                  "must be [] or [x0, y0, x1, y1]", self.noise_region)
+        if self.noise_region:
+            x0, y0, x1, y1 = self.noise_region
+            _require(0 <= x0 < x1 <= self.arena_size and 0 <= y0 < y1 <= self.arena_size,
+                     "world.noise_region", "must be [x0, y0, x1, y1] with 0 <= x0 < x1 <= "
+                     "world.arena_size and 0 <= y0 < y1 <= world.arena_size (cm)",
+                     self.noise_region)
         _require(0 <= self.noise_region_density <= 1, "world.noise_region_density",
                  "must be in [0, 1]", self.noise_region_density)
         _require(self.noise_region_cell > 0, "world.noise_region_cell", "must be > 0",
