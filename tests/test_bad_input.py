@@ -156,6 +156,8 @@ CASES = [
     (["lifetime", *H, "--set", "experts.n_experts=0"], "experts.n_experts"),
     (["lifetime", *H, "--set", "experts.lr_actor=fast"], "experts.lr_actor"),
     (["lifetime", *H, "--set", "nodot=1"], "section.key"),
+    (["lifetime", *H, "--set", "world.arena_size=1e9"], "world.arena_size"),  # not 4e18 cells
+    (["lifetime", *H, "--set", "robot.retina_rows=[0, 1e9]"], "robot.retina_rows"),
     (["bench", "--repeats", "0"], "--repeats"),
     (["bench", "--repeats", "-2"], "--repeats"),
     (["evolve", *S, "--workers", "0", "--out", "{d}/never"], "must be an integer >= 1"),

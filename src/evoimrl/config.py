@@ -32,6 +32,10 @@ def _require(cond: bool, name: str, msg: str, value: Any) -> None:
         raise ConfigError(f"{name}: {msg}, got {value!r}")
 
 
+MAX_RASTER_SIDE = 10_000  # cells: a 100 MB floor raster (the paper preset's is 960)
+MAX_RETINA_REACH = 1_000.0  # cm from the robot's centre (the paper's retina: 21 cm)
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Arena, floor texture and tasks (Sec. III-B, Fig. 1)."""
@@ -65,6 +69,11 @@ class WorldConfig:
                  "must be in (0, 1] (cm)", self.raster_resolution)
         _require(self.target_radius > 0, "world.target_radius", "must be > 0 (cm)",
                  self.target_radius)
+        # the floor raster has (arena_size / raster_resolution)^2 cells, one byte each
+        _require(self.arena_size / self.raster_resolution <= MAX_RASTER_SIDE,
+                 "world.arena_size / world.raster_resolution",
+                 f"must be <= {MAX_RASTER_SIDE:,} (cells a side of the floor raster)",
+                 (self.arena_size, self.raster_resolution))
         _require(len(self.noise_region) in (0, 4), "world.noise_region",
                  "must be [] or [x0, y0, x1, y1]", self.noise_region)
         if self.noise_region:
@@ -116,6 +125,12 @@ class RobotConfig:
                  self.retina_rows)
         _require(len(self.retina_columns) >= 1, "robot.retina_columns",
                  "must list >= 1 offset", self.retina_columns)
+        # the floor raster is padded by the retina's reach: keep it within an arena's size
+        _require(all(abs(v) <= MAX_RETINA_REACH for v in self.retina_rows), "robot.retina_rows",
+                 f"must be distances within +-{MAX_RETINA_REACH:g} cm", self.retina_rows)
+        _require(all(abs(v) <= MAX_RETINA_REACH for v in self.retina_columns),
+                 "robot.retina_columns", f"must be offsets within +-{MAX_RETINA_REACH:g} cm",
+                 self.retina_columns)
         _require(0 <= self.sensor_noise <= 0.5, "robot.sensor_noise", "must be in [0, 0.5]",
                  self.sensor_noise)
         _require(self.motor_noise_turn_deg >= 0, "robot.motor_noise_turn_deg", "must be >= 0",
