@@ -61,6 +61,7 @@ def corpus(tmp_path_factory):
     (d / "badvalue.toml").write_text("[experts]\nn_experts = 'three'\n")
     (d / "badpreset.toml").write_text("preset = 'fast'\n")
     (d / "folder.toml").mkdir()
+    (d / "badregion.toml").write_text("[world]\nnoise_region = [10, 10, 5, 5]\n")
     (d / "afile").write_text("not a folder\n")
     for name, breakage in [("run_badtoml", ("config.toml", b"[lifetime\nx = ")),
                            ("run_latin1", ("config.toml", "preset = '\xe9'".encode("latin-1"))),
@@ -69,6 +70,12 @@ def corpus(tmp_path_factory):
                            ("run_badgens", ("generations.csv", b"generation,best\n0,x\n"))]:
         shutil.copytree(run, d / name)
         (d / name / breakage[0]).write_bytes(breakage[1])
+    shutil.copytree(run, d / "run_badgen")  # a generation file cut short, resumed after it
+    gen1 = d / "run_badgen" / "genomes" / "gen_0001.npz"
+    gen1.write_bytes(gen1.read_bytes()[:300])
+    ck = json.loads((d / "run_badgen" / "checkpoint.json").read_text())
+    (d / "run_badgen" / "checkpoint.json").write_text(
+        json.dumps({**ck, "completed_generations": 2}))
     shutil.copytree(run, d / "run_nobest")
     (d / "run_nobest" / "best.json").unlink()
     return d
@@ -114,6 +121,7 @@ CASES = [
     (["evolve", "--resume", "{d}/run_latin1"], "config.toml"),
     (["evolve", "--resume", "{d}/run_badrun"], "run.json"),
     (["evolve", "--resume", "{d}/afile"], "--resume"),
+    (["evolve", "--resume", "{d}/run_badgen", "--quiet"], "gen_0001.npz"),
     (["lifetime", "{d}/run_badtoml"], "config.toml"),
     (["lifetime", "{d}/run_badbest"], "best.json"),
     (["lifetime", "{d}/run_nobest"], "best.json"),
@@ -148,6 +156,8 @@ CASES = [
     (["lifetime", *H, "--set", "experts.n_experts=0"], "experts.n_experts"),
     (["lifetime", *H, "--set", "experts.lr_actor=fast"], "experts.lr_actor"),
     (["lifetime", *H, "--set", "nodot=1"], "section.key"),
+    (["lifetime", *H, "--set", "world.arena_size=1e9"], "world.arena_size"),  # not 4e18 cells
+    (["lifetime", *H, "--set", "robot.retina_rows=[0, 1e9]"], "robot.retina_rows"),
     (["bench", "--repeats", "0"], "--repeats"),
     (["bench", "--repeats", "-2"], "--repeats"),
     (["evolve", *S, "--workers", "0", "--out", "{d}/never"], "must be an integer >= 1"),
@@ -156,6 +166,8 @@ CASES = [
     (["animate", *H, "--every", "0", "--out", "{d}/a.gif"], "--every"),
     (["animate", *H, "--fps", "0", "--out", "{d}/a.gif"], "--fps"),
     (["animate", *H, "--phase", "T9", "--out", "{d}/a.gif"], "--phase"),
+    (["animate", *H, "--steps", "2", "--every", "3", "--out", "{d}/a.gif"], "--steps"),
+    (["lifetime", *H, "--config", "{d}/badregion.toml"], "world.noise_region"),
     (["figures", "{d}/run", "--format", "gif"], "--format"),
     # addresses
     (["evolve", *S, "--scheduler", "foo", "--out", "{d}/never"], "--scheduler"),

@@ -199,7 +199,13 @@ def _source(args: argparse.Namespace, command: str) -> Source:
         seed = best["seed"]
     else:
         cfg = _config(args)
-        return Source(cfg, _genome(args, cfg), 0 if args.seed is None else args.seed)
+        note = ""
+        if args.genome and RunDir.of_best_file(args.genome):
+            note = f"--genome {args.genome} is a run's best individual, run here with " \
+                   "--preset/--config/--set as given; drop them to replay it with the run's " \
+                   "config and seed"
+        return Source(cfg, _genome(args, cfg), 0 if args.seed is None else args.seed,
+                      note=note)
     what = f"the best individual of {run.path} (generation {best['generation']}, index " \
            f"{best['index']}, recorded fitness {best['fitness']:.4f})"
     if args.seed is not None and args.seed != seed:
@@ -309,6 +315,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     build_world(cfg.world, cfg.robot)  # validate the world before starting anything
     if args.resume:
         done = run.check_resumable(cfg.to_toml(), seed)
+        for g in range(done):  # every table is rebuilt from these: check them before any work
+            run.load_generation(g)
         if done >= cfg.evolution.generations:
             if not args.quiet:
                 print(f"{run.path}: all {done} generations already done", file=sys.stderr)
@@ -462,6 +470,9 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_animate(args: argparse.Namespace) -> int:
     from evoimrl.plots.animate import animate
 
+    if args.steps < args.every:
+        raise ConfigError(f"--steps: must be >= --every ({args.every}, the steps per frame), "
+                          f"got {args.steps}")
     out = _check_out_file(args.out, "--out", (".gif", ".mp4"))
     if out.suffix == ".mp4":
         try:

@@ -25,6 +25,7 @@ import json
 import os
 import secrets
 import tomllib
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -192,9 +193,13 @@ class RunDir:
         except ConfigError as e:
             raise ConfigError(f"{self._where()}: config.toml: {e}") from None
 
+    def read_run_info(self) -> dict[str, Any]:
+        """run.json: run seed, evoimrl version, task names."""
+        return self._read_json("run.json", ("seed",))
+
     def read_seed(self) -> int:
         """The run seed (run.json)."""
-        data = self._read_json("run.json", ("seed",))
+        data = self.read_run_info()
         try:
             return int(data["seed"])
         except (TypeError, ValueError):
@@ -253,8 +258,8 @@ class RunDir:
             with np.load(f, allow_pickle=False) as z:
                 return Generation(z["genomes"], z["fitness"], z["successes"], z["parent"],
                                   z["seed"], float(z["wall_s"]))
-        except (OSError, KeyError, ValueError) as e:
-            raise ConfigError(f"--resume {self.path}: {f.name} is missing or corrupt "
+        except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile) as e:
+            raise ConfigError(f"{self._where()}: genomes/{f.name} is missing or corrupt "
                               f"({type(e).__name__})") from None
 
     def write_tables(self, completed: int, task_names: list[str]) -> None:

@@ -30,13 +30,62 @@ def _disc(img, x, y, r, colour, ring=False):
     img[y0:y1, x0:x1][mask] = colour
 
 
+HEADER_PX = 56  # the text strip above the floor: step, phase, chosen expert, legend
+START_RGB = np.array([0, 0, 0], dtype=np.uint8)
+TARGET_RGB = np.array([255, 200, 0], dtype=np.uint8)
+
+
+def _header(width: int, n_experts: int, text: str, chosen: int, task_legend: str = ""
+            ) -> np.ndarray:
+    """A white strip with ``text`` on the first line, a legend of expert colours (the chosen
+    one underlined) on the second, and ``task_legend`` (start and target rings) on the
+    third."""
+    from PIL import Image, ImageDraw
+
+    img = Image.new("RGB", (width, HEADER_PX), (255, 255, 255))
+    d = ImageDraw.Draw(img)
+    d.text((6, 3), text, fill=(0, 0, 0))
+    x = 6
+    for k in range(n_experts):
+        col = tuple(int(v) for v in EXPERT_RGB[k % len(EXPERT_RGB)])
+        d.rectangle((x, 24, x + 9, 33), fill=col)
+        label = f"expert {k}"
+        d.text((x + 13, 23), label, fill=(0, 0, 0))
+        w = int(d.textlength(label)) + 13
+        if k == chosen:
+            d.line((x, 37, x + w, 37), fill=(0, 0, 0), width=2)
+        x += w + 14
+    if task_legend:
+        d.ellipse((6, 41, 16, 51), outline=tuple(int(v) for v in START_RGB), width=2)
+        d.text((20, 40), "start", fill=(0, 0, 0))
+        x = 26 + int(d.textlength("start"))
+        d.ellipse((x, 41, x + 10, 51), outline=tuple(int(v) for v in TARGET_RGB), width=3)
+        d.text((x + 14, 40), task_legend, fill=(0, 0, 0))
+    return np.asarray(img)
+
+
+def _phase_text(phase: int, task_names: list[str]) -> str:
+    return "childhood" if phase < 0 else f"adulthood, task {task_names[phase]}"
+
+
 def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
-    """One RGB frame per trace row: floor, robot ring in the chosen expert's colour, the retina
-    sampling points, and the path so far."""
+    """One RGB frame per trace row: a strip with the step, the phase (or task) and the chosen
+    expert above a legend of expert colours; below it the floor, the robot ring in the chosen
+    expert's colour, the retina sampling points, and the path so far."""
     from evoimrl.plots.figures import floor_image
 
     world = build_world(cfg.world, cfg.robot)
+    names = [t.name for t in world.tasks]
+    n_experts = cfg.experts.n_experts
     base = np.kron(floor_image(world.floor), np.ones((scale, scale, 1), dtype=np.uint8))
+    task_legend = ""
+    if len(rows) and rows[0, K.T_PHASE] >= 0:  # a task: its start and target rings
+        task = world.tasks[int(rows[0, K.T_PHASE])]
+        (sx, sy), (tx, ty) = task.start, task.target
+        _disc(base, sx * scale, sy * scale, 6 * scale, START_RGB, ring=True)
+        rt = cfg.world.target_radius
+        _disc(base, tx * scale, ty * scale, rt * scale, TARGET_RGB, ring=True)
+        task_legend = f"target (success within {rt:g} cm)"
     path = base.copy()
     out = []
     r = cfg.robot.diameter / 2
@@ -50,7 +99,10 @@ def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
         for a, lat in zip(world.ahead, world.lateral, strict=True):
             _disc(img, (x + a * c - lat * s) * scale, (y + a * s + lat * c) * scale,
                   1.3 * scale, col)
-        out.append(np.ascontiguousarray(img[::-1]))
+        text = (f"step {int(row[K.T_STEP]):,} of {_phase_text(int(row[K.T_PHASE]), names)}"
+                f"   chosen: expert {k}")
+        head = _header(img.shape[1], n_experts, text, k, task_legend)
+        out.append(np.ascontiguousarray(np.concatenate([head, img[::-1]], axis=0)))
     return out
 
 
