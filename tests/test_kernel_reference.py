@@ -183,7 +183,8 @@ def test_the_dynamic_region_draws_fresh_readings():
     cfg = load_config("paper", overrides=SHORT + ["world.noise_region=[0, 0, 240, 240]",
                                                   "world.noise_region_mode=dynamic"])
     res = run_lifetime(cfg, handcoded_genome(cfg), seed=3, measures=False)
-    assert res.childhood["noise_share"] == 1.0  # the whole arena is the region
+    # the whole arena is the region (the retina centre, 19 cm ahead, can look past a wall)
+    assert res.childhood["noise_share"] > 0.9
     from evoimrl.lifetime.reference import ReferenceState, _sense
     from evoimrl.world.world import build_world
 

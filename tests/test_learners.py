@@ -56,7 +56,7 @@ def test_kernel_expert_learn_matches_hand_values(rule, code):
     R = np.zeros((3, 1))
     V = np.array([[0.5], [1.0], [0.0]])
     A = np.zeros((3, 2))
-    r = K.reinforcement(R, 0, ACT, 1, 1, 0, False, None)  # 2 sigmoid(0) - 1 = 0
+    r = K.reinforcement(R, 0, ACT, 1, 1, 0, False, np.random.default_rng(0))  # 2 sigmoid(0) - 1
     assert r == 0.0
     s = K.expert_learn(A, V, 0, ACT_PREV, 1, ACT, 1, np.array([0.7, 0.5]),
                        np.array([0.5, 0.5]), r, 0.9, 0.009, 0.009, code)

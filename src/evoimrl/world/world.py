@@ -6,6 +6,7 @@ kernel, the reference, the Gymnasium environment and the figures all read it.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -36,7 +37,10 @@ def build_world(world: WorldConfig, robot: RobotConfig) -> World:
     """The (cached) world of a configuration; raises ConfigError if its tasks do not fit."""
     floor = build_floor(world)
     tasks = build_tasks(world)
-    validate_tasks(floor, tasks, robot, world.target_radius)
+    # the routes lie on the trails; a noise region may hide them, so check the plain floor
+    plain = build_floor(dataclasses.replace(world, noise_region=())) if world.noise_region \
+        else floor
+    validate_tasks(plain, tasks, robot, world.target_radius)
     ahead, lateral = retina_points(robot)
     arr = np.array([[t.start[0], t.start[1], math.radians(t.heading) % (2 * math.pi),
                      t.target[0], t.target[1]] for t in tasks], dtype=np.float64)
