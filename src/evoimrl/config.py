@@ -101,6 +101,8 @@ class SelectorConfig:
     progress_slow: float = 0.001  # rate of the older competence (competence_progress) and of
     # the surprise baseline (surprise_corrected)
     predictor_lr: float = 0.01  # learning rate of the reinforcer predictor (prediction_error)
+    childhood_traces: bool = True  # the selector's eligibility traces (actor_trace,
+    # critic_trace) also in childhood; false: only in adulthood, where the reward is delayed
     entropy: float = 0.0  # assumption (exploration): entropy-bonus weight of the softmax actor,
     # U_j += lr_actor * entropy * dH/dz_j * x~ each learning step; 0 = none (literal)
 

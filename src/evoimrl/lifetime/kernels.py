@@ -88,7 +88,8 @@ I_HAS_REGION = 14  # 1: a noise region is set (noise_share is counted)
 I_REGION_DYNAMIC = 15  # 1: its readings are drawn at every step (see region_noise)
 I_WINDOW_START = 16  # first childhood step of the measures' window (expert x colour counts)
 I_SNAP_EVERY = 17  # childhood steps between two copies of the actors; 0: none
-N_I = 18
+I_CHILD_TRACES = 18  # 1: the selector's traces in childhood too; 0: only in adulthood
+N_I = 19
 
 # --- the selector's childhood rewards (I_CHILD_REWARD; learners/intrinsic.py) ---
 CR_SURPRISE = 0
@@ -947,6 +948,8 @@ def childhood(w, L, experts):
     useless, useless_random = I[I_USELESS], I[I_USELESS_RANDOM] != 0
     has_region, dynamic = I[I_HAS_REGION] != 0, I[I_REGION_DYNAMIC] != 0
     window_start, snap_every, cbin = I[I_WINDOW_START], I[I_SNAP_EVERY], I[I_CURVE_BIN]
+    lam_a = P[P_S_ACTOR_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
+    lam_v = P[P_S_CRITIC_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
     c_prev = 3
     pose, ts, probs, probs_prev, grad = work.pose, work.ts, work.probs, work.probs_prev, work.grad
     y, a, y_prev, a_prev = work.y, work.a, work.y_prev, work.a_prev
@@ -988,9 +991,8 @@ def childhood(w, L, experts):
                 reward = child_signal(P, mode, ch, k, c_prev, c, prev, n_prev, r, s)
                 selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k,
                                P[P_CHILD_REWARD_SCALE] * reward, False, P[P_S_GAMMA],
-                               P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE],
-                               P[P_S_CRITIC_TRACE], I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad,
-                               ne)
+                               P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a, lam_v,
+                               I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad, ne)
             L.stats[k, 1] += 1.0
             L.stats[k, 2] += s
         L.stats[k, 0] += 1.0

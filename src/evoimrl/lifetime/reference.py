@@ -159,7 +159,9 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
             reward = child_reward(cfg, st, k, c, x, r, s)
             selector_update(st.SU, st.su, st.EU, st.eu, st.x_prev, x, st.out_prev, k,
                             sel.child_reward_scale * reward, False, sel.discount,
-                            sel.lr_critic, sel.lr_actor, sel.actor_trace, sel.critic_trace,
+                            sel.lr_critic, sel.lr_actor,
+                            sel.actor_trace if sel.childhood_traces else 0.0,
+                            sel.critic_trace if sel.childhood_traces else 0.0,
                             sel.policy, sel.entropy)
     steps = cfg.childhood_steps
     sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps

@@ -68,6 +68,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     I[K.I_ADULT_REQUIRES_REPEAT] = int(cfg.lifetime.adult_requires_repeat)
     I[K.I_ADULT_TIMEOUT] = cfg.lifetime.adult_timeout
     I[K.I_CHILD_REWARD] = CHILD_REWARDS[cfg.selector.child_reward]
+    I[K.I_CHILD_TRACES] = int(cfg.selector.childhood_traces)
     I[K.I_USELESS] = cfg.experts.useless_reinforcers
     I[K.I_USELESS_RANDOM] = int(cfg.experts.useless_kind == "random")
     I[K.I_HAS_REGION] = int(bool(region))
