@@ -129,6 +129,7 @@ CASES = [
     (["diagnose", "{d}/afile"], "RUN_DIR"),
     (["figures", "{d}/run_badgens"], "generations.csv"),
     (["figures", "{d}/run_nobest"], "best.json"),
+    (["figures", "{d}/afile"], "RUN_DIR"),
     (["report", "{d}/run_badbest"], "best.json"),
     (["report", "{d}/run_badgens"], "generations.csv"),
     (["report", "{d}/missing_run"], "RUN_DIR"),

@@ -378,13 +378,14 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
     formats = _formats(args.format)
     _need_matplotlib()
-    if args.run_dir and not args.genome:
-        default_out = RunDir(args.run_dir).figures_dir
-    else:
-        default_out = Path("figures")
-    out = _check_out_dir(Path(args.out) if args.out else default_out, "--out")
-    src = _source(args, "figures")
+    src = _source(args, "figures")  # reads only: a broken RUN_DIR is named as such
     gens = [src.run.read_generations()] if src.run is not None else None
+    if args.out:
+        out = _check_out_dir(Path(args.out), "--out")
+    elif args.run_dir:
+        out = _check_out_dir(RunDir(args.run_dir).figures_dir, "RUN_DIR")
+    else:
+        out = _check_out_dir(Path("figures"), "--out (default ./figures)")
     src.announce(args)
     _compile_notice(args, src.cfg.experts.n_experts)
     paths = draw_all(src.cfg, src.genome, src.seed, out, gens, formats, args.quiet)
