@@ -111,6 +111,8 @@ CASES = [
     (["lifetime", *H, "--config", "{d}/good.npz"], "UTF-8"),
     (["lifetime", *H, "--config", "{d}/folder.toml"], "is a directory"),
     (["lifetime", *H, "--config", "{d}/missing.toml"], "file not found"),
+    (["lifetime", *H, "--config", "/dev/zero"], "not a regular file"),  # would never end
+    (["lifetime", "--genome", "/dev/zero", *S], "not a regular file"),
     (["lifetime", *H, "--config", "{d}/unknown.toml"], "unknown section"),
     (["diagnose", *H, "--config", "{d}/badkey.toml"], "experts.bogus"),
     (["bench", "--config", "{d}/badvalue.toml", "--no-compile"], "experts.n_experts"),

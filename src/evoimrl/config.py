@@ -443,6 +443,8 @@ def load_config(preset: str = "paper", config_file: str | Path | None = None,
     cfg = _apply(Config(preset=preset), preset_updates(preset), f"preset {preset!r}")
     if config_file is not None:
         path = Path(config_file)
+        if path.exists() and not path.is_file() and not path.is_dir():  # /dev/zero, a FIFO
+            raise ConfigError(f"--config {path}: not a regular file; expected a TOML file")
         try:
             data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:

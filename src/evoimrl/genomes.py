@@ -43,6 +43,8 @@ def read_genome(path: str | Path, arg: str = "--genome") -> np.ndarray:
     kinds = "an .npz archive with an array 'genome', or a .json object with key 'genome'"
     if path.is_dir():
         raise ConfigError(f"{where}: is a directory; expected {kinds}")
+    if path.exists() and not path.is_file():  # /dev/zero, a FIFO
+        raise ConfigError(f"{where}: not a regular file; expected {kinds}")
     if not path.is_file():
         raise ConfigError(f"{where}: file not found")
     try:
