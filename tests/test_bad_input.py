@@ -111,6 +111,8 @@ CASES = [
     (["lifetime", *H, "--config", "{d}/good.npz"], "UTF-8"),
     (["lifetime", *H, "--config", "{d}/folder.toml"], "is a directory"),
     (["lifetime", *H, "--config", "{d}/missing.toml"], "file not found"),
+    (["lifetime", *H, "--config", "/dev/zero"], "not a regular file"),  # would never end
+    (["lifetime", "--genome", "/dev/zero", *S], "not a regular file"),
     (["lifetime", *H, "--config", "{d}/unknown.toml"], "unknown section"),
     (["diagnose", *H, "--config", "{d}/badkey.toml"], "experts.bogus"),
     (["bench", "--config", "{d}/badvalue.toml", "--no-compile"], "experts.n_experts"),
@@ -129,6 +131,7 @@ CASES = [
     (["diagnose", "{d}/afile"], "RUN_DIR"),
     (["figures", "{d}/run_badgens"], "generations.csv"),
     (["figures", "{d}/run_nobest"], "best.json"),
+    (["figures", "{d}/afile"], "RUN_DIR"),
     (["report", "{d}/run_badbest"], "best.json"),
     (["report", "{d}/run_badgens"], "generations.csv"),
     (["report", "{d}/missing_run"], "RUN_DIR"),
