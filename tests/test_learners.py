@@ -251,3 +251,12 @@ def test_verdicts_of_hand_built_reinforcers():
     averse = np.zeros(37)
     averse[0:36:3], averse[-1] = -4.0, 2.0  # punishes red, indifferent to the rest
     assert reinforcer_verdict(averse, p) == "none"
+
+
+def test_a_specific_follower_beats_its_other_colours():
+    from evoimrl.lifetime.diagnostics import follows_specifically
+
+    follower = np.array([[[1.0, 1.9], [0.66, 1.9], [0.66, 1.9]]])
+    straight = np.array([[[0.82, 1.99], [0.7, 1.99], [0.72, 1.99]]])  # passes the targets
+    assert follows_specifically(follower, 0, 0) and not follows_specifically(follower, 0, 1)
+    assert not follows_specifically(straight, 0, 0)  # 0.82 - 0.71 < 0.15

@@ -17,8 +17,10 @@ Definitions (assumptions; the paper shows them as pictures, Fig. 3a-b):
   every expert its colour;
 - ``share``: each expert's fraction of the childhood choices per ``lifetime.curve_bin`` steps;
 - ``time_to_skill``: per expert, the first childhood step at which, checked every
-  ``SKILL_EVERY`` steps and at the end of childhood, it meets the follower targets
-  (:func:`diagnostics.is_follower`) on some colour; ``None`` if never;
+  ``SKILL_EVERY`` steps and at the end of childhood, it follows some colour specifically: it
+  meets the follower targets there and its on-colour fraction exceeds its mean on the other
+  colours by 0.15 (:func:`diagnostics.follows_specifically`: without that margin an untrained
+  expert at full speed passes the targets on one colour by chance); ``None`` if never;
 - ``noise_share``: the fraction of childhood steps with the retina's centre inside
   ``world.noise_region`` (``None`` when no region is set).
 

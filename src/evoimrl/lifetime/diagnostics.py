@@ -58,6 +58,19 @@ def is_follower(on_colour: float, speed: float) -> bool:
     return on_colour >= FOLLOWER_ON_COLOUR and speed >= FOLLOWER_SPEED
 
 
+SPECIFICITY = 0.15  # assumption: on-colour margin over the expert's mean on the other colours
+
+
+def follows_specifically(table: np.ndarray, expert: int, colour: int) -> bool:
+    """The expert meets the follower targets on ``colour`` and its on-colour fraction there
+    exceeds its mean on the other colours by ``SPECIFICITY`` (a frozen straight-ahead driver
+    scores about the same on every colour, and at full speed passes the targets on one by
+    chance; a hand-built follower scores 1.0 on its colour and 0.66 on the others)."""
+    on, speed = table[expert, colour]
+    others = [table[expert, c, 0] for c in range(table.shape[1]) if c != colour]
+    return is_follower(on, speed) and on - float(np.mean(others)) >= SPECIFICITY
+
+
 def followed_colours(table: np.ndarray, expert: int) -> list[int]:
     """The colours expert ``expert`` follows, from a :func:`skill_table`."""
     return [c for c in range(table.shape[1]) if is_follower(*table[expert, c])]

@@ -185,8 +185,9 @@ def _divergence(cfg: Config, world: World, d: np.ndarray) -> dict | None:
 
 def _time_to_skill(cfg: Config, lane: K.Lane) -> list[int | None]:
     """Per expert, the first actor snapshot (every SKILL_EVERY childhood steps, then the
-    actors at the end of childhood) at which it meets the follower targets on some colour."""
-    from evoimrl.lifetime.diagnostics import expert_skill, is_follower
+    actors at the end of childhood) at which it follows some colour specifically
+    (:func:`diagnostics.follows_specifically`)."""
+    from evoimrl.lifetime.diagnostics import expert_skill, follows_specifically
 
     d, n = lane.V.shape
     snaps = [*lane.child.snaps, lane.A]
@@ -197,11 +198,12 @@ def _time_to_skill(cfg: Config, lane: K.Lane) -> list[int | None]:
         for k in range(n):
             if out[k] is not None:
                 continue
+            table = np.zeros((n, 3, 2))
             for c in range(3):
                 sk = expert_skill(cfg, actors, k, c)
-                if is_follower(sk["on_colour"], sk["speed"]):
-                    out[k] = t
-                    break
+                table[k, c] = sk["on_colour"], sk["speed"]
+            if any(follows_specifically(table, k, c) for c in range(3)):
+                out[k] = t
         if all(v is not None for v in out):
             break
     return out

@@ -221,15 +221,22 @@ def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
     todo = [key for key in order if key not in done]
     progress = StudyProgress(len(order), len(order) - len(todo), quiet)
     futures: dict[Future, tuple[str, int]] = {}
+
+    def collect(f: Future) -> None:
+        row = f.result()
+        done[futures.pop(f)] = row
+        atomic_write(runs_path, _csv([done[k] for k in order if k in done]))
+        progress.job_done(row)
+
     for name, seed in todo:
         cond = conds[name]
         job = StudyJob(name, seed, cond.config.to_dict(), condition_genome(cond, seed))
-        futures[executor.submit(run_job, job)] = (name, seed)
-    for f in as_completed(futures):
-        row = f.result()
-        done[futures[f]] = row
-        atomic_write(runs_path, _csv([done[k] for k in order if k in done]))
-        progress.job_done(row)
+        f = executor.submit(run_job, job)
+        futures[f] = (name, seed)
+        if f.done():  # an in-process executor has already run it
+            collect(f)
+    for f in as_completed(list(futures)):
+        collect(f)
     rows = [done[k] for k in order]
     atomic_write(runs_path, _csv(rows))
     write_summary(study, rows, out)
