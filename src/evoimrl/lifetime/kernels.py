@@ -248,7 +248,7 @@ def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, 
     return n, key
 
 
-@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: only with a dynamic region
 def region_noise(P, pose, ahead, lateral, active, n, scratch, rng):
     """A dynamic noise region (model.md#the-noise-region): after :func:`sense_key`, each
     sampling point inside the region, in point order, reads a fresh draw instead of the floor:
