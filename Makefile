@@ -12,6 +12,8 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	# compile the lifetime kernels into numba's cache now, not at the first command
+	$(BIN)/python -m evoimrl.lifetime.warm
 	touch $(STAMP)
 
 install: $(STAMP)  ## set-up only: .venv with the package and its test tools

@@ -2,10 +2,16 @@
 
 Measures, for the default lifetime (``paper`` preset: 3 experts, 6 tasks) on a reduced number
 of steps with the paper's childhood : adulthood proportion:
-- ns per step and steps per second (best and median of several warm runs);
+- ns per step and steps per second per core in the GA's mode: ``evolve`` gives each job
+  ``evaluate.DEFAULT_BATCH`` individuals (``run_lifetimes`` lives two or more two at a time
+  in one loop), and the time of such a batch divided by all its steps is what a GA user
+  gets (``ns_per_step``; ``--batch`` for another size);
+  ``ns_per_step_single`` is one lifetime alone (``run_lifetime``, as ``evoimrl lifetime``).
+  Best and median of several warm runs, the two modes alternating;
 - compile time of a fresh process with an empty numba cache (cold) and with the cache filled
   (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime;
-- the peak memory (max RSS) of a fresh process running one full-length lifetime, and its
+- the peak memory (max RSS) of a fresh process running one batch of full-length lifetimes
+  (what a GA worker does), and its
   own (anonymous) memory at the end of that lifetime, as opposed to pages of the shared
   libraries it maps (most of the rest of the RSS is LLVM, whose resident share depends on
   the page cache). Linux keeps no peak of the anonymous part alone.
@@ -22,6 +28,7 @@ import time
 from typing import Any
 
 from evoimrl.config import Config, load_config
+from evoimrl.evolution.evaluate import DEFAULT_BATCH
 
 _WARM = (
     "import time; t = time.perf_counter()\n"
@@ -36,8 +43,9 @@ _FULL = (
     "import resource, sys\n"
     "from evoimrl.config import load_config\n"
     "from evoimrl.learners.reinforcer import handcoded_genome\n"
-    "from evoimrl.lifetime.run import run_lifetime\n"
-    "cfg = load_config(sys.argv[1]); run_lifetime(cfg, handcoded_genome(cfg), 0)\n"
+    "from evoimrl.lifetime.run import run_lifetimes\n"
+    "cfg = load_config(sys.argv[1]); b = int(sys.argv[2])\n"
+    "run_lifetimes(cfg, [handcoded_genome(cfg)] * b, list(range(b)))\n"
     "anon = -1.0\n"
     "try:\n"
     "    for line in open('/proc/self/smaps_rollup'):\n"
@@ -65,28 +73,39 @@ def compile_times() -> tuple[float, float]:
     return cold, cached
 
 
-def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0) -> dict[str, float]:
-    """Wall time of ``repeats`` warm lifetimes of ``cfg``; ns per step of the best and median."""
+def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0,
+                batch: int = DEFAULT_BATCH) -> dict[str, float]:
+    """Wall time of ``repeats`` warm batches of ``batch`` lifetimes of ``cfg`` and of
+    ``repeats`` single lifetimes, alternating; ns per step of the best and median of each."""
     from evoimrl.learners.reinforcer import handcoded_genome
-    from evoimrl.lifetime.run import build_world, run_lifetime
+    from evoimrl.lifetime.run import build_world, run_lifetime, run_lifetimes
 
     genome = handcoded_genome(cfg)
     n_tasks = len(build_world(cfg).tasks)
     steps = cfg.childhood_steps + n_tasks * cfg.lifetime.adulthood_steps_per_task
-    run_lifetime(cfg, genome, seed)  # compile or load from cache
-    times = []
+    run_lifetimes(cfg, [genome] * batch, list(range(batch)))  # compile or load from cache
+    run_lifetime(cfg, genome, seed)
+    together, alone = [], []
     for r in range(repeats):
+        seeds = [seed + batch * r + i for i in range(batch)]
         t = time.perf_counter()
-        run_lifetime(cfg, genome, seed + r)
-        times.append(time.perf_counter() - t)
-    best, med = min(times), statistics.median(times)
-    return {"steps": float(steps), "ns_per_step": best / steps * 1e9,
-            "ns_per_step_median": med / steps * 1e9, "steps_per_second": steps / best}
+        run_lifetimes(cfg, [genome] * batch, seeds)
+        together.append((time.perf_counter() - t) / batch)
+        t = time.perf_counter()
+        run_lifetime(cfg, genome, seeds[0])
+        alone.append(time.perf_counter() - t)
+    best = min(together)
+    return {"steps": float(steps), "batch": float(batch), "ns_per_step": best / steps * 1e9,
+            "ns_per_step_median": statistics.median(together) / steps * 1e9,
+            "steps_per_second": steps / best,
+            "ns_per_step_single": min(alone) / steps * 1e9,
+            "ns_per_step_single_median": statistics.median(alone) / steps * 1e9}
 
 
 def run_bench(preset: str = "paper", overrides: tuple[str, ...] = (), repeats: int = 5,
               child_per_expert: int = 20_000, adult_per_task: int = 100_000,
-              compile: bool = True, memory: bool = True) -> dict[str, Any]:
+              compile: bool = True, memory: bool = True,
+              batch: int = DEFAULT_BATCH) -> dict[str, Any]:
     cfg = load_config(preset, overrides=(
         f"lifetime.childhood_steps_per_expert={child_per_expert}",
         f"lifetime.adulthood_steps_per_task={adult_per_task}",
@@ -94,11 +113,11 @@ def run_bench(preset: str = "paper", overrides: tuple[str, ...] = (), repeats: i
         *overrides))
     out: dict[str, Any] = {"preset": preset, "n_experts": cfg.experts.n_experts,
                            "repeats": repeats}
-    out.update(time_kernel(cfg, repeats))
+    out.update(time_kernel(cfg, repeats, batch=batch))
     if compile:
         out["compile_cold_s"], out["compile_cached_s"] = compile_times()
     if memory:
-        rss, anon = _python(_FULL, preset)
+        rss, anon = _python(_FULL, preset, str(batch))
         out["full_lifetime_max_rss_mb"] = rss
         if anon >= 0:
             out["full_lifetime_anonymous_mb"] = anon
@@ -109,15 +128,18 @@ def format_bench(r: dict[str, Any]) -> str:
     lines = [
         f"lifetime kernel ({r['preset']} preset, {r['n_experts']} experts, "
         f"{int(r['steps']):,} steps, best of {r['repeats']})",
-        f"  ns per step        {r['ns_per_step']:8.1f}   (median {r['ns_per_step_median']:.1f})",
+        f"  ns per step        {r['ns_per_step']:8.1f}   (median {r['ns_per_step_median']:.1f}; "
+        f"per core, jobs of {int(r['batch'])} as in evolve)",
         f"  steps per second   {r['steps_per_second']:12,.0f}",
+        f"  ns per step alone  {r['ns_per_step_single']:8.1f}   (median "
+        f"{r['ns_per_step_single_median']:.1f}; one lifetime, as evoimrl lifetime)",
     ]
     if "compile_cold_s" in r:
         lines.append(f"  start-up, cold     {r['compile_cold_s']:8.2f} s  (empty numba cache)")
         lines.append(f"  start-up, cached   {r['compile_cached_s']:8.2f} s")
     if "full_lifetime_max_rss_mb" in r:
         lines.append(f"  full lifetime RSS  {r['full_lifetime_max_rss_mb']:8.1f} MB (max, whole "
-                     "process)")
+                     f"process, a job of {int(r['batch'])} full lifetimes)")
     if "full_lifetime_anonymous_mb" in r:
         lines.append(f"    of which own     {r['full_lifetime_anonymous_mb']:8.1f} MB (anonymous, "
                      "at the end; the rest: shared libraries)")

@@ -87,7 +87,8 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     load_config(args.preset, None, args.overrides)  # validate before timing
     r = run_bench(args.preset, tuple(args.overrides), repeats=args.repeats,
-                  compile=not args.no_compile, memory=not args.no_compile)
+                  compile=not args.no_compile, memory=not args.no_compile,
+                  **({} if args.batch is None else {"batch": args.batch}))
     print(json.dumps(r) if args.json else format_bench(r))
     return 0
 
@@ -318,6 +319,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "ns per step, steps per second, compile time cold and cached.")
     _add_config_args(b)
     b.add_argument("--repeats", type=_seed, default=5, help="timed runs (default 5)")
+    b.add_argument("--batch", type=_positive, default=None,
+                   help="lifetimes per job, lived two at a time (default: evolve's)")
     b.add_argument("--no-compile", action="store_true",
                    help="skip the compile-time and memory measurements (subprocesses)")
     b.add_argument("--json", action="store_true", help="print one JSON object")

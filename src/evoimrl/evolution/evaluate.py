@@ -15,9 +15,10 @@ import numpy as np
 
 from evoimrl.config import Config, config_from_dict
 
-# individuals per job: lifetimes are stepped two at a time in one loop
-# (``kernels.lifetime_kernel_pair``), so a pair is the unit of work that pays
-DEFAULT_BATCH = 2
+# individuals per job. Two or more are lived two at a time in one loop
+# (``kernels.lifetime_kernel_pair``), which on this project's 2-core machine, with both cores
+# busy, measured no faster than one at a time (docs/performance.md): so one, by default
+DEFAULT_BATCH = 1
 
 
 @dataclass(frozen=True)
@@ -54,17 +55,19 @@ def evaluate(job: Job) -> list[dict[str, Any]]:
             for i, res in zip(job.indices, results, strict=True)]
 
 
-def warm_up(n_experts: int = 3) -> None:
-    """Load (or compile) the lifetime kernel for ``n_experts`` experts, so that the first job
-    is not slowed down. The number of experts is part of the kernel's compiled type: each
-    number is its own compilation (see ``kernels.experts_tag``)."""
+def warm_up(n_experts: int = 3, batch: int = DEFAULT_BATCH) -> None:
+    """Load (or compile) the lifetime kernels that jobs of ``batch`` individuals use, for
+    ``n_experts`` experts, so that the first job is not slowed down: one lifetime alone, and
+    with ``batch`` >= 2 two together. The number of experts is part of the kernel's compiled
+    type: each number is its own compilation (see ``kernels.experts_tag``)."""
     from evoimrl.config import load_config
     from evoimrl.learners.reinforcer import handcoded_genome
     from evoimrl.lifetime import run
 
     cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
     g = handcoded_genome(cfg)
-    run.run_lifetimes(cfg, [g, g, g], [0, 1, 2])  # the paired and the single kernel
+    b = 1 if batch < 2 else 3  # three: the paired kernel and the single one
+    run.run_lifetimes(cfg, [g] * b, list(range(b)))
 
 
 class InlineExecutor(Executor):

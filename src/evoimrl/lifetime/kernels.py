@@ -1061,22 +1061,23 @@ def adulthood_task(w, L, ti, fill, row, experts):
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def adulthood_task_pair(w, L0, L1, ti, fill0, row0, fill1, row1, experts):
-    """:func:`adulthood_task` for two lifetimes of one setting in one loop: each step of one
-    is a long chain of dependent work, so the processor overlaps the two chains. Each lane
-    has its own generator and arrays and does exactly what it does alone (bit for bit).
+    """:func:`adulthood_task` for two lifetimes of one setting. On the packed path (the
+    ``paper`` preset) their steps alternate in one loop: each step is a long chain of
+    dependent work, and the processor may overlap the two chains. Each lane has its own
+    generator and arrays and does exactly what it does alone (bit for bit). The plain path
+    runs one lane after the other (fewer copies of the step to compile).
     Returns (fill0, row0, fill1, row1)."""
     ne = len(experts)
     r = adult_rules(w)
+    if not r.packed:
+        fill0, row0 = adulthood_task(w, L0, ti, fill0, row0, experts)
+        fill1, row1 = adulthood_task(w, L1, ti, fill1, row1, experts)
+        return fill0, row0, fill1, row1
     s0 = adult_begin(w, r, L0, ti, fill0, row0, experts)
     s1 = adult_begin(w, r, L1, ti, fill1, row1, experts)
-    if r.packed:
-        for t in range(r.steps):
-            s0 = packed_step(w, r, L0, ti, t, s0, ne)
-            s1 = packed_step(w, r, L1, ti, t, s1, ne)
-    else:
-        for t in range(r.steps):
-            s0 = plain_step(w, r, L0, ti, t, s0, ne)
-            s1 = plain_step(w, r, L1, ti, t, s1, ne)
+    for t in range(r.steps):
+        s0 = packed_step(w, r, L0, ti, t, s0, ne)
+        s1 = packed_step(w, r, L1, ti, t, s1, ne)
     fill0, row0 = adult_end(r, L0, ti, s0, experts)
     fill1, row1 = adult_end(r, L1, ti, s1, experts)
     return fill0, row0, fill1, row1

@@ -1,0 +1,68 @@
+"""Load the compiled lifetime kernel ahead of use, and say so when it must be compiled.
+
+numba compiles the kernel on its first call and keeps the machine code in its cache
+(``__pycache__`` beside ``kernels.py``, or ``NUMBA_CACHE_DIR``); later processes load it in
+well under a second. A fresh install, an edit of ``kernels.py`` or a new number of experts
+(each is its own compilation, see ``kernels.experts_tag``) means compiling again, which takes
+about a minute. ``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first
+command after it does not wait; a command that does have to compile says so on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+import threading
+from collections.abc import Iterator
+
+# loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
+NOTICE_AFTER_S = 3.0
+EXPECTED = "about 1 minute on 2 free cores, several on a busy machine"
+
+_loaded: set[tuple[str, int]] = set()
+
+
+def _notice(what: str) -> None:
+    print(f"evoimrl: compiling the {what} (once per install and number of experts; "
+          f"{EXPECTED}) ...", file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def compile_notice(kernel: str, n_experts: int) -> Iterator[None]:
+    """Around the first call of ``kernel`` for ``n_experts`` in this process: if it has not
+    returned after ``NOTICE_AFTER_S`` (it is compiling, not loading from the cache), say so
+    on stderr."""
+    key = (kernel, n_experts)
+    if key in _loaded:
+        yield
+        return
+    timer = threading.Timer(NOTICE_AFTER_S, _notice, (f"{kernel} for {n_experts} experts",))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+    _loaded.add(key)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m evoimrl.lifetime.warm",
+                                description="Compile (or load) the lifetime kernels into "
+                                "numba's cache: one lifetime alone and, with --batch 2 or "
+                                "more, two together.")
+    p.add_argument("n_experts", type=int, nargs="*", default=[3],
+                   help="numbers of experts to compile for (default 3, the presets')")
+    p.add_argument("--batch", type=int, default=None,
+                   help="individuals per job (default: evolve's default)")
+    args = p.parse_args(argv)
+    from evoimrl.evolution.evaluate import DEFAULT_BATCH, warm_up
+
+    for n in args.n_experts:
+        warm_up(n, DEFAULT_BATCH if args.batch is None else args.batch)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,26 @@
+"""The first call of a kernel says on stderr that it compiles when it takes long, and only then."""
+
+import time
+
+from evoimrl.lifetime import warm
+
+
+def test_a_slow_first_call_says_it_is_compiling_and_a_later_one_is_silent(monkeypatch, capsys):
+    monkeypatch.setattr(warm, "NOTICE_AFTER_S", 0.05)
+    monkeypatch.setattr(warm, "_loaded", set())
+    with warm.compile_notice("test kernel", 7):
+        time.sleep(0.5)
+    err = capsys.readouterr().err
+    assert "compiling the test kernel for 7 experts" in err and warm.EXPECTED in err
+    with warm.compile_notice("test kernel", 7):
+        time.sleep(0.3)
+    assert capsys.readouterr().err == ""
+
+
+def test_a_fast_first_call_is_silent(monkeypatch, capsys):
+    monkeypatch.setattr(warm, "NOTICE_AFTER_S", 0.3)
+    monkeypatch.setattr(warm, "_loaded", set())
+    with warm.compile_notice("test kernel", 8):
+        pass
+    time.sleep(0.5)
+    assert capsys.readouterr().err == ""
