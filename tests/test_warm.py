@@ -24,3 +24,20 @@ def test_a_fast_first_call_is_silent(monkeypatch, capsys):
         pass
     time.sleep(0.5)
     assert capsys.readouterr().err == ""
+
+
+def test_ensure_compiled_loads_the_kernel_before_the_call(monkeypatch):
+    """Only loading or compiling is timed, not the (possibly long) call that follows."""
+    calls = []
+
+    class Kernel:
+        def typeof_pyval(self, a):
+            return type(a).__name__
+
+        def compile(self, sig):
+            calls.append(sig)
+
+    monkeypatch.setattr(warm, "_loaded", set())
+    warm.ensure_compiled(Kernel(), (1, 2.0), "k", 3)
+    warm.ensure_compiled(Kernel(), (1, 2.0), "k", 3)  # loaded: not again
+    assert calls == [("int", "float")]

@@ -18,7 +18,7 @@ from evoimrl.config import ACTOR_RULES, SELECTOR_POLICIES, Config
 from evoimrl.learners.reinforcer import check_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
-from evoimrl.lifetime.warm import compile_notice
+from evoimrl.lifetime.warm import ensure_compiled
 from evoimrl.world.floor import Floor, build_floor
 from evoimrl.world.robot import retina_points
 from evoimrl.world.tasks import Task, build_tasks, validate_tasks
@@ -214,9 +214,9 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     ``lifetime.childhood_steps_per_expert = 0`` this runs adulthood with given experts."""
     world = build_world(cfg)
     lane = _prepare(cfg, world, genome, seed, trace_every, actors)
-    n = cfg.experts.n_experts
-    with compile_notice("lifetime kernel", n):
-        used = K.lifetime_kernel(_setting(cfg, world, trace_every), lane, K.experts_tag(n))
+    args = (_setting(cfg, world, trace_every), lane, K.experts_tag(cfg.experts.n_experts))
+    ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", cfg.experts.n_experts)
+    used = K.lifetime_kernel(*args)
     return _result(cfg, world, lane, used, trace_every)
 
 
@@ -236,9 +236,11 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
              for g, s in zip(genomes, seeds, strict=True)]
     used = [0] * len(lanes)
     for i in range(0, len(lanes) - 1, 2):
-        with compile_notice("paired lifetime kernel", len(tag)):
-            used[i], used[i + 1] = K.lifetime_kernel_pair(setting, lanes[i], lanes[i + 1], tag)
+        args = (setting, lanes[i], lanes[i + 1], tag)
+        ensure_compiled(K.lifetime_kernel_pair, args, "paired lifetime kernel", len(tag))
+        used[i], used[i + 1] = K.lifetime_kernel_pair(*args)
     if len(lanes) % 2:
-        with compile_notice("lifetime kernel", len(tag)):
-            used[-1] = K.lifetime_kernel(setting, lanes[-1], tag)
+        args = (setting, lanes[-1], tag)
+        ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", len(tag))
+        used[-1] = K.lifetime_kernel(*args)
     return [_result(cfg, world, lane, u, trace_every) for lane, u in zip(lanes, used, strict=True)]

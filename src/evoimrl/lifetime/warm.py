@@ -15,6 +15,7 @@ import contextlib
 import sys
 import threading
 from collections.abc import Iterator
+from typing import Any
 
 # loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
 NOTICE_AFTER_S = 3.0
@@ -45,6 +46,17 @@ def compile_notice(kernel: str, n_experts: int) -> Iterator[None]:
     finally:
         timer.cancel()
     _loaded.add(key)
+
+
+def ensure_compiled(kernel: Any, args: tuple, what: str, n_experts: int) -> None:
+    """Load the numba ``kernel``'s machine code for these arguments' types from the cache, or
+    compile it, before the (long) call itself: only this part is timed by
+    :func:`compile_notice`, so a long first lifetime is not taken for a compilation."""
+    if (what, n_experts) in _loaded:
+        return
+    sig = tuple(kernel.typeof_pyval(a) for a in args)
+    with compile_notice(what, n_experts):
+        kernel.compile(sig)
 
 
 def main(argv: list[str] | None = None) -> int:
