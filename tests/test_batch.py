@@ -1,5 +1,5 @@
-"""Lifetimes lived together (two at a time in one loop) are each the lifetime lived alone, bit
-for bit, whatever the batch size and order; jobs of any size give the same run."""
+"""A batch of lifetimes gives each the lifetime lived alone, bit for bit, whatever the batch
+size and order; jobs of any size give the same run."""
 
 import numpy as np
 import pytest

@@ -259,5 +259,4 @@ def test_warm_up_loads_the_kernel_for_the_runs_number_of_experts(monkeypatch):
     monkeypatch.setattr(run, "run_lifetimes", lambda cfg, genomes, seeds: seen.append(
         (cfg.experts.n_experts, [g.shape[0] for g in genomes])))
     evaluate.warm_up(5)
-    evaluate.warm_up(4, batch=2)  # jobs of two or more also use the paired kernel
-    assert seen == [(5, [5]), (4, [4, 4, 4])]
+    assert seen == [(5, [5])]

@@ -3,9 +3,9 @@
 Measures, for the default lifetime (``paper`` preset: 3 experts, 6 tasks) on a reduced number
 of steps with the paper's childhood : adulthood proportion:
 - ns per step and steps per second per core in the GA's mode: ``evolve`` gives each job
-  ``evaluate.DEFAULT_BATCH`` individuals (``run_lifetimes`` lives two or more two at a time
-  in one loop), and the time of such a batch divided by all its steps is what a GA user
-  gets (``ns_per_step``; ``--batch`` for another size);
+  ``evaluate.DEFAULT_BATCH`` individuals (``run_lifetimes``), and the time of such a job
+  divided by all its steps is what a GA user gets (``ns_per_step``; ``--batch`` for another
+  size);
   ``ns_per_step_single`` is one lifetime alone (``run_lifetime``, as ``evoimrl lifetime``).
   Best and median of several warm runs, the two modes alternating;
 - compile time of a fresh process with an empty numba cache (cold) and with the cache filled

@@ -320,7 +320,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_args(b)
     b.add_argument("--repeats", type=_seed, default=5, help="timed runs (default 5)")
     b.add_argument("--batch", type=_positive, default=None,
-                   help="lifetimes per job, lived two at a time (default: evolve's)")
+                   help="lifetimes per job (default: evolve's)")
     b.add_argument("--no-compile", action="store_true",
                    help="skip the compile-time and memory measurements (subprocesses)")
     b.add_argument("--json", action="store_true", help="print one JSON object")

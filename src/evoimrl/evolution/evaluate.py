@@ -1,7 +1,7 @@
 """Evaluating individuals: a picklable job of one or a few individuals, run by any
 ``concurrent.futures``-style executor (a local process pool, a Dask cluster, or in-process).
-The individuals of a job are lived together (``lifetime.run.run_lifetimes``), each exactly as
-it would be alone, so results do not depend on how a generation is cut into jobs."""
+Each individual of a job lives with its own generator (``lifetime.run.run_lifetimes``),
+exactly as it would alone, so results do not depend on how a generation is cut into jobs."""
 
 from __future__ import annotations
 
@@ -15,9 +15,8 @@ import numpy as np
 
 from evoimrl.config import Config, config_from_dict
 
-# individuals per job. Two or more are lived two at a time in one loop
-# (``kernels.lifetime_kernel_pair``), which on this project's 2-core machine, with both cores
-# busy, measured no faster than one at a time (docs/performance.md): so one, by default
+# individuals per job (lived one after the other in the worker: stepping two lifetimes in one
+# loop measured no faster on this project's machine, see docs/performance.md)
 DEFAULT_BATCH = 1
 
 
@@ -55,19 +54,16 @@ def evaluate(job: Job) -> list[dict[str, Any]]:
             for i, res in zip(job.indices, results, strict=True)]
 
 
-def warm_up(n_experts: int = 3, batch: int = DEFAULT_BATCH) -> None:
-    """Load (or compile) the lifetime kernels that jobs of ``batch`` individuals use, for
-    ``n_experts`` experts, so that the first job is not slowed down: one lifetime alone, and
-    with ``batch`` >= 2 two together. The number of experts is part of the kernel's compiled
-    type: each number is its own compilation (see ``kernels.experts_tag``)."""
+def warm_up(n_experts: int = 3) -> None:
+    """Load (or compile) the lifetime kernel for ``n_experts`` experts, so that the first job
+    is not slowed down. The number of experts is part of the kernel's compiled type: each
+    number is its own compilation (see ``kernels.experts_tag``)."""
     from evoimrl.config import load_config
     from evoimrl.learners.reinforcer import handcoded_genome
     from evoimrl.lifetime import run
 
     cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
-    g = handcoded_genome(cfg)
-    b = 1 if batch < 2 else 3  # three: the paired kernel and the single one
-    run.run_lifetimes(cfg, [g] * b, list(range(b)))
+    run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
 
 
 class InlineExecutor(Executor):

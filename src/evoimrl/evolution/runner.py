@@ -54,7 +54,7 @@ def evolve(cfg: Config, run: RunDir, seed: int, executor: Executor, *, resume: b
            task_names: list[str] | None = None, batch: int = DEFAULT_BATCH) -> dict[str, Any]:
     """Evolve ``cfg.evolution.generations`` generations into ``run``. With ``resume``, continue
     after the last completed generation; the config and seed must be those of the run.
-    ``batch``: individuals per job, lived together (the results do not depend on it)."""
+    ``batch``: individuals per job (the results do not depend on it)."""
     from evoimrl.lifetime.run import build_world
 
     if batch < 1:

@@ -1060,30 +1060,6 @@ def adulthood_task(w, L, ti, fill, row, experts):
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
-def adulthood_task_pair(w, L0, L1, ti, fill0, row0, fill1, row1, experts):
-    """:func:`adulthood_task` for two lifetimes of one setting. On the packed path (the
-    ``paper`` preset) their steps alternate in one loop: each step is a long chain of
-    dependent work, and the processor may overlap the two chains. Each lane has its own
-    generator and arrays and does exactly what it does alone (bit for bit). The plain path
-    runs one lane after the other (fewer copies of the step to compile).
-    Returns (fill0, row0, fill1, row1)."""
-    ne = len(experts)
-    r = adult_rules(w)
-    if not r.packed:
-        fill0, row0 = adulthood_task(w, L0, ti, fill0, row0, experts)
-        fill1, row1 = adulthood_task(w, L1, ti, fill1, row1, experts)
-        return fill0, row0, fill1, row1
-    s0 = adult_begin(w, r, L0, ti, fill0, row0, experts)
-    s1 = adult_begin(w, r, L1, ti, fill1, row1, experts)
-    for t in range(r.steps):
-        s0 = packed_step(w, r, L0, ti, t, s0, ne)
-        s1 = packed_step(w, r, L1, ti, t, s1, ne)
-    fill0, row0 = adult_end(r, L0, ti, s0, experts)
-    fill1, row1 = adult_end(r, L1, ti, s1, experts)
-    return fill0, row0, fill1, row1
-
-
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
 def lifetime_kernel(w, L, experts):
     """A whole life of lane ``L`` (:class:`Lane`) in setting ``w`` (:class:`Setting`):
     childhood from ``L.start_pose``, then each task in order. Weights are updated in place
@@ -1100,20 +1076,6 @@ def lifetime_kernel(w, L, experts):
     for ti in range(w.tasks.shape[0]):
         fill, row = adulthood_task(w, L, ti, fill, row, experts)
     return row
-
-
-@numba.njit(cache=True, _nrt=False, error_model="numpy")
-def lifetime_kernel_pair(w, L0, L1, experts):
-    """Two whole lives of one setting (:func:`lifetime_kernel` each), their adulthoods
-    stepped together (:func:`adulthood_task_pair`). Returns both numbers of trace rows."""
-    row0 = childhood(w, L0, experts)
-    row1 = childhood(w, L1, experts)
-    fill0 = 0
-    fill1 = 0
-    for ti in range(w.tasks.shape[0]):
-        fill0, row0, fill1, row1 = adulthood_task_pair(w, L0, L1, ti, fill0, row0, fill1, row1,
-                                                       experts)
-    return row0, row1
 
 
 # --- other users of the kernel's functions (kept in this file: numba's cache keys a cached

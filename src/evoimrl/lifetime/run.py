@@ -223,24 +223,19 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
 def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
                   seeds: Sequence[int | np.random.SeedSequence | np.random.Generator],
                   trace_every: int = 0) -> list[LifetimeResult]:
-    """The lives of robots with reinforcers ``genomes[i]`` and seeds ``seeds[i]``, stepped two
-    at a time in one loop (``kernels.lifetime_kernel_pair``: the processor overlaps their
-    chains of dependent work). Each result is the one :func:`run_lifetime` gives for that
-    genome and seed alone, bit for bit, whatever the batch and its order."""
+    """The lives of robots with reinforcers ``genomes[i]`` and seeds ``seeds[i]``, each with
+    its own generator: each result is the one :func:`run_lifetime` gives for that genome and
+    seed alone, bit for bit, whatever the batch and its order. (They are lived one after the
+    other: stepping two in one loop measured no faster, see docs/performance.md.)"""
     if len(genomes) != len(seeds):
         raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
     world = build_world(cfg)
     setting = _setting(cfg, world, trace_every)
     tag = K.experts_tag(cfg.experts.n_experts)
-    lanes = [_prepare(cfg, world, g, s, trace_every, None)
-             for g, s in zip(genomes, seeds, strict=True)]
-    used = [0] * len(lanes)
-    for i in range(0, len(lanes) - 1, 2):
-        args = (setting, lanes[i], lanes[i + 1], tag)
-        ensure_compiled(K.lifetime_kernel_pair, args, "paired lifetime kernel", len(tag))
-        used[i], used[i + 1] = K.lifetime_kernel_pair(*args)
-    if len(lanes) % 2:
-        args = (setting, lanes[-1], tag)
+    results = []
+    for g, s in zip(genomes, seeds, strict=True):
+        lane = _prepare(cfg, world, g, s, trace_every, None)
+        args = (setting, lane, tag)
         ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", len(tag))
-        used[-1] = K.lifetime_kernel(*args)
-    return [_result(cfg, world, lane, u, trace_every) for lane, u in zip(lanes, used, strict=True)]
+        results.append(_result(cfg, world, lane, K.lifetime_kernel(*args), trace_every))
+    return results

@@ -4,7 +4,7 @@ numba compiles the kernel on its first call and keeps the machine code in its ca
 (``__pycache__`` beside ``kernels.py``, or ``NUMBA_CACHE_DIR``); later processes load it in
 well under a second. A fresh install, an edit of ``kernels.py`` or a new number of experts
 (each is its own compilation, see ``kernels.experts_tag``) means compiling again, which takes
-about a minute. ``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first
+minutes. ``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first
 command after it does not wait; a command that does have to compile says so on stderr.
 """
 
@@ -19,7 +19,7 @@ from typing import Any
 
 # loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
 NOTICE_AFTER_S = 3.0
-EXPECTED = "about 1 minute on 2 free cores, several on a busy machine"
+EXPECTED = "measured 1.5 to 5.5 minutes on a shared 2-core machine"
 
 _loaded: set[tuple[str, int]] = set()
 
@@ -61,18 +61,15 @@ def ensure_compiled(kernel: Any, args: tuple, what: str, n_experts: int) -> None
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m evoimrl.lifetime.warm",
-                                description="Compile (or load) the lifetime kernels into "
-                                "numba's cache: one lifetime alone and, with --batch 2 or "
-                                "more, two together.")
+                                description="Compile (or load) the lifetime kernel into "
+                                "numba's cache.")
     p.add_argument("n_experts", type=int, nargs="*", default=[3],
                    help="numbers of experts to compile for (default 3, the presets')")
-    p.add_argument("--batch", type=int, default=None,
-                   help="individuals per job (default: evolve's default)")
     args = p.parse_args(argv)
-    from evoimrl.evolution.evaluate import DEFAULT_BATCH, warm_up
+    from evoimrl.evolution.evaluate import warm_up
 
     for n in args.n_experts:
-        warm_up(n, DEFAULT_BATCH if args.batch is None else args.batch)
+        warm_up(n)
     return 0
 
 
