@@ -195,7 +195,7 @@ def test_a_broken_local_pool_is_restarted(reference_run, tmp_path):
         broke = False
 
         def submit(self, fn, /, *args, **kwargs):
-            if not BreaksOnce.broke and args[0].generation == 1 and args[0].index == 3:
+            if not BreaksOnce.broke and args[0].generation == 1 and 3 in args[0].indices:
                 BreaksOnce.broke = True
                 f = Future()
                 f.set_exception(BrokenProcessPool("worker died"))
