@@ -199,7 +199,7 @@ def test_a_broken_local_pool_is_restarted(reference_run, tmp_path):
         broke = False
 
         def submit(self, fn, /, *args, **kwargs):
-            if not BreaksOnce.broke and args[0].generation == 1 and args[0].index == 3:
+            if not BreaksOnce.broke and args[0].generation == 1 and 3 in args[0].indices:
                 BreaksOnce.broke = True
                 f = Future()
                 f.set_exception(BrokenProcessPool("worker died"))
@@ -260,7 +260,7 @@ def test_warm_up_loads_the_kernel_for_the_runs_number_of_experts(monkeypatch):
     from evoimrl.lifetime import run
 
     seen = []
-    monkeypatch.setattr(run, "run_lifetime", lambda cfg, genome, seed: seen.append(
-        (cfg.experts.n_experts, genome.shape[0])))
+    monkeypatch.setattr(run, "run_lifetimes", lambda cfg, genomes, seeds: seen.append(
+        (cfg.experts.n_experts, [g.shape[0] for g in genomes])))
     evaluate.warm_up(5)
-    assert seen == [(5, 5)]
+    assert seen == [(5, [5])]

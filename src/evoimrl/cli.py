@@ -275,10 +275,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
     _compile_notice(args, cfg.experts.n_experts)
     if not args.no_compile:
         print("evoimrl: bench also times a cold compile and a full lifetime in fresh processes "
-              "(about a minute; --no-compile skips them)", file=sys.stderr, flush=True)
+              "(minutes on a busy machine; --no-compile skips them)", file=sys.stderr,
+              flush=True)
     r = run_bench(preset, tuple(args.overrides), repeats=args.repeats,
                   compile=not args.no_compile, memory=not args.no_compile,
-                  config_file=args.config)
+                  config_file=args.config,
+                  **({} if args.batch is None else {"batch": args.batch}))
     print(json.dumps(r) if args.json else format_bench(r))
     return 0
 
@@ -633,6 +635,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "of steps: ns per step, steps per second, compile time cold and cached.")
     _add_config_args(b)
     b.add_argument("--repeats", type=_positive, default=5, help="timed runs (default 5)")
+    b.add_argument("--batch", type=_positive, default=None,
+                   help="lifetimes per job (default: evolve's)")
     b.add_argument("--no-compile", action="store_true",
                    help="skip the compile-time and memory measurements (subprocesses)")
     b.add_argument("--json", action="store_true", help="print one JSON object")

@@ -11,10 +11,6 @@ from __future__ import annotations
 
 import sys
 
-# measured: the first `time evoimrl lifetime --reinforcers handcoded --preset smoke` after
-# `make install` in a fresh clone took 41.0 s on a 2-core machine shared with other work
-COMPILE_SECONDS = 40
-
 
 def kernel_cached(n_experts: int) -> bool | None:
     """Whether numba's on-disk cache holds the lifetime kernel for ``n_experts`` experts,
@@ -41,8 +37,11 @@ def kernel_cached(n_experts: int) -> bool | None:
 def notice_compile(n_experts: int, quiet: bool = False) -> bool:
     """Print one line on stderr if the lifetime kernel is about to be compiled; return whether
     it was printed."""
+    from evoimrl.lifetime import warm
+
     if quiet or kernel_cached(n_experts) is not False:
         return False
-    print(f"evoimrl: compiling the lifetime kernel for {n_experts} experts (first run, about "
-          f"{COMPILE_SECONDS} s; cached afterwards) ...", file=sys.stderr, flush=True)
+    print(f"evoimrl: compiling the lifetime kernel for {n_experts} experts (once per install "
+          f"and number of experts; {warm.EXPECTED}) ...", file=sys.stderr, flush=True)
+    warm.announced(n_experts)  # the kernel's own notice stays silent
     return True

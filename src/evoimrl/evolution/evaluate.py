@@ -1,7 +1,7 @@
 """Evaluating individuals: a picklable job of one or a few individuals, run by any
 ``concurrent.futures``-style executor (a local process pool, a Dask cluster, or in-process).
-The individuals of a job are lived together (``lifetime.run.run_lifetimes``), each exactly as
-it would be alone, so results do not depend on how a generation is cut into jobs."""
+Each individual of a job lives with its own generator (``lifetime.run.run_lifetimes``),
+exactly as it would alone, so results do not depend on how a generation is cut into jobs."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import numpy as np
 
 from evoimrl.config import Config, config_from_dict
 
-# individuals per job: lifetimes are stepped two at a time in one loop
-# (``kernels.lifetime_kernel_pair``), so a pair is the unit of work that pays
-DEFAULT_BATCH = 2
+# individuals per job (lived one after the other in the worker: stepping two lifetimes in one
+# loop measured no faster on this project's machine, see docs/performance.md)
+DEFAULT_BATCH = 1
 
 
 @dataclass(frozen=True)
@@ -63,8 +63,7 @@ def warm_up(n_experts: int = 3) -> None:
     from evoimrl.lifetime import run
 
     cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
-    g = handcoded_genome(cfg)
-    run.run_lifetimes(cfg, [g, g, g], [0, 1, 2])  # the paired and the single kernel
+    run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
 
 
 class InlineExecutor(Executor):

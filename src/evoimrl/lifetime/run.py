@@ -18,6 +18,7 @@ from evoimrl.genomes import check_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.childhood import SKILL_EVERY, WINDOW
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
+from evoimrl.lifetime.warm import ensure_compiled
 from evoimrl.world.robot import retina_centre
 from evoimrl.world.world import World, build_world
 
@@ -251,28 +252,29 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     non-finite has fitness 0 and says where (``result.diverged``)."""
     world = build_world(cfg.world, cfg.robot)
     lane = _prepare(cfg, world, genome, seed, trace_every, actors, measures)
-    used = K.lifetime_kernel(_setting(cfg, world, trace_every, measures), lane,
-                             K.experts_tag(cfg.experts.n_experts))
+    args = (_setting(cfg, world, trace_every, measures), lane,
+            K.experts_tag(cfg.experts.n_experts))
+    ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", cfg.experts.n_experts)
+    used = K.lifetime_kernel(*args)
     return _result(cfg, world, lane, used, trace_every, measures)
 
 
 def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
                   seeds: Sequence[int | np.random.SeedSequence | np.random.Generator],
                   trace_every: int = 0) -> list[LifetimeResult]:
-    """The lives of robots with reinforcers ``genomes[i]`` and seeds ``seeds[i]``, stepped two
-    at a time in one loop (``kernels.lifetime_kernel_pair``: the processor overlaps their
-    chains of dependent work). Each result is the one :func:`run_lifetime` gives for that
-    genome and seed alone, bit for bit, whatever the batch and its order."""
+    """The lives of robots with reinforcers ``genomes[i]`` and seeds ``seeds[i]``, each with
+    its own generator: each result is the one :func:`run_lifetime` gives for that genome and
+    seed alone, bit for bit, whatever the batch and its order. (They are lived one after the
+    other: stepping two in one loop measured no faster, see docs/performance.md.)"""
     if len(genomes) != len(seeds):
         raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
     world = build_world(cfg.world, cfg.robot)
     setting = _setting(cfg, world, trace_every)
     tag = K.experts_tag(cfg.experts.n_experts)
-    lanes = [_prepare(cfg, world, g, s, trace_every, None)
-             for g, s in zip(genomes, seeds, strict=True)]
-    used = [0] * len(lanes)
-    for i in range(0, len(lanes) - 1, 2):
-        used[i], used[i + 1] = K.lifetime_kernel_pair(setting, lanes[i], lanes[i + 1], tag)
-    if len(lanes) % 2:
-        used[-1] = K.lifetime_kernel(setting, lanes[-1], tag)
-    return [_result(cfg, world, lane, u, trace_every) for lane, u in zip(lanes, used, strict=True)]
+    results = []
+    for g, s in zip(genomes, seeds, strict=True):
+        lane = _prepare(cfg, world, g, s, trace_every, None)
+        args = (setting, lane, tag)
+        ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", len(tag))
+        results.append(_result(cfg, world, lane, K.lifetime_kernel(*args), trace_every))
+    return results
