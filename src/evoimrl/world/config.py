@@ -14,7 +14,7 @@ from evoimrl.errors import require as _require
 from evoimrl.world.floor import FLOORS
 from evoimrl.world.tasks import TASK_SETS
 
-NOISE_REGION_MODES = {"fixed": 0, "dynamic": 1}
+NOISE_REGION_MODES = {"fixed": 0, "dynamic": 1, "off": 2}
 MAX_RASTER_SIDE = 10_000  # cells: a 100 MB floor raster (the paper preset's is 960)
 MAX_RETINA_REACH = 1_000.0  # cm from the robot's centre (the paper's retina: 21 cm)
 
@@ -36,7 +36,8 @@ class WorldConfig:
     # colours; empty = none
     noise_region_mode: str = "fixed"  # "fixed": a random texture drawn once (learnable);
     # "dynamic": readings inside the region drawn afresh at every step (Discussion's
-    # unpredictable region; docs/model.md#the-noise-region)
+    # unpredictable region; docs/model.md#the-noise-region); "off": the floor is left as it
+    # is and the region only measured (noise_share), the control of the other two
     noise_region_seed: int = 0  # assumption: seed of the random colours (part of the world)
     noise_region_density: float = 0.3  # assumption: fraction of random cells lit in that region
     noise_region_cell: float = 4.0  # assumption: side of one random-colour cell, cm

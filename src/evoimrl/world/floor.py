@@ -173,7 +173,7 @@ def _add_noise_region(raster: np.ndarray, world: WorldConfig) -> None:
     """model.md#the-noise-region: a rectangle of random colours. ``fixed``: a texture of random
     cells drawn once from ``noise_region_seed``; ``dynamic``: the rectangle is left bare here and
     the retina draws its readings there afresh at every step (the lifetime kernel)."""
-    if not world.noise_region:
+    if not world.noise_region or world.noise_region_mode == "off":
         return
     x0, y0, x1, y1 = world.noise_region
     res = world.raster_resolution
