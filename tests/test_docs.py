@@ -51,3 +51,25 @@ def test_deviation_table_lists_exactly_the_paper_presets_deviations():
         assert _leading_value(paper_cell) == value, name
         sec, key = name.split(".")
         assert _leading_value(lit_cell) == getattr(getattr(literal, sec), key), name
+
+
+def test_docs_tables_match_the_committed_results():
+    from evoimrl.studies.tables import regenerate
+
+    assert regenerate(check=True) == [], "run: python -m evoimrl.studies.tables"
+
+
+def test_a_stale_table_is_reported(tmp_path):
+    import shutil
+
+    from evoimrl.studies.tables import regenerate
+
+    root = Path(__file__).parents[1]
+    shutil.copytree(root / "results", tmp_path / "results")
+    doc = tmp_path / "docs" / "x.md"
+    doc.parent.mkdir()
+    doc.write_text("before\n<!-- table: childhood-rewards -->\nold numbers\n<!-- /table -->\n")
+    assert regenerate(tmp_path, check=True) == ["docs/x.md: childhood-rewards"]
+    assert regenerate(tmp_path) == ["docs/x.md: childhood-rewards"]  # rewritten
+    assert regenerate(tmp_path, check=True) == []
+    assert "old numbers" not in doc.read_text() and doc.read_text().startswith("before\n")

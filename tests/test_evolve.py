@@ -264,3 +264,15 @@ def test_warm_up_loads_the_kernel_for_the_runs_number_of_experts(monkeypatch):
         (cfg.experts.n_experts, [g.shape[0] for g in genomes])))
     evaluate.warm_up(5)
     assert seen == [(5, [5])]
+
+
+def test_diverging_lifetimes_score_zero_and_are_counted_per_generation(tmp_path, capsys):
+    cfg = load_config("smoke", overrides=["experts.lr_critic=1e6",
+                                          "evolution.generations=2"])
+    evolve(cfg, RunDir(tmp_path / "run"), 7, InlineExecutor(), quiet=True)
+    err = capsys.readouterr().err
+    warnings = [ln for ln in err.splitlines() if "diverged" in ln]
+    assert len(warnings) == 2  # one line per generation
+    assert "6 of 6 lifetimes diverged" in warnings[0] and "in childhood at step" in warnings[0]
+    ind = list(csv.DictReader((tmp_path / "run" / "individuals.csv").open()))
+    assert all(float(r["fitness"]) == 0.0 for r in ind)

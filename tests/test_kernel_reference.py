@@ -153,6 +153,18 @@ def test_kernel_matches_reference_in_lives_that_reach_targets(variant):
     np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
     per_task = [ft[ft[:, K.T_PHASE] == t][:, K.T_SUCCESS].max() for t in range(6)]
     assert sum(per_task) >= 10 and fast.successes.sum() >= 3, per_task
+    # the selector's actor and evaluator at the end of every task: the kernel lived with the
+    # first m tasks only (the same random stream up to there)
+    from evoimrl.lifetime import run as R
+    from evoimrl.world.world import build_world
+
+    world = build_world(cfg.world, cfg.robot)
+    for m in range(1, len(world.tasks) + 1):
+        lane = R._prepare(cfg, world, genome, 11, 0, followers)
+        setting = R._setting(cfg, world, 0)._replace(tasks=world.task_array[:m].copy())
+        K.lifetime_kernel(setting, lane, K.experts_tag(cfg.experts.n_experts))
+        got = np.concatenate([lane.SU.T, lane.su.T])
+        np.testing.assert_allclose(got, ref["selectors"][m - 1], atol=1e-9)
 
 
 def test_kernel_matches_reference_when_the_pattern_cache_is_full(monkeypatch):

@@ -285,22 +285,54 @@ def cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_evolve(args: argparse.Namespace) -> int:
+def _check_executor_args(args: argparse.Namespace) -> None:
+    """--scheduler is an address; --workers goes with local workers only."""
+    if args.scheduler:
+        _check_scheduler(args.scheduler)
+        if args.workers is not None:
+            raise ConfigError("--workers: local workers only; with --scheduler the Dask "
+                              "cluster's workers evaluate")
+
+
+def _start_executor(args: argparse.Namespace, n_experts: list[int]
+                    ) -> tuple[Any, Any, Any, str]:
+    """(executor, Dask client or None, a factory of a new local pool or None, where): the
+    Dask cluster of --scheduler, or local workers after the kernel for each number of experts
+    is compiled or loaded here, once, before they start."""
     from evoimrl.evolution.executors import (
         dask_executor,
         default_workers,
         executor_factory,
         local_executor,
     )
+
+    if args.scheduler:
+        executor, client = dask_executor(args.scheduler)
+        return executor, client, None, f"Dask scheduler {args.scheduler}"
+    from evoimrl.evolution.evaluate import warm_up
+    for n in n_experts:
+        _compile_notice(args, n)
+        warm_up(n)
+    workers = args.workers or default_workers()
+    return (local_executor(workers, n_experts[0]), None, executor_factory(workers, n_experts[0]),
+            f"{workers} local worker{'s' if workers > 1 else ''}")
+
+
+def _stop_executor(executor: Any, client: Any) -> None:
+    try:
+        executor.shutdown(wait=False, cancel_futures=True)
+    except TypeError:  # Dask's ClientExecutor has no cancel_futures
+        executor.shutdown(wait=False)
+    if client is not None:
+        client.close()
+
+
+def cmd_evolve(args: argparse.Namespace) -> int:
     from evoimrl.evolution.runner import evolve
 
     if args.resume and args.out:
         raise ConfigError("--resume and --out: give one of them (resume continues its own DIR)")
-    if args.scheduler:
-        _check_scheduler(args.scheduler)
-        if args.workers is not None:
-            raise ConfigError("--workers: local workers only; with --scheduler the Dask "
-                              "cluster's workers evaluate")
+    _check_executor_args(args)
     if args.resume:
         run = RunDir(args.resume, "--resume")
         saved = run.read_config()
@@ -325,19 +357,7 @@ def cmd_evolve(args: argparse.Namespace) -> int:
             return 0
     else:
         run.check_new()
-    client = None
-    restart = None
-    if args.scheduler:
-        executor, client = dask_executor(args.scheduler)
-        where = f"Dask scheduler {args.scheduler}"
-    else:
-        from evoimrl.evolution.evaluate import warm_up
-        n = cfg.experts.n_experts
-        _compile_notice(args, n)
-        warm_up(n)  # compile (or load) the kernel once here, before the workers start
-        workers = args.workers or default_workers()
-        executor, restart = local_executor(workers, n), executor_factory(workers, n)
-        where = f"{workers} local worker{'s' if workers > 1 else ''}"
+    executor, client, restart, where = _start_executor(args, [cfg.experts.n_experts])
     if not args.quiet:
         print(f"evolving {cfg.evolution.generations} generations x {cfg.evolution.population} "
               f"individuals (preset {cfg.preset}, seed {seed}) on {where} -> {run.path}",
@@ -353,12 +373,7 @@ def cmd_evolve(args: argparse.Namespace) -> int:
             print("evoimrl: interrupted before the run directory was written", file=sys.stderr)
         return 130
     finally:
-        try:
-            executor.shutdown(wait=False, cancel_futures=True)
-        except TypeError:  # Dask's ClientExecutor has no cancel_futures
-            executor.shutdown(wait=False)
-        if client is not None:
-            client.close()
+        _stop_executor(executor, client)
     if not args.quiet:
         best = run.read_best()
         print(f"done: best fitness {best['fitness']:.4f} (generation {best['generation']}, "
@@ -370,7 +385,6 @@ def cmd_evolve(args: argparse.Namespace) -> int:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
-    from evoimrl.evolution.executors import dask_executor, default_workers, local_executor
     from evoimrl.studies.run import check_study_dir, run_study
     from evoimrl.studies.spec import load_study
 
@@ -380,25 +394,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     out = Path(args.resume or args.out)
     _check_out_dir(out, "--resume" if args.resume else "--out")
     check_study_dir(study, out, bool(args.resume))
-    if args.scheduler:
-        _check_scheduler(args.scheduler)
-        if args.workers is not None:
-            raise ConfigError("--workers: local workers only; with --scheduler the Dask "
-                              "cluster's workers evaluate")
+    _check_executor_args(args)
     n = len(study.conditions) * len(study.seeds)
-    client = None
-    if args.scheduler:
-        executor, client = dask_executor(args.scheduler)
-        where = f"Dask scheduler {args.scheduler}"
-    else:
-        from evoimrl.evolution.evaluate import warm_up
-        experts = sorted({c.config.experts.n_experts for c in study.conditions})
-        for k in experts:
-            _compile_notice(args, k)
-            warm_up(k)
-        workers = args.workers or default_workers()
-        executor = local_executor(workers, experts[0])
-        where = f"{workers} local worker{'s' if workers > 1 else ''}"
+    executor, client, _, where = _start_executor(
+        args, sorted({c.config.experts.n_experts for c in study.conditions}))
     _say(args, f"study {study.name}: {len(study.conditions)} conditions x "
          f"{len(study.seeds)} seeds = {n} lifetimes on {where} -> {out}")
     try:
@@ -408,12 +407,7 @@ def cmd_study(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 130
     finally:
-        try:
-            executor.shutdown(wait=False, cancel_futures=True)
-        except TypeError:
-            executor.shutdown(wait=False)
-        if client is not None:
-            client.close()
+        _stop_executor(executor, client)
     _say(args, f"done: {out}/summary.md, runs.csv, tests.csv")
     return 0
 
@@ -602,6 +596,15 @@ def _add_source_args(p: argparse.ArgumentParser) -> None:
     _add_config_args(p, _RUN_NOTE)
 
 
+def _add_executor_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=_positive, default=None,
+                   help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs the dask extra: "
+                   "pip install -e '.[dask]')")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="evoimrl", description="Evolved internal reinforcers for an intrinsically "
                 "motivated RL robot (Schembri, Mirolli & Baldassarre, ICDL 2007).")
@@ -651,12 +654,7 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--resume", metavar="DIR", help="continue the run in DIR")
     e.add_argument("--seed", type=_seed, default=None,
                    help="run seed (default 0; with --resume, the run's)")
-    e.add_argument("--workers", type=_positive, default=None,
-                   help="local worker processes (default: all cores)")
-    e.add_argument("--scheduler", metavar="ADDRESS",
-                   help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs the dask extra: "
-                   "pip install -e '.[dask]')")
-    e.add_argument("--quiet", action="store_true", help="no progress output")
+    _add_executor_args(e)
     e.set_defaults(func=cmd_evolve)
 
     st = sub.add_parser("study", help="run a study file: conditions x seeds, with statistics",
@@ -668,11 +666,7 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("study", metavar="FILE.toml", help="the study file (e.g. studies/smoke.toml)")
     st.add_argument("--out", metavar="DIR", help="new study directory")
     st.add_argument("--resume", metavar="DIR", help="finish the study in DIR")
-    st.add_argument("--workers", type=_positive, default=None,
-                    help="local worker processes (default: all cores)")
-    st.add_argument("--scheduler", metavar="ADDRESS",
-                    help="Dask scheduler, e.g. tcp://10.0.0.5:8786 (needs the dask extra)")
-    st.add_argument("--quiet", action="store_true", help="no progress output")
+    _add_executor_args(st)
     st.set_defaults(func=cmd_study)
 
     f = sub.add_parser("figures", help="draw the paper's figures for a run or a genome",

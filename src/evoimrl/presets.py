@@ -30,10 +30,11 @@ PAPER_DEVIATIONS: dict[str, dict[str, Any]] = {
         # a little entropy keeps the softmax from freezing on a wrong choice before the target
         # has been found
         "entropy": 0.005,
-        # the surprise of an untrained critic is about its reinforcer's (mostly negative)
-        # reward, that of a trained one about 0: at full scale the selector gives childhood to
-        # one expert; a small scale keeps surprise as the reward without that collapse
-        "child_reward_scale": 0.01,
+        # the traces are for the adult reward, ~80 choices after the start; childhood's
+        # reward (the chosen expert's surprise, at full strength) comes every learning step,
+        # and with traces each update is ~50 times larger and spread over ~100 steps: the
+        # selector then gives childhood to one expert (results/childhood_rewards)
+        "childhood_traces": False,
     },
     "experts": {
         # a reinforcer rewarding "colour in view" pays as much for standing on it as for moving

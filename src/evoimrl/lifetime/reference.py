@@ -242,7 +242,7 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
         rows.append((-1, t, pose[0], pose[1], pose[2], k, s, 0))
     child_A, child_V = st.A.copy(), st.V.copy()
     window = cfg.lifetime.adulthood_steps_per_task - cfg.lifetime.fitness_window
-    successes = []
+    successes, selectors = [], []
     for ti, task in enumerate(world.tasks):
         start_task(cfg, world.floor, task, st, rng)
         total = in_window = 0
@@ -253,6 +253,8 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
             total += done
             in_window += done and t >= window
         successes.append(in_window)
+        selectors.append(np.concatenate([st.SU, st.su[None, :]]))
     return {"trace": np.array(rows, dtype=np.float64), "actors": child_A,
             "evaluators": child_V, "selector": st.SU.copy(),
+            "selectors": np.array(selectors),  # (T, N + 1, D): actor rows, evaluator row
             "successes": np.array(successes, dtype=np.int64)}

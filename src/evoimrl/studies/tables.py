@@ -1,0 +1,144 @@
+"""Tables in the docs made from committed study results, never typed in by hand.
+
+A table in a Markdown file sits between two markers::
+
+    <!-- table: childhood-rewards -->
+    ...
+    <!-- /table -->
+
+``python -m evoimrl.studies.tables`` (or ``evoimrl tables``) rewrites every marked table of
+README.md, REPRODUCTION.md and docs/*.md from the files under ``results/``; ``--check`` only
+reports the tables that differ (the test suite runs it, so the docs cannot drift from the
+results).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[3]
+MARK = re.compile(r"(<!-- table: ([a-z0-9_-]+) -->\n)(.*?)(<!-- /table -->)", re.S)
+
+
+def _summary(results: Path) -> dict[tuple[str, str], dict[str, float]]:
+    with (results / "summary.csv").open() as f:
+        return {(r["condition"], r["metric"]): {k: float(v) if v else math.nan
+                                                for k, v in r.items()
+                                                if k not in ("condition", "metric")}
+                for r in csv.DictReader(f)}
+
+
+def _tests(results: Path) -> dict[tuple[str, str, str], dict[str, str]]:
+    with (results / "tests.csv").open() as f:
+        return {(r["a"], r["b"], r["metric"]): r for r in csv.DictReader(f)}
+
+
+def _cell(s: dict[tuple[str, str], dict[str, float]], cond: str, metric: str,
+          fmt: str = ".3f", ci: bool = True) -> str:
+    v = s.get((cond, metric))
+    if v is None or math.isnan(v["mean"]):
+        return "-"
+    out = format(v["mean"], fmt)
+    if ci and not math.isnan(v["ci_low"]):
+        out += f" [{format(v['ci_low'], fmt)}, {format(v['ci_high'], fmt)}]"
+    return out
+
+
+def _stamp(results: Path, root: Path) -> str:
+    meta = json.loads((results / "study.json").read_text())
+    seeds = meta["seeds"]
+    return (f"Study `{meta['name']}`, seeds {seeds[0]}-{seeds[-1]} (n = {len(seeds)} per "
+            f"condition), evoimrl {meta['version']} at commit {meta['commit'] or '?'}; "
+            f"mean [95 % bootstrap CI]. Files: `{results.relative_to(root)}/`.")
+
+
+def childhood_rewards(root: Path = ROOT) -> str:
+    """Signal x regime: fitness, specialisation, experts skilled, time to skill, largest share
+    of childhood, noise share; and the tests against ``none``."""
+    results = root / "results" / "childhood_rewards"
+    s = _summary(results)
+    t = _tests(results)
+    regimes = []
+    signals = []
+    for cond, _ in s:
+        r, sig = cond.split("-", 1)
+        if r not in regimes:
+            regimes.append(r)
+        if sig not in signals:
+            signals.append(sig)
+    lines = [_stamp(results, root), "",
+             "| regime | signal | fitness | vs none (Holm p, Cliff's delta) | specialisation | "
+             "skilled experts | time to skill (steps) | largest share | noise share |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in regimes:
+        for sig in signals:
+            cond = f"{r}-{sig}"
+            if (cond, "fitness") not in s:
+                continue
+            test = t.get((cond, f"{r}-none", "fitness"))
+            vs = "" if test is None else (f"{float(test['mean_a']) - float(test['mean_b']):+.3f}"
+                                          f" (p {float(test['p_holm']):.2g}, "
+                                          f"{float(test['cliffs_delta']):+.2f})")
+            lines.append(f"| {r} | {sig} | {_cell(s, cond, 'fitness')} | {vs} | "
+                         f"{_cell(s, cond, 'specialisation', '.2f')} | "
+                         f"{_cell(s, cond, 'skilled', '.1f', ci=False)} | "
+                         f"{_cell(s, cond, 'time_to_skill', ',.0f', ci=False)} | "
+                         f"{_cell(s, cond, 'max_share', '.2f', ci=False)} | "
+                         f"{_cell(s, cond, 'noise_share', '.3f')} |")
+    return "\n".join(lines) + "\n"
+
+
+TABLES: dict[str, Callable[[Path], str]] = {"childhood-rewards": childhood_rewards}
+DOCS = ("README.md", "REPRODUCTION.md", "docs/*.md")
+
+
+def _files(root: Path) -> list[Path]:
+    out: list[Path] = []
+    for pattern in DOCS:
+        out += sorted(root.glob(pattern))
+    return out
+
+
+def regenerate(root: Path = ROOT, check: bool = False) -> list[str]:
+    """Rewrite (or, with ``check``, compare) every marked table; returns the stale ones as
+    ``file: table``."""
+    stale = []
+    for path in _files(root):
+        text = path.read_text()
+
+        def fill(m: re.Match[str], path: Path = path) -> str:
+            name = m.group(2)
+            if name not in TABLES:
+                raise KeyError(f"{path}: unknown table {name!r}; known: {', '.join(TABLES)}")
+            body = TABLES[name](root)
+            if body != m.group(3):
+                stale.append(f"{path.relative_to(root)}: {name}")
+            return m.group(1) + body + m.group(4)
+
+        new = MARK.sub(fill, text)
+        if not check and new != text:
+            path.write_text(new)
+    return stale
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m evoimrl.studies.tables",
+                                description="Regenerate the docs' marked tables from results/.")
+    p.add_argument("--check", action="store_true", help="only report tables that differ")
+    args = p.parse_args(argv)
+    stale = regenerate(check=args.check)
+    for s in stale:
+        print(("differs from its results: " if args.check else "rewritten: ") + s,
+              file=sys.stderr)
+    return 1 if args.check and stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
