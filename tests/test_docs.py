@@ -46,11 +46,15 @@ def test_deviation_table_lists_exactly_the_paper_presets_deviations():
               for key, value in vals.items()}
     assert set(rows) == set(fields)
     literal = Config(preset="literal")
+
+    def as_cell(v):
+        return ("true" if v else "false") if isinstance(v, bool) else v
+
     for name, value in fields.items():
         lit_cell, paper_cell = rows[name]
-        assert _leading_value(paper_cell) == value, name
+        assert _leading_value(paper_cell) == as_cell(value), name
         sec, key = name.split(".")
-        assert _leading_value(lit_cell) == getattr(getattr(literal, sec), key), name
+        assert _leading_value(lit_cell) == as_cell(getattr(getattr(literal, sec), key)), name
 
 
 def test_docs_tables_match_the_committed_results():

@@ -184,3 +184,28 @@ def test_child_reward_scale_scales_the_selectors_childhood_reward(monkeypatch):
             surprises.append(s)
     assert len(seen) == len(surprises) > 10
     np.testing.assert_allclose(seen, 0.25 * np.array(surprises))
+
+
+def test_childhood_traces_off_means_no_traces_in_childhood_only(monkeypatch):
+    """selector.childhood_traces = false: the selector's childhood updates get trace decay 0
+    (plain TD), its adult updates the configured traces."""
+    import evoimrl.lifetime.reference as R
+
+    cfg = load_config("smoke", overrides=["selector.childhood_traces=false",
+                                          "lifetime.childhood_steps_per_expert=100",
+                                          "lifetime.adulthood_steps_per_task=50",
+                                          "lifetime.fitness_window=50"])
+    seen = []
+    real = R.selector_update
+
+    def spy(*args, **kwargs):
+        seen.append((args[13], args[14]))  # lam_actor, lam_critic
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(R, "selector_update", spy)
+    R.reference_lifetime(cfg, handcoded_genome(cfg), 3)
+    child = seen[: sum(1 for s in seen if s == (0.0, 0.0))]
+    assert child and set(child) == {(0.0, 0.0)}
+    adult = seen[len(child):]
+    assert adult and set(adult) == {(cfg.selector.actor_trace, cfg.selector.critic_trace)}
+    assert (cfg.selector.actor_trace, cfg.selector.critic_trace) == (0.99, 0.99)
