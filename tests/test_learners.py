@@ -260,3 +260,33 @@ def test_a_specific_follower_beats_its_other_colours():
     straight = np.array([[[0.82, 1.99], [0.7, 1.99], [0.72, 1.99]]])  # passes the targets
     assert follows_specifically(follower, 0, 0) and not follows_specifically(follower, 0, 1)
     assert not follows_specifically(straight, 0, 0)  # 0.82 - 0.71 < 0.15
+
+
+@pytest.mark.parametrize("mode,want", [
+    ("surprise", -0.4),                      # s itself
+    ("surprise_positive", 0.0),              # max(s, 0)
+    ("surprise_corrected", -0.4 - 0.1),      # s - b, b = 0.1
+    ("prediction_error", abs(0.5 - 0.3)),    # |r - w . x~|, w . x~ = 0.2 + 0.1
+    # fast 0 + 0.5 (0.5 + 0.9 * 1 - 0) = 0.7, slow 1 + 0.1 (0.5 + 0.9 * 2 - 1) = 1.13
+    ("competence_progress", 0.7 - 1.13),
+])
+def test_kernel_childhood_reward_by_hand(mode, want):
+    """The compiled signals (kernels.child_signal) on one hand-made learning step: expert 0
+    from context 1 to context 3, reinforcement r = 0.5, surprise s = -0.4, one active input."""
+    from evoimrl.config import CHILD_REWARDS
+
+    P = np.zeros(K.N_P)
+    P[K.P_E_GAMMA], P[K.P_PROGRESS_FAST], P[K.P_PROGRESS_SLOW] = 0.9, 0.5, 0.1
+    P[K.P_PREDICTOR_LR] = 0.5
+    ch = K.childhood_space(1, 3, 10, 10, 0)
+    ch.C[2, 0, 1] = 0.1  # surprise baseline of expert 0 in context 1
+    ch.C[0, 0, 3], ch.C[1, 0, 3] = 1.0, 2.0  # fast and slow competence of the next context
+    ch.C[1, 0, 1] = 1.0  # slow competence of this context (fast: 0)
+    ch.Wp[0, 0], ch.Wp[2, 0] = 0.2, 0.1  # predictor: input 0 and bias
+    prev = np.array([0, 0, 0, 0, 0, 0], dtype=np.int64)
+    got = K.child_signal(P, CHILD_REWARDS[mode], ch, 0, 1, 3, prev, 1, 0.5, -0.4)
+    assert got == pytest.approx(want)
+    if mode == "prediction_error":  # w += 0.5 * e * x~ on the active input and the bias
+        np.testing.assert_allclose(ch.Wp[:, 0], [0.2 + 0.1, 0.0, 0.1 + 0.1])
+    if mode == "surprise_corrected":  # b += 0.1 (s - b)
+        assert ch.C[2, 0, 1] == pytest.approx(0.1 + 0.1 * (-0.4 - 0.1))

@@ -128,3 +128,12 @@ def test_bad_study_arguments_exit_2_with_one_line(args, needle, tmp_path):
     assert r.returncode == 2 and needle in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
     assert not (tmp_path / "a").exists()
+
+
+def test_occupancy_maps_one_panel_per_condition(tmp_path):
+    from evoimrl.plots.occupancy import draw_occupancy
+
+    out = draw_occupancy(SMOKE, "", 1, tmp_path / "occ.png")
+    assert out.stat().st_size > 20_000
+    with pytest.raises(ConfigError, match="--prefix"):
+        draw_occupancy(SMOKE, "nothing-", 1, tmp_path / "x.png")
