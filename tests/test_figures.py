@@ -58,7 +58,7 @@ def test_figures_for_a_single_genome(tmp_path):
                         str(tmp_path / "figs"), "--format", "png", "--quiet"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert len(list((tmp_path / "figs").glob("*.png"))) == 5  # no fitness without a run
+    assert len(list((tmp_path / "figs").glob("*.png"))) == 6  # no fitness without a run
 
 
 def test_trajectory_windows_hold_the_expected_points():

@@ -83,7 +83,7 @@ def test_bench_honours_config(tmp_path, monkeypatch, capsys):
     f = tmp_path / "c.toml"
     f.write_text("[world]\nfloor = 'triangles'\n")
     seen = []
-    monkeypatch.setattr(bench, "time_kernel", lambda cfg, repeats: seen.append(cfg) or {
+    monkeypatch.setattr(bench, "time_kernel", lambda cfg, repeats, **kw: seen.append(cfg) or {
         "steps": 1.0, "ns_per_step": 1.0, "ns_per_step_median": 1.0, "steps_per_second": 1.0})
     assert main(["bench", "--config", str(f), "--no-compile", "--json"]) == 0
     assert seen[0].world.floor == "triangles"

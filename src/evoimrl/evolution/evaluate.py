@@ -56,14 +56,10 @@ def evaluate(job: Job) -> list[dict[str, Any]]:
 
 def warm_up(n_experts: int = 3) -> None:
     """Load (or compile) the lifetime kernel for ``n_experts`` experts, so that the first job
-    is not slowed down. The number of experts is part of the kernel's compiled type: each
-    number is its own compilation (see ``kernels.experts_tag``)."""
-    from evoimrl.config import load_config
-    from evoimrl.genomes import handcoded_genome
-    from evoimrl.lifetime import run
+    is not slowed down (:func:`evoimrl.lifetime.warm.warm_up`)."""
+    from evoimrl.lifetime import warm
 
-    cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
-    run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
+    warm.warm_up(n_experts)
 
 
 class InlineExecutor(Executor):

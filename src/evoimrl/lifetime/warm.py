@@ -67,6 +67,18 @@ def ensure_compiled(kernel: Any, args: tuple, what: str, n_experts: int) -> None
         kernel.compile(sig)
 
 
+def warm_up(n_experts: int = 3) -> None:
+    """Load (or compile) the lifetime kernel for ``n_experts`` experts with one tiny lifetime.
+    The number of experts is part of the kernel's compiled type: each number is its own
+    compilation (see ``kernels.experts_tag``)."""
+    from evoimrl.config import load_config
+    from evoimrl.genomes import handcoded_genome
+    from evoimrl.lifetime import run
+
+    cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
+    run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m evoimrl.lifetime.warm",
                                 description="Compile (or load) the lifetime kernel into "
@@ -74,8 +86,6 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("n_experts", type=int, nargs="*", default=[3],
                    help="numbers of experts to compile for (default 3, the presets')")
     args = p.parse_args(argv)
-    from evoimrl.evolution.evaluate import warm_up
-
     for n in args.n_experts:
         warm_up(n)
     return 0
