@@ -48,3 +48,10 @@ def test_share_is_per_bin():
     s = share([[1, 0, 3], [3, 0, 1]])
     np.testing.assert_allclose(s[:, 0], [0.25, 0.75])
     assert np.isnan(s[:, 1]).all()
+
+
+def test_the_kernel_counts_every_context():
+    from evoimrl.lifetime import kernels as K
+    from evoimrl.world.robot import CONTEXTS
+
+    assert len(CONTEXTS) == K.N_CONTEXTS  # the kernel imports nothing: its own constant

@@ -30,7 +30,9 @@ from __future__ import annotations
 
 import numpy as np
 
-N_CONTEXTS = 5  # red, green, blue, none, mixed
+from evoimrl.world.robot import CONTEXTS
+
+N_CONTEXTS = len(CONTEXTS)  # red, green, blue, none, mixed
 
 
 def prediction_error(Wp_k: np.ndarray, x_prev: np.ndarray, r: float, lr: float) -> float:

@@ -35,7 +35,8 @@ from typing import Any
 
 import numpy as np
 
-CONTEXTS = ("red", "green", "blue", "none", "mixed")  # columns of the kernel's counts
+from evoimrl.world.robot import CONTEXTS  # the columns of the kernel's counts
+
 WINDOW = 0.10  # the last 10 % of childhood
 SKILL_EVERY = 5_000  # childhood steps between two checks of the experts' skill
 
