@@ -67,6 +67,14 @@ def test_overrides_apply_in_order_and_keep_types():
     ("nosection.x=1", "nosection"),
     ("lr_actor=1", "lr_actor"),
     ("experts.lr_actor", "experts.lr_actor"),
+    ("selector.child_reward=novelty", "selector.child_reward"),
+    ("selector.progress_slow=0.5", "selector.progress_slow"),  # must be below progress_fast
+    ("selector.progress_fast=0", "selector.progress_fast"),
+    ("selector.predictor_lr=-1", "selector.predictor_lr"),
+    ("selector.childhood_traces=2", "selector.childhood_traces"),
+    ("experts.useless_reinforcers=4", "experts.useless_reinforcers"),  # more than the experts
+    ("experts.useless_kind=noisy", "experts.useless_kind"),
+    ("world.noise_region_mode=sometimes", "world.noise_region_mode"),
 ])
 def test_bad_overrides_name_the_field(override, field):
     with pytest.raises(ConfigError) as e:
