@@ -197,7 +197,7 @@ def test_the_dynamic_region_draws_fresh_readings():
     res = run_lifetime(cfg, handcoded_genome(cfg), seed=3, measures=False)
     # the whole arena is the region (the retina centre, 19 cm ahead, can look past a wall)
     assert res.childhood["noise_share"] > 0.9
-    from evoimrl.lifetime.reference import ReferenceState, _sense
+    from evoimrl.lifetime.reference import _sense
     from evoimrl.world.world import build_world
 
     floor = build_world(cfg.world, cfg.robot).floor
@@ -208,7 +208,6 @@ def test_the_dynamic_region_draws_fresh_readings():
     fixed = load_config("paper", overrides=["world.noise_region=[0, 0, 240, 240]"])
     ffloor = build_world(fixed.world, fixed.robot).floor
     assert len({tuple(_sense(fixed, ffloor, pose, rng)) for _ in range(20)}) == 1
-    assert ReferenceState  # (imported for the state's fields above)
 
 
 @pytest.mark.parametrize("overrides,phase,network", [

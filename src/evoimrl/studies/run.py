@@ -37,12 +37,10 @@ import numpy as np
 from evoimrl import __version__
 from evoimrl.config import ConfigError, config_from_dict
 from evoimrl.evolution.rundir import atomic_write
-from evoimrl.studies.spec import Condition, Study
+from evoimrl.studies.spec import METRICS, Condition, Study
 from evoimrl.studies.stats import compare, holm, summary
 
 GENOME_STREAM = 3  # a "random" condition's genome: SeedSequence(seed, spawn_key=(3,))
-SUMMARY_METRICS = ("fitness", "specialisation", "noise_share", "skilled", "time_to_skill",
-                   "max_share")
 
 
 @dataclass(frozen=True)
@@ -247,7 +245,7 @@ def write_summary(study: Study, rows: list[dict[str, Any]], out: Path) -> None:
     summ = []
     for c in study.conditions:
         mine = [r for r in rows if r["condition"] == c.name]
-        for m in SUMMARY_METRICS:
+        for m in METRICS:
             vals = [r[m] for r in mine if m in r and r[m] != ""]
             if vals:
                 summ.append({"condition": c.name, "metric": m, **summary(vals)})
