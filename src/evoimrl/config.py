@@ -74,6 +74,8 @@ class ExpertConfig:
 
 
 ACTOR_RULES = {"literal": 0, "gaussian": 1}
+CONTROLLERS = ("hierarchy", "flat")
+GENOMES = ("reinforcers", "actors", "actors_and_selectors")
 SELECTOR_POLICIES = {"literal": 0, "softmax": 1}
 USELESS_KINDS = {"constant": 0, "random": 1}
 # the selector's childhood reward (docs/model.md#childhood-rewards)
@@ -146,6 +148,9 @@ class LifetimeConfig:
     adult_timeout: int = 0  # assumption: adult steps without success after which the robot is
     # put back at the start pose, without reward or learning on that jump; 0 = never (the paper
     # only mentions the return after a success)
+    controller: str = "hierarchy"  # "hierarchy": experts and selector (Sec. III-C); "flat": the
+    # ECAL 2007 learning-only baseline, one actor-critic (expert 0) learning each task from
+    # scratch from the extrinsic reward (needs childhood_steps_per_expert = 0)
 
     def validate(self) -> None:
         _require(self.childhood_steps_per_expert >= 0, "lifetime.childhood_steps_per_expert",
@@ -158,6 +163,8 @@ class LifetimeConfig:
         _require(self.curve_bin >= 1, "lifetime.curve_bin", "must be >= 1", self.curve_bin)
         _require(self.adult_timeout >= 0, "lifetime.adult_timeout", "must be >= 0",
                  self.adult_timeout)
+        _require(self.controller in CONTROLLERS, "lifetime.controller",
+                 f"must be one of {list(CONTROLLERS)}", self.controller)
 
 
 @dataclass(frozen=True)
@@ -172,6 +179,11 @@ class EvolutionConfig:
     mutation_scale: float = 1.0  # Sec. III-D: by adding U[-1, 1]
     genome_init: float = 1.0  # assumption: initial genome weights U[-a, a]
     elitism: int = 0  # assumption: parents copied unchanged into the next generation (off)
+    genome: str = "reinforcers"  # what evolves: "reinforcers" (Sec. III-D); the ECAL 2007
+    # baselines "actors" (the experts' actors, no childhood) and "actors_and_selectors" (the
+    # actors and one adult selector per task, no childhood): evoimrl.genomes
+    lifetimes_per_genome: int = 1  # fitness = mean over this many lifetimes, each with its own
+    # seed (Sec. III-D: one)
 
     def validate(self) -> None:
         _require(self.population >= 1, "evolution.population", "must be >= 1", self.population)
@@ -189,6 +201,10 @@ class EvolutionConfig:
                  self.genome_init)
         _require(0 <= self.elitism <= self.parents, "evolution.elitism",
                  "must be in [0, evolution.parents]", self.elitism)
+        _require(self.genome in GENOMES, "evolution.genome", f"must be one of {list(GENOMES)}",
+                 self.genome)
+        _require(1 <= self.lifetimes_per_genome <= 64, "evolution.lifetimes_per_genome",
+                 "must be in [1, 64]", self.lifetimes_per_genome)
         _require(self.elitism + self.parents * self.offspring_per_parent >= self.population,
                  "evolution.offspring_per_parent",
                  "parents x offspring_per_parent + elitism must be >= population",
@@ -210,6 +226,19 @@ class Config:
     def __post_init__(self) -> None:
         for sec in SECTIONS:
             getattr(self, sec).validate()
+        no_childhood = self.lifetime.childhood_steps_per_expert == 0
+        _require(self.lifetime.controller == "hierarchy" or no_childhood,
+                 "lifetime.childhood_steps_per_expert",
+                 "must be 0 with lifetime.controller = flat (it has no childhood)",
+                 self.lifetime.childhood_steps_per_expert)
+        _require(self.evolution.genome == "reinforcers" or no_childhood,
+                 "lifetime.childhood_steps_per_expert",
+                 f"must be 0 with evolution.genome = {self.evolution.genome} (no reinforcers, "
+                 "no childhood)", self.lifetime.childhood_steps_per_expert)
+        _require(self.lifetime.controller == "hierarchy" or self.evolution.genome
+                 == "reinforcers", "evolution.genome",
+                 "must be reinforcers with lifetime.controller = flat (nothing of it evolves)",
+                 self.evolution.genome)
 
     @property
     def childhood_steps(self) -> int:

@@ -3,7 +3,14 @@
 A robot's genome is the weights of its reinforcers (Sec. III-C (a), Sec. III-D): an array of
 shape :func:`genome_shape` = ``(experts.n_experts, robot.n_inputs + 1)``, one row per expert,
 the bias last, so ``r_k(x) = 2 sigmoid(genome[k] . [x, 1]) - 1``
-(:func:`evoimrl.learners.reinforcer.reinforcer_output`). Genomes are made at random (the GA's
+(:func:`evoimrl.learners.reinforcer.reinforcer_output`).
+
+The ECAL 2007 baselines evolve other weights (``evolution.genome``), always as rows of
+``inputs + 1`` weights, bias last (:func:`genome_parts` splits them):
+
+- ``actors``: 2 N rows, expert k's turn unit (row 2 k) and speed unit (row 2 k + 1);
+- ``actors_and_selectors``: those 2 N rows, then N rows of the adult selector's actor for each
+  task in order (task t, expert k: row 2 N + t N + k). Genomes are made at random (the GA's
 first generation) or by hand (:func:`handcoded_genome`), and stored as plain files: ``.npz``
 without pickle, or JSON, so a genome file from elsewhere can never execute code. The GA's
 operator on genomes, mutation, is in :mod:`evoimrl.evolution.ga`.
@@ -21,8 +28,32 @@ from evoimrl.config import Config, ConfigError
 
 
 def genome_shape(cfg: Config) -> tuple[int, int]:
-    """(experts, inputs + 1): one reinforcer weight vector per expert, bias last."""
-    return cfg.experts.n_experts, cfg.robot.n_inputs + 1
+    """(rows, inputs + 1): with ``evolution.genome = reinforcers`` one reinforcer weight vector
+    per expert, bias last; see the module's docs for the others."""
+    n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
+    kind = cfg.evolution.genome
+    if kind == "actors":
+        return 2 * n, d
+    if kind == "actors_and_selectors":
+        from evoimrl.world.world import build_world
+
+        return (2 + len(build_world(cfg.world, cfg.robot).tasks)) * n, d
+    return n, d
+
+
+def genome_parts(cfg: Config, genome: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """(reinforcers (N, D), actors (N, 2, D) or None, adult selectors (T, N, D) or None) of a
+    checked genome. Without evolved reinforcers they are all 0 (never used: no childhood)."""
+    g = check_genome(cfg, genome)
+    n, d = cfg.experts.n_experts, g.shape[1]
+    if cfg.evolution.genome == "reinforcers":
+        return g, None, None
+    actors = g[: 2 * n].reshape(n, 2, d).copy()
+    selectors = None
+    if cfg.evolution.genome == "actors_and_selectors":
+        selectors = g[2 * n:].reshape(-1, n, d).copy()
+    return np.zeros((n, d)), actors, selectors
 
 
 def check_genome(cfg: Config, genome: np.ndarray) -> np.ndarray:
@@ -30,8 +61,10 @@ def check_genome(cfg: Config, genome: np.ndarray) -> np.ndarray:
     g = np.asarray(genome, dtype=np.float64)
     want = genome_shape(cfg)
     if g.shape != want:
-        raise ConfigError(f"genome: shape must be {want} (experts.n_experts x inputs+1), "
-                          f"got {g.shape}")
+        rows = {"reinforcers": "experts.n_experts", "actors": "2 x experts.n_experts",
+                "actors_and_selectors": "(2 + tasks) x experts.n_experts"}
+        raise ConfigError(f"genome: shape must be {want} ({rows[cfg.evolution.genome]} x "
+                          f"inputs+1, evolution.genome = {cfg.evolution.genome}), got {g.shape}")
     if not np.all(np.isfinite(g)):
         raise ConfigError("genome: weights must be finite")
     return np.ascontiguousarray(g)
@@ -47,6 +80,9 @@ def handcoded_genome(cfg: Config, weight: float = 4.0, bias: float = -2.0) -> np
     """Assumption (model.md#hand-coded-reinforcers): expert k rewards colour c = k mod 3:
     +weight on every sampling point's c receptor, bias ``bias``, others 0 (r ~ +0.76 with one
     point of colour c in view, ~ -0.76 with none)."""
+    if cfg.evolution.genome != "reinforcers":
+        raise ConfigError(f"genome handcoded: hand-coded genomes are reinforcers; "
+                          f"evolution.genome is {cfg.evolution.genome}")
     n, d = genome_shape(cfg)
     g = np.zeros((n, d))
     for k in range(n):

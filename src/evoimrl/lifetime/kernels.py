@@ -67,7 +67,9 @@ P_REGION_Y1 = 30
 P_REGION_DENSITY = 31  # a dynamic region's probability that a sampling point is lit
 P_CENTRE_AHEAD = 32  # the centre of the retina's sampling patch, cm ahead of the robot
 P_CENTRE_LATERAL = 33  # ... and to its left
-N_P = 34
+P_E_INIT = 34  # the flat actor-critic's weights start U[-a, a] at every task (I_FLAT)
+P_E_SPEED_BIAS = 35  # ... its speed unit's bias shifted by this
+N_P = 36
 
 # --- integer parameters I[...] ---
 I_N_EXPERTS = 0
@@ -89,7 +91,9 @@ I_REGION_DYNAMIC = 15  # 1: its readings are drawn at every step (see region_noi
 I_WINDOW_START = 16  # first childhood step of the measures' window (expert x colour counts)
 I_SNAP_EVERY = 17  # childhood steps between two copies of the actors; 0: none
 I_CHILD_TRACES = 18  # 1: the selector's traces in childhood too; 0: only in adulthood
-N_I = 19
+I_FLAT = 19  # 1: the flat actor-critic baseline (flat_task) instead of experts and selector
+I_GIVEN_SELECTORS = 20  # 1: each task's selector actor starts from Lane.S0 (evolved)
+N_I = 21
 
 # --- the selector's childhood rewards (I_CHILD_REWARD; learners/intrinsic.py) ---
 CR_SURPRISE = 0
@@ -126,9 +130,10 @@ T_COLUMNS = ("phase", "step", "x", "y", "heading", "expert", "surprise", "succes
 Setting = namedtuple("Setting", "P I raster ahead lateral tasks")
 # one lifetime's weights (input-major, see the module docstring), its random generator, its
 # childhood start pose, its outputs (successes (T,), curves (T, bins), trace (rows, N_T),
-# stats (N, 3)) and its scratch space (:class:`Work`)
+# stats (N, 3)), its scratch space (:class:`Work`), its childhood state (:class:`Child`) and
+# the adult selectors' initial actors S0 (T, D, N), used with I_GIVEN_SELECTORS
 Lane = namedtuple("Lane", "R A V SU su rng start_pose successes curves trace stats work "
-                          "child")
+                          "child S0")
 # one lifetime's childhood outputs and childhood-reward state (:func:`childhood_space`):
 # counts (N, N_CONTEXTS) of (chosen expert, colour under the retina) in the measures' window,
 # choices per curve bin (N, bins), the actors every I_SNAP_EVERY steps (S, D, 2 N), steps
@@ -1070,6 +1075,11 @@ def adult_begin(w, r, L, ti, fill, row, experts):
     work = L.work
     _clear_traces(work.EU, work.eu, work.ts)
     reset_selector(L.SU, L.su, w.P[P_S_INIT], L.rng)
+    if w.I[I_GIVEN_SELECTORS] != 0:  # the evolved actor of this task's selector
+        S0 = L.S0[ti]
+        for i in range(S0.shape[0]):
+            for j in range(S0.shape[1]):
+                L.SU[i, j] = S0[i, j]
     task = w.tasks[ti]
     pose = work.pose
     pose[0] = task[0]
@@ -1262,10 +1272,66 @@ def lifetime_kernel(w, L, experts):
     experts, is part of its type, so each N gets its own compiled (and cached) kernel in which
     N is a constant, and the loops over experts inside every loop over the active inputs are
     unrolled."""
+    if w.I[I_FLAT] != 0:
+        row = 0
+        for ti in range(w.tasks.shape[0]):
+            row = flat_task(w, L, ti, row)
+        return row
     row = childhood(w, L, experts)
     fill = 0
     for ti in range(w.tasks.shape[0]):
         fill, row = adulthood_task(w, L, ti, fill, row, experts)
+    return row
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def flat_task(w, L, ti, row):
+    """The ECAL 2007 learning-only baseline on task ``ti``: one actor-critic (expert 0's actor
+    and evaluator, new random weights U[-a, a] drawn input by input, turn then speed, then
+    the evaluator) learns the task from its extrinsic reward alone. Each step: act with noise
+    sigma_t (the childhood's linear schedule over the task's steps), move, reward, sense x',
+    learn from x -> x' (:func:`expert_learn`, discount 0 after a success; no learning across
+    a timeout's jump). Returns the next free trace row."""
+    P, rng, work = w.P, L.rng, L.work
+    r = adult_rules(w)
+    A, V = L.A, L.V
+    init = P[P_E_INIT]
+    for i in range(A.shape[0]):
+        A[i, 0] = rng.uniform(-init, init)
+        A[i, 1] = rng.uniform(-init, init)
+    for i in range(V.shape[0]):
+        V[i, 0] = rng.uniform(-init, init)
+    A[A.shape[0] - 1, 1] += P[P_E_SPEED_BIAS]
+    task = w.tasks[ti]
+    pose = work.pose
+    pose[0] = task[0]
+    pose[1] = task[1]
+    set_heading(pose, task[2])
+    cur, nxt = work.bufs[0], work.bufs[1]
+    n_cur, _ = _sense_next(w, r, L, cur)
+    y, a = work.y, work.a
+    sigma0, sigma1 = P[P_NOISE_START], P[P_NOISE_END]
+    gamma, lr_c, lr_a, rule = P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR], w.I[I_ACTOR_RULE]
+    since = total = successes = 0
+    for t in range(r.steps):
+        sigma = sigma0 + (sigma1 - sigma0) * t / r.steps
+        expert_act(A, 0, cur, n_cur, sigma, y, a, rng)
+        if r.every > 0 and t % r.every == 0:
+            row = _record(L.trace, row, ti, t, pose, 0, np.nan, total)
+        turn, dist = motor(P, a, rng)
+        move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
+        reward, done, cut, since, total, successes = _outcome(w, r, L, ti, t, since, total,
+                                                              successes)
+        n_nxt, _ = _sense_next(w, r, L, nxt)
+        if not cut:
+            s = expert_learn(A, V, 0, cur, n_cur, nxt, n_nxt, a, y, reward,
+                             0.0 if done else gamma, lr_c, lr_a, rule)
+            if s - s != 0.0:
+                _diverged(L, ti, t, 0.0)
+        L.stats[0, 0] += 1.0
+        cur, nxt = nxt, cur
+        n_cur = n_nxt
+    L.successes[ti] = successes
     return row
 
 

@@ -220,17 +220,65 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
     return k, done
 
 
+def flat_task(cfg: Config, floor: Floor, task: Task, ti: int, st: ReferenceState,
+              rng: np.random.Generator, rows: list) -> int:
+    """The learning-only baseline (``lifetime.controller = flat``) on one task: expert 0's
+    actor and evaluator get new weights U[-a, a] (input by input, turn then speed; then the
+    evaluator; the speed bias shifted by ``experts.init_speed_bias``) and learn the task from
+    the extrinsic reward: act with the childhood's noise schedule over the task's steps,
+    move, reward, sense, learn (discount 0 after a success, no learning across a timeout's
+    jump). Appends one trace row per step; returns the successes in the fitness window."""
+    ex, lt = cfg.experts, cfg.lifetime
+    a0 = ex.init_weight
+    d = st.A.shape[2]
+    for i in range(d):
+        st.A[0, 0, i] = rng.uniform(-a0, a0)
+        st.A[0, 1, i] = rng.uniform(-a0, a0)
+    st.V[0] = rng.uniform(-a0, a0, size=d)
+    st.A[0, 1, -1] += ex.init_speed_bias
+    start = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
+    st.pose[:] = start
+    x = _sense(cfg, floor, st.pose, rng)
+    steps, window = lt.adulthood_steps_per_task, lt.adulthood_steps_per_task - lt.fitness_window
+    since = total = in_window = 0
+    for t in range(steps):
+        pose = st.pose.copy()
+        sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps
+        y = actor_output(st.A[0], x)
+        a = _act_and_move(cfg, floor, st, y, sigma, rng)
+        rows.append((ti, t, pose[0], pose[1], pose[2], 0, math.nan, total))
+        done = math.dist(st.pose[:2], task.target) <= cfg.world.target_radius
+        since += 1
+        cut = not done and lt.adult_timeout > 0 and since >= lt.adult_timeout
+        if done or cut:
+            since = 0
+            st.pose[:] = start
+        x_next = _sense(cfg, floor, st.pose, rng)
+        if not cut:
+            expert_update(None, st.A[0], st.V[0], x, x_next, a, y, 0.0 if done else ex.discount,
+                          ex.lr_critic, ex.lr_actor, ex.actor_rule,
+                          cfg.selector.adult_reward if done else 0.0)
+        total += done
+        in_window += done and t >= window
+        x = x_next
+    return in_window
+
+
 def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
                        actors: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """A whole life with the reference rules, recording every step like the kernel's trace
     with ``trace_every=1`` (columns of :data:`evoimrl.lifetime.kernels.T_COLUMNS`).
     ``actors`` (N, 2, D) replace the drawn initial actors, as in ``run_lifetime``."""
+    from evoimrl.genomes import genome_parts
     from evoimrl.lifetime.run import as_generator, initial_state
     from evoimrl.world.world import build_world
 
     world = build_world(cfg.world, cfg.robot)
+    genome, evolved_actors, given_selectors = genome_parts(cfg, genome)
     rng = as_generator(seed)
     init = initial_state(cfg, rng)
+    if evolved_actors is not None:
+        init.A[:] = evolved_actors
     if actors is not None:
         init.A[:] = actors
     st = ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),
@@ -244,7 +292,13 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
     window = cfg.lifetime.adulthood_steps_per_task - cfg.lifetime.fitness_window
     successes, selectors = [], []
     for ti, task in enumerate(world.tasks):
+        if cfg.lifetime.controller == "flat":
+            successes.append(flat_task(cfg, world.floor, task, ti, st, rng, rows))
+            selectors.append(np.concatenate([st.SU, st.su[None, :]]))
+            continue
         start_task(cfg, world.floor, task, st, rng)
+        if given_selectors is not None:  # the evolved actor of this task's selector
+            st.SU[:] = given_selectors[ti]
         total = in_window = 0
         for t in range(cfg.lifetime.adulthood_steps_per_task):
             pose = st.pose.copy()
@@ -255,6 +309,7 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
         successes.append(in_window)
         selectors.append(np.concatenate([st.SU, st.su[None, :]]))
     return {"trace": np.array(rows, dtype=np.float64), "actors": child_A,
+            "final_actors": st.A.copy(), "final_evaluators": st.V.copy(),
             "evaluators": child_V, "selector": st.SU.copy(),
             "selectors": np.array(selectors),  # (T, N + 1, D): actor rows, evaluator row
             "successes": np.array(successes, dtype=np.int64)}

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evoimrl.config import ACTOR_RULES, CHILD_REWARDS, SELECTOR_POLICIES, Config
-from evoimrl.genomes import check_genome
+from evoimrl.genomes import genome_parts
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.childhood import SKILL_EVERY, WINDOW
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
@@ -70,6 +70,10 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     I[K.I_ADULT_TIMEOUT] = cfg.lifetime.adult_timeout
     I[K.I_CHILD_REWARD] = CHILD_REWARDS[cfg.selector.child_reward]
     I[K.I_CHILD_TRACES] = int(cfg.selector.childhood_traces)
+    I[K.I_FLAT] = int(cfg.lifetime.controller == "flat")
+    I[K.I_GIVEN_SELECTORS] = int(cfg.evolution.genome == "actors_and_selectors")
+    P[K.P_E_INIT] = cfg.experts.init_weight
+    P[K.P_E_SPEED_BIAS] = cfg.experts.init_speed_bias
     I[K.I_USELESS] = cfg.experts.useless_reinforcers
     I[K.I_USELESS_RANDOM] = int(cfg.experts.useless_kind == "random")
     I[K.I_HAS_REGION] = int(bool(region))
@@ -146,9 +150,11 @@ def _prepare(cfg: Config, world: World, genome: np.ndarray,
              actors: np.ndarray | None, measures: bool = False) -> K.Lane:
     """One lifetime's kernel lane: its initial weights and start pose drawn from its own
     generator (which the kernel then draws from), its outputs and its scratch space."""
-    R = check_genome(cfg, genome)
+    R, evolved_actors, selectors = genome_parts(cfg, genome)
     rng = as_generator(seed)
     st = initial_state(cfg, rng)
+    if evolved_actors is not None:
+        st.A[:] = evolved_actors
     if actors is not None:
         given = np.asarray(actors, dtype=np.float64)
         if given.shape != st.A.shape:
@@ -164,6 +170,8 @@ def _prepare(cfg: Config, world: World, genome: np.ndarray,
     # the kernel keeps weights input-major (D, units): one pass over the active inputs
     # computes every unit of a network
     n, d = st.A.shape[0], st.A.shape[2]
+    S0 = np.zeros((0, d, n)) if selectors is None else np.ascontiguousarray(
+        selectors.transpose(0, 2, 1))
     return K.Lane(R=np.ascontiguousarray(R.T),
                   A=np.ascontiguousarray(st.A.transpose(2, 0, 1).reshape(d, 2 * n)),
                   V=np.ascontiguousarray(st.V.T), SU=np.ascontiguousarray(st.SU.T),
@@ -172,7 +180,8 @@ def _prepare(cfg: Config, world: World, genome: np.ndarray,
                   trace=np.zeros((rows, K.N_T)), stats=np.zeros((n, 3)),
                   work=K.workspace(n, d),
                   child=K.childhood_space(n, d, cfg.childhood_steps, cfg.lifetime.curve_bin,
-                                          SKILL_EVERY if measures else 0))
+                                          SKILL_EVERY if measures else 0),
+                  S0=S0)
 
 
 def _divergence(cfg: Config, world: World, d: np.ndarray) -> dict | None:
@@ -242,7 +251,8 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
                  seed: int | np.random.SeedSequence | np.random.Generator = 0,
                  trace_every: int = 0, actors: np.ndarray | None = None,
                  measures: bool = False) -> LifetimeResult:
-    """One full life (childhood then every task) of a robot with reinforcers ``genome``.
+    """One full life (childhood then every task) of a robot with reinforcers ``genome`` (or
+    the weights ``evolution.genome`` names: :func:`evoimrl.genomes.genome_parts`).
 
     ``actors`` (N, 2, D), if given, replace the drawn initial actor weights (the draws are
     still made, so the rest of the run sees the same random stream); with
