@@ -27,22 +27,63 @@ def smoke_run(tmp_path_factory):
     return out
 
 
+CONDITIONS = ("evolve", "evolve_k2", "evolution_only", "evolved_behaviours", "flat_ac",
+              "handcoded", "random", "none")
+HELDOUT = (1000001, 1000002)
+
+
 def test_study_writes_plain_files(smoke_run):
     names = sorted(p.name for p in smoke_run.iterdir())
-    assert names == ["runs.csv", "study.json", "summary.csv", "summary.md", "tests.csv"]
+    assert names == ["generations.csv", "heldout.csv", "runs", "runs.csv", "study.json",
+                     "summary.csv", "summary.md", "tests.csv"]
     runs = rows(smoke_run / "runs.csv")
     assert [(r["condition"], r["seed"]) for r in runs] == [
-        (c, str(s)) for c in ("handcoded", "random", "none") for s in (1, 2, 3)]
+        (c, str(s)) for c in CONDITIONS for s in (HELDOUT if c == "handcoded" else (1, 2))]
     assert all(0.0 <= float(r["fitness"]) <= 1.0 for r in runs)
     meta = json.loads((smoke_run / "study.json").read_text())
-    assert meta["seeds"] == [1, 2, 3] and set(meta["conditions"]) == {"handcoded", "random",
-                                                                      "none"}
+    assert meta["seeds"] == [1, 2] and set(meta["conditions"]) == set(CONDITIONS)
+    assert meta["version"] and len(meta["conditions"]["evolve"]["config_hash"]) == 16
     summ = {(r["condition"], r["metric"]): r for r in csv.DictReader(
         (smoke_run / "summary.csv").open())}
     fit = [float(r["fitness"]) for r in runs if r["condition"] == "handcoded"]
-    assert float(summ[("handcoded", "fitness")]["mean"]) == pytest.approx(sum(fit) / 3)
+    assert float(summ[("handcoded", "fitness")]["mean"]) == pytest.approx(sum(fit) / 2)
     tests = list(csv.DictReader((smoke_run / "tests.csv").open()))
-    assert len(tests) == 1 and tests[0]["a"] == "handcoded" and "p_holm" in tests[0]
+    assert [t["b"] for t in tests] == ["handcoded", "flat_ac"] and "p_holm" in tests[0]
+
+
+def test_evolve_rows_are_the_final_genomes_on_heldout_seeds(smoke_run):
+    """An evolve row's fitness is its final best genome's mean over the held-out seeds, which
+    no GA lifetime used; the GA's own numbers are beside it."""
+    import numpy as np
+
+    from evoimrl.config import load_config
+    from evoimrl.evolution.ga import select_parents
+    from evoimrl.evolution.rundir import RunDir
+    from evoimrl.lifetime.run import run_lifetime
+
+    runs = {(r["condition"], r["seed"]): r for r in rows(smoke_run / "runs.csv")}
+    held = rows(smoke_run / "heldout.csv")
+    row = runs[("evolve", "1")]
+    mine = [h for h in held if h["condition"] == "evolve" and h["seed"] == "1"]
+    assert sorted({h["genome"] for h in mine}) == ["best", "random", "top2"]
+    best = [float(h["fitness"]) for h in mine if h["genome"] == "best"]
+    assert float(row["fitness"]) == pytest.approx(np.mean(best))
+    assert {int(h["lifetime_seed"]) for h in mine} == set(HELDOUT)
+    # replay: the final generation's best genome on the first held-out seed
+    rd = RunDir(smoke_run / "runs" / "evolve-s1")
+    cfg = load_config("smoke")
+    last = rd.load_generation(cfg.evolution.generations - 1)
+    g = last.genomes[select_parents(last.fitness, 1)[0]]
+    assert run_lifetime(cfg, g, HELDOUT[0]).fitness == pytest.approx(best[0])
+    assert float(row["ga_best"]) == pytest.approx(float(last.fitness.max()))
+    assert row["verdicts"].count("/") == 2 and 0 <= float(row["one_colour"]) <= 1
+    gens = [r for r in rows(smoke_run / "generations.csv") if r["condition"] == "evolve"]
+    assert len(gens) == 2 * cfg.evolution.generations
+    # the baselines evolve other genomes: no reinforcer verdicts, no random reinforcers
+    assert runs[("evolution_only", "1")]["verdicts"] == ""
+    assert not [h for h in held if h["condition"] == "evolution_only" and h["genome"] ==
+                "random"]
+    assert runs[("flat_ac", "1")]["kind"] == "flat_ac"
 
 
 def test_two_workers_give_the_same_rows(smoke_run, tmp_path):
@@ -66,8 +107,14 @@ def test_resume_finishes_with_the_same_files(smoke_run, tmp_path):
     lines = (out / "runs.csv").read_text().splitlines()
     (out / "runs.csv").write_text("\n".join(lines[:4]) + "\n")  # as if killed after 3 rows
     (out / "summary.csv").unlink()
+    # ... in the middle of the second GA run of evolve_k2 (its first generation done)
+    ck = out / "runs" / "evolve_k2-s2" / "checkpoint.json"
+    meta = json.loads(ck.read_text())
+    meta["completed_generations"] = 1
+    ck.write_text(json.dumps(meta))
     run_study(load_study(SMOKE), out, InlineExecutor(), resume=True, quiet=True)
-    assert rows(out / "runs.csv") == rows(smoke_run / "runs.csv")
+    for name in ("runs.csv", "heldout.csv", "generations.csv"):
+        assert rows(out / name) == rows(smoke_run / name), name
     assert (out / "summary.csv").read_text() == (smoke_run / "summary.csv").read_text()
 
 
@@ -90,6 +137,13 @@ def test_a_second_run_into_the_same_directory_is_refused(smoke_run):
     ('seeds = [1]\n[conditions.a]\n[[compare]]\na = "a"\nb = "a"\nmetric = "m"\n',
      "compare[0].metric"),
     ('seeds = [1\n', "not valid TOML"),
+    ('seeds = [1]\n[conditions.a]\nkind = "evolve"\ngenome = "random"\n', "conditions.a.genome"),
+    ('seeds = [1]\n[conditions.a]\nseeds = [-1]\n', "conditions.a.seeds"),
+    ('seeds = [1]\nheldout_top = 0\n[conditions.a]\n', "heldout_top"),
+    ('seeds = [1]\nheldout_top = 60\n[conditions.a]\nkind = "evolve"\n', "heldout_top"),
+    ('seeds = [1]\nheldout_seeds = [2, 2]\n[conditions.a]\n', "heldout_seeds"),
+    ('seeds = [1]\n[conditions.a]\nkind = "flat_ac"\nset = ["evolution.genome=actors"]\n',
+     "evolution.genome"),
 ])
 def test_bad_study_files_name_the_field(text, needle, tmp_path):
     p = tmp_path / "s.toml"
@@ -110,7 +164,7 @@ def test_study_command_runs_and_resumes(tmp_path, smoke_run):
     out = tmp_path / "s"
     r = _cli("study", str(SMOKE), "--out", str(out), "--workers", "1")
     assert r.returncode == 0, r.stderr
-    assert "3 conditions x 3 seeds" in r.stderr and "ETA" in r.stderr
+    assert "8 conditions, 16 runs (8 GA runs, 8 lifetimes)" in r.stderr and "ETA" in r.stderr
     assert rows(out / "runs.csv") == rows(smoke_run / "runs.csv")
     assert _cli("study", str(SMOKE), "--resume", str(out), "--quiet").returncode == 0
     assert rows(out / "runs.csv") == rows(smoke_run / "runs.csv")

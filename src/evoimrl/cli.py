@@ -395,11 +395,12 @@ def cmd_study(args: argparse.Namespace) -> int:
     _check_out_dir(out, "--resume" if args.resume else "--out")
     check_study_dir(study, out, bool(args.resume))
     _check_executor_args(args)
-    n = len(study.conditions) * len(study.seeds)
+    n = sum(len(study.seeds_of(c)) for c in study.conditions)
+    n_ga = sum(len(study.seeds_of(c)) for c in study.conditions if c.runner == "evolve")
     executor, client, _, where = _start_executor(
         args, sorted({c.config.experts.n_experts for c in study.conditions}))
-    _say(args, f"study {study.name}: {len(study.conditions)} conditions x "
-         f"{len(study.seeds)} seeds = {n} lifetimes on {where} -> {out}")
+    _say(args, f"study {study.name}: {len(study.conditions)} conditions, {n} runs "
+         f"({n_ga} GA runs, {n - n_ga} lifetimes) on {where} -> {out}")
     try:
         run_study(study, out, executor, resume=bool(args.resume), quiet=args.quiet)
     except KeyboardInterrupt:
@@ -408,7 +409,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         return 130
     finally:
         _stop_executor(executor, client)
-    _say(args, f"done: {out}/summary.md, runs.csv, tests.csv")
+    _say(args, f"done: {out}/summary.md, runs.csv, tests.csv\n"
+         f"next: evoimrl report {out}   (figures and an HTML page)")
     return 0
 
 

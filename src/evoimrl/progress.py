@@ -18,8 +18,9 @@ class GenerationProgress:
     """Generation, individuals done, elapsed, ETA, best and mean fitness so far."""
 
     def __init__(self, generations: int, population: int, first: int = 0,
-                 stream: TextIO | None = None, quiet: bool = False) -> None:
+                 stream: TextIO | None = None, quiet: bool = False, label: str = "") -> None:
         self.generations, self.population, self.first = generations, population, first
+        self.label = label  # printed before every line (a study names its GA run)
         self.stream = stream or sys.stderr
         self.quiet = quiet
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
@@ -52,7 +53,7 @@ class GenerationProgress:
         filled = int(width * self.done / self.population)
         bar = "#" * filled + "-" * (width - filled)
         mean = self.fit_sum / max(1, self.done)
-        line = (f"\rgen {self.gen + 1}/{self.generations} [{bar}] {self.done}/{self.population}"
+        line = (f"\r{self.label}gen {self.gen + 1}/{self.generations} [{bar}] {self.done}/{self.population}"
                 f"  {_clock(time.perf_counter() - self.t0)} elapsed, ETA {_clock(self._eta())}"
                 f"  best {self.best:.3f} mean {mean:.3f}")
         self.stream.write(line)
@@ -63,7 +64,7 @@ class GenerationProgress:
             return
         if self.tty:
             self.stream.write("\r\x1b[2K")
-        self.stream.write(f"gen {self.gen + 1}/{self.generations}: best {best:.4f} "
+        self.stream.write(f"{self.label}gen {self.gen + 1}/{self.generations}: best {best:.4f} "
                           f"mean {mean:.4f} ({wall_s:.1f} s; elapsed "
                           f"{_clock(time.perf_counter() - self.t0)}, ETA {_clock(self._eta())})\n")
         self.stream.flush()

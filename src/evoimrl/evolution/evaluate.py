@@ -44,14 +44,31 @@ def _config(text: str) -> Config:
     return config_from_dict(tomllib.loads(text))
 
 
+def repeat_seeds(seed: int, k: int) -> list[int | np.random.SeedSequence]:
+    """The seeds of an individual's ``k`` lifetimes (``evolution.lifetimes_per_genome``): its
+    lifetime seed, then ``SeedSequence(seed, spawn_key=(j,))`` for j = 1 .. k - 1."""
+    return [seed, *(np.random.SeedSequence(seed, spawn_key=(j,)) for j in range(1, k))]
+
+
 def evaluate(job: Job) -> list[dict[str, Any]]:
-    """Run the job's lifetimes; for each individual its fitness and successes per task."""
+    """Run the job's lifetimes; for each individual its fitness (the mean over its
+    ``evolution.lifetimes_per_genome`` lifetimes) and successes per task (summed over them)."""
     from evoimrl.lifetime.run import run_lifetimes
 
-    results = run_lifetimes(_config(job.config_toml), list(job.genomes), list(job.seeds))
-    return [{"generation": job.generation, "index": i, "fitness": res.fitness,
-             "successes": res.successes.astype(int).tolist(), "diverged": res.diverged}
-            for i, res in zip(job.indices, results, strict=True)]
+    cfg = _config(job.config_toml)
+    k = cfg.evolution.lifetimes_per_genome
+    genomes = [g for g in job.genomes for _ in range(k)]
+    seeds = [s for seed in job.seeds for s in repeat_seeds(seed, k)]
+    results = run_lifetimes(cfg, genomes, seeds)
+    out = []
+    for n, i in enumerate(job.indices):
+        mine = results[n * k:(n + 1) * k]
+        diverged = next((r.diverged for r in mine if r.diverged), None)
+        out.append({"generation": job.generation, "index": i,
+                    "fitness": float(np.mean([r.fitness for r in mine])),
+                    "successes": np.sum([r.successes for r in mine], axis=0).astype(int).tolist(),
+                    "diverged": diverged})
+    return out
 
 
 def warm_up(n_experts: int = 3) -> None:

@@ -6,7 +6,8 @@ RUN_DIR/
   config.toml          resolved configuration (every field)
   run.json             run seed, evoimrl version, task names
   generations.csv      generation, best, mean, median, std, wall_s
-  individuals.csv      generation, index, parent, fitness, seed, one column of successes per task
+  individuals.csv      generation, index, parent, fitness, seed (of the first lifetime), one
+                       column of successes per task (summed over evolution.lifetimes_per_genome)
   genomes/gen_0000.npz genomes (P, N, D), fitness, successes, parent, seed of one generation
   best.npz, best.json  the best genome so far, with fitness, generation, index and seed
   checkpoint.json      completed generations; written last, atomically, after each generation

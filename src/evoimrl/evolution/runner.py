@@ -52,10 +52,12 @@ def evaluate_all(executor: Executor, jobs: list[Job], on_result: Callable[[dict]
 
 def evolve(cfg: Config, run: RunDir, seed: int, executor: Executor, *, resume: bool = False,
            restart: Callable[[], Executor] | None = None, quiet: bool = False,
-           task_names: list[str] | None = None, batch: int = DEFAULT_BATCH) -> dict[str, Any]:
+           task_names: list[str] | None = None, batch: int = DEFAULT_BATCH,
+           label: str = "") -> dict[str, Any]:
     """Evolve ``cfg.evolution.generations`` generations into ``run``. With ``resume``, continue
     after the last completed generation; the config and seed must be those of the run.
-    ``batch``: individuals per job (the results do not depend on it)."""
+    ``batch``: individuals per job (the results do not depend on it); ``label`` prefixes the
+    progress lines."""
     from evoimrl.world.world import build_world
 
     if batch < 1:
@@ -68,7 +70,8 @@ def evolve(cfg: Config, run: RunDir, seed: int, executor: Executor, *, resume: b
     else:
         run.create(config_toml, seed, {"evoimrl": __version__, "tasks": names})
         start = 0
-    progress = GenerationProgress(ev.generations, ev.population, start, quiet=quiet)
+    progress = GenerationProgress(ev.generations, ev.population, start, quiet=quiet,
+                                  label=label)
     prev = run.load_generation(start - 1) if start > 0 else None
     for g in range(start, ev.generations):
         t0 = time.perf_counter()

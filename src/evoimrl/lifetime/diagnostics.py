@@ -137,3 +137,41 @@ def skill_table(cfg: Config, actors: LifetimeResult | np.ndarray,
             r = expert_skill(cfg, actors, k, c, steps)
             tab[k, c] = (r["on_colour"], r["speed"])
     return tab
+
+
+def best_followers(table: np.ndarray) -> list[int | None]:
+    """Per colour, the expert that follows it (:func:`is_follower`) with the highest on-colour
+    fraction, or None when no expert follows it."""
+    out: list[int | None] = []
+    for c in range(table.shape[1]):
+        followers = [k for k in range(table.shape[0]) if is_follower(*table[k, c])]
+        out.append(max(followers, key=lambda k: table[k, c, 0]) if followers else None)
+    return out
+
+
+def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int | None]:
+    """How the adult selector uses the experts (Sec. IV, Fig. 3): over the traced adult steps
+    of each task's fitness window at which the retina's centre is on one colour c that some
+    expert follows, the fraction at which the chosen expert is c's best follower
+    (:func:`best_followers` of the life's actors). ``match`` is None without such steps;
+    ``chance`` is 1 / experts; ``steps`` the steps counted; ``colours_followed`` how many
+    colours have a follower. Needs a trace (``run_lifetime(trace_every=...)``)."""
+    from evoimrl.world.robot import colour_context
+
+    if result.trace is None:
+        raise ValueError("selector_match needs a lifetime run with trace_every > 0")
+    floor = build_world(cfg.world, cfg.robot).floor
+    best = best_followers(skill_table(cfg, result))
+    lt = cfg.lifetime
+    start = lt.adulthood_steps_per_task - lt.fitness_window
+    tr = result.trace
+    rows = tr[(tr[:, K.T_PHASE] >= 0) & (tr[:, K.T_STEP] >= start)]
+    hits = total = 0
+    for row in rows:
+        c = colour_context(floor, cfg.robot, row[K.T_X], row[K.T_Y], row[K.T_HEADING])
+        if c < 3 and best[c] is not None:
+            total += 1
+            hits += int(row[K.T_EXPERT]) == best[c]
+    return {"match": hits / total if total else None, "steps": total,
+            "chance": 1.0 / cfg.experts.n_experts,
+            "colours_followed": sum(b is not None for b in best)}

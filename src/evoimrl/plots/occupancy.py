@@ -3,8 +3,8 @@
     python -m evoimrl.plots.occupancy studies/childhood_rewards.toml --prefix noise_dynamic- \\
         --seed 1 --out results/childhood_rewards/occupancy_noise_dynamic.png
 
-Each condition whose name starts with ``--prefix`` lives one lifetime (the seed given, the
-condition's genome), traced every 5 childhood steps; a panel shows the share of childhood the
+Each ``lifetimes`` condition with a childhood whose name starts with ``--prefix`` lives one
+lifetime (the seed given, the condition's genome), traced every 5 childhood steps; a panel shows the share of childhood the
 robot's centre spent in each 10 x 10 cm cell, the floor beneath and the noise region outlined.
 """
 
@@ -27,7 +27,8 @@ def draw_occupancy(study_file: str | Path, prefix: str, seed: int, out: Path) ->
     from evoimrl.studies.spec import load_study
 
     study = load_study(study_file)
-    conds = [c for c in study.conditions if c.name.startswith(prefix)]
+    conds = [c for c in study.conditions if c.name.startswith(prefix)
+             and c.runner == "lifetimes" and c.config.childhood_steps > 0]
     if not conds:
         raise ConfigError(f"--prefix {prefix!r}: no condition of {study_file} starts with it")
     cols = min(4, len(conds))

@@ -6,8 +6,23 @@ files):
 
 - ``study.json``: the study's name, file hash, seeds, conditions (with each configuration's
   hash), package version and commit;
-- ``runs.csv``: one row per (condition, seed): the lifetime's fitness, successes per task and
-  childhood measures (docs of :mod:`evoimrl.lifetime.childhood`), and its wall time;
+- ``runs.csv``: one row per (condition, seed). A ``lifetimes`` condition: the lifetime's
+  fitness, successes per task and childhood measures (docs of
+  :mod:`evoimrl.lifetime.childhood`), and its wall time. An ``evolve`` condition (a GA run
+  per seed, its run directory in ``runs/CONDITION-sSEED``): ``fitness`` is the final best
+  genome's mean fitness over the study's held-out lifetime seeds (``heldout_seeds``, never
+  used by the GA: checked), ``heldout_top`` the mean over the final population's best
+  ``heldout_top`` genomes, ``heldout_random`` that of the run seed's random genome (the GA's
+  starting point) on the same seeds; ``ga_best`` and ``ga_mean`` the final generation's best
+  and mean as the GA saw them (one noisy lifetime each: the best overstates), the first
+  generations (1-based) whose best and mean reached 0.6 (``first_gen_best``,
+  ``first_gen_mean``, empty if never), the final best's successes per task in the GA, its
+  reinforcers' verdicts (model.md#reinforcer-verdicts: ``verdicts``, ``one_colour`` the
+  fraction rewarding one colour, ``colours`` how many colours they cover),
+  ``selector_match`` (:func:`evoimrl.lifetime.diagnostics.selector_match` on the first
+  held-out lifetime) and the wall time of the GA and the tests;
+- ``heldout.csv``: every held-out lifetime (condition, seed, genome, lifetime seed, fitness);
+- ``generations.csv``: every GA run's best and mean fitness per generation;
 - ``summary.csv`` and ``summary.md``: per condition and metric, n, mean, sd and the 95 %
   bootstrap CI of the mean (:mod:`evoimrl.studies.stats`);
 - ``tests.csv``: the comparisons the study declares (Mann-Whitney U, Cliff's delta,
@@ -41,6 +56,8 @@ from evoimrl.studies.spec import METRICS, Condition, Study
 from evoimrl.studies.stats import compare, holm, summary
 
 GENOME_STREAM = 3  # a "random" condition's genome: SeedSequence(seed, spawn_key=(3,))
+TRACE_EVERY = 25  # adult steps between trace rows of the selector_match lifetime
+THRESHOLD = 0.6  # first_gen_*: the low end of the paper's 0.6-0.8 (Sec. IV)
 
 
 @dataclass(frozen=True)
@@ -49,6 +66,7 @@ class StudyJob:
     seed: int
     config: dict[str, Any]  # Config.to_dict()
     genome: np.ndarray
+    kind: str = "lifetimes"
 
 
 def condition_genome(cond: Condition, seed: int) -> np.ndarray:
@@ -71,13 +89,14 @@ def run_job(job: StudyJob) -> dict[str, Any]:
     cfg = config_from_dict(job.config)
     t0 = time.perf_counter()
     res = run_lifetime(cfg, job.genome, job.seed, measures=True)
-    row: dict[str, Any] = {"condition": job.condition, "seed": job.seed, "kind": "lifetimes",
+    row: dict[str, Any] = {"condition": job.condition, "seed": job.seed, "kind": job.kind,
                            "fitness": res.fitness}
     for t, s in zip(build_world(cfg.world, cfg.robot).tasks, res.successes, strict=True):
         row[f"successes_{t.name}"] = int(s)
-    choices = res.stats[:, 0]
-    row["max_share"] = float(choices.max() / max(1.0, choices.sum()))
-    row.update(childhood_row(res))
+    if cfg.childhood_steps > 0:
+        choices = res.stats[:, 0]
+        row["max_share"] = float(choices.max() / max(1.0, choices.sum()))
+        row.update(childhood_row(res))
     row["diverged"] = int(res.diverged is not None)
     row["wall_s"] = round(time.perf_counter() - t0, 3)
     return row
@@ -149,7 +168,7 @@ def _read_runs(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
 
 
 def _parse(key: str, v: str) -> Any:
-    if key in ("condition", "kind") or v == "":
+    if key in ("condition", "kind", "genome", "verdicts") or v == "":
         return v
     try:
         return int(v)
@@ -158,17 +177,21 @@ def _parse(key: str, v: str) -> Any:
 
 
 class StudyProgress:
-    """One line per finished job off a terminal (every ``every`` s at most), a live line on it."""
+    """One line per finished job off a terminal (every ``every`` s at most), a live line on it;
+    the ETA weighs each job by its simulated steps (a GA run counts all its lifetimes)."""
 
-    def __init__(self, total: int, done: int, quiet: bool, every: float = 5.0) -> None:
-        self.total, self.done, self.first = total, done, done
+    def __init__(self, total: int, done: int, units: float, done_units: float, quiet: bool,
+                 every: float = 5.0) -> None:
+        self.total, self.done = total, done
+        self.units, self.done_units, self.first_units = units, done_units, done_units
         self.quiet, self.every = quiet, every
         self.t0 = time.perf_counter()
         self.last = -math.inf
         self.tty = sys.stderr.isatty()
 
-    def job_done(self, row: dict[str, Any]) -> None:
+    def job_done(self, row: dict[str, Any], units: float) -> None:
         self.done += 1
+        self.done_units += units
         if self.quiet:
             return
         now = time.perf_counter()
@@ -176,15 +199,144 @@ class StudyProgress:
             return
         self.last = now
         elapsed = now - self.t0
-        rate = elapsed / max(1, self.done - self.first)
-        eta = rate * (self.total - self.done)
-        line = (f"study: {self.done}/{self.total} lifetimes ({row['condition']} seed "
-                f"{row['seed']}: fitness {row['fitness']:.3f}); {elapsed:.0f} s elapsed, "
-                f"ETA {eta:.0f} s")
+        rate = elapsed / max(1e-9, self.done_units - self.first_units)
+        eta = rate * (self.units - self.done_units)
+        what = "GA run" if row["kind"] not in ("lifetimes", "flat_ac") else "lifetime"
+        line = (f"study: {self.done}/{self.total} runs ({row['condition']} seed "
+                f"{row['seed']}, {what}: fitness {row['fitness']:.3f}); {elapsed:.0f} s "
+                f"elapsed, ETA {eta:.0f} s")
         sys.stderr.write(("\r\x1b[2K" + line) if self.tty else line + "\n")
         if self.tty and self.done == self.total:
             sys.stderr.write("\n")
         sys.stderr.flush()
+
+
+def job_units(study: Study, cond: Condition) -> float:
+    """A (condition, seed)'s simulated steps, in millions: the ETA's weights."""
+    from evoimrl.world.world import build_world
+
+    cfg = cond.config
+    life = cfg.childhood_steps + len(build_world(cfg.world, cfg.robot).tasks) * \
+        cfg.lifetime.adulthood_steps_per_task
+    if cond.runner == "lifetimes":
+        return life / 1e6
+    ev = cfg.evolution
+    tests = (study.heldout_top + (ev.genome == "reinforcers")) * len(study.heldout_seeds)
+    return life * (ev.population * ev.generations * ev.lifetimes_per_genome + tests) / 1e6
+
+
+@dataclass(frozen=True)
+class HeldoutJob:
+    condition: str
+    seed: int  # the GA run's seed
+    genome_label: str  # best, top2, ..., random
+    config: dict[str, Any]
+    genome: np.ndarray
+    lifetime_seed: int
+    match: bool  # also measure selector_match (needs a trace)
+
+
+def run_heldout(job: HeldoutJob) -> dict[str, Any]:
+    """One held-out lifetime of a GA run's genome."""
+    from evoimrl.lifetime.run import run_lifetime
+
+    cfg = config_from_dict(job.config)
+    res = run_lifetime(cfg, job.genome, job.lifetime_seed,
+                       trace_every=TRACE_EVERY if job.match else 0)
+    row: dict[str, Any] = {"condition": job.condition, "seed": job.seed,
+                           "genome": job.genome_label, "lifetime_seed": job.lifetime_seed,
+                           "fitness": res.fitness}
+    if job.match:
+        from evoimrl.lifetime.diagnostics import selector_match
+
+        m = selector_match(cfg, res)
+        row["selector_match"] = m["match"] if m["match"] is not None else ""
+        row["colours_followed"] = m["colours_followed"]
+    return row
+
+
+def verdict_columns(cfg: Any, genome: np.ndarray) -> dict[str, Any]:
+    """The reinforcer verdicts of a genome of reinforcers (model.md#reinforcer-verdicts)."""
+    from evoimrl.learners.reinforcer import colour_patterns, reinforcer_verdict
+
+    if cfg.evolution.genome != "reinforcers":
+        return {}
+    pats = colour_patterns(cfg.robot.retina_rows, cfg.robot.retina_columns,
+                           cfg.world.trail_width)
+    v = [reinforcer_verdict(w, pats) for w in genome]
+    single = [x for x in v if x in ("red", "green", "blue")]
+    return {"verdicts": "/".join(v), "one_colour": len(single) / len(v),
+            "colours": len(set(single))}
+
+
+def _first_generation(values: list[float]) -> int | str:
+    return next((g + 1 for g, v in enumerate(values) if v >= THRESHOLD), "")
+
+
+def evolve_run(study: Study, cond: Condition, seed: int, out: Path, executor: Executor,
+               quiet: bool, label: str = "") -> tuple[dict[str, Any], list[dict[str, Any]],
+                                     list[dict[str, Any]]]:
+    """One GA run of an evolve condition (resumed if its directory has a checkpoint), then its
+    final genomes on the held-out seeds. Returns (runs.csv row, held-out rows, generation
+    rows)."""
+    from evoimrl.evolution.ga import select_parents
+    from evoimrl.evolution.rundir import RunDir
+    from evoimrl.evolution.runner import evolve
+    from evoimrl.world.world import build_world
+
+    cfg = cond.config
+    rd = RunDir(out / "runs" / f"{cond.name}-s{seed}", "--resume")
+    evolve(cfg, rd, seed, executor, resume=rd.has_checkpoint(), quiet=quiet, label=label)
+    t0 = time.perf_counter()
+    gens = [rd.load_generation(g) for g in range(cfg.evolution.generations)]
+    used = {int(s) for g in gens for s in g.seed}
+    clash = used & set(study.heldout_seeds)
+    if clash:
+        raise RuntimeError(f"heldout_seeds: {sorted(clash)[0]} was a lifetime seed of the GA "
+                           f"run {rd.path}; choose other held-out seeds")
+    last = gens[-1]
+    top = select_parents(last.fitness, study.heldout_top)
+    genomes = [(("best" if r == 0 else f"top{r + 1}"), last.genomes[i])
+               for r, i in enumerate(top)]
+    if cfg.evolution.genome == "reinforcers":
+        rng = np.random.Generator(np.random.PCG64(
+            np.random.SeedSequence(seed, spawn_key=(GENOME_STREAM,))))
+        from evoimrl.genomes import random_genome
+
+        genomes.append(("random", random_genome(cfg, rng)))
+    conf = cfg.to_dict()
+    jobs = [HeldoutJob(cond.name, seed, label, conf, g, ls,
+                       label == "best" and j == 0 and cfg.lifetime.controller == "hierarchy")
+            for label, g in genomes for j, ls in enumerate(study.heldout_seeds)]
+    futures = [executor.submit(run_heldout, job) for job in jobs]
+    held = [f.result() for f in futures]
+
+    def mean_of(labels: set[str]) -> float:
+        return float(np.mean([h["fitness"] for h in held if h["genome"] in labels]))
+
+    best_i = int(top[0])
+    names = [t.name for t in build_world(cfg.world, cfg.robot).tasks]
+    row: dict[str, Any] = {"condition": cond.name, "seed": seed, "kind": cond.kind,
+                           "fitness": mean_of({"best"}),
+                           "heldout_top": mean_of({lab for lab, _ in genomes
+                                                   if lab != "random"})}
+    if cfg.evolution.genome == "reinforcers":
+        row["heldout_random"] = mean_of({"random"})
+    bests = [float(g.fitness.max()) for g in gens]
+    means = [float(g.fitness.mean()) for g in gens]
+    row.update({"ga_best": bests[-1], "ga_mean": means[-1],
+                "first_gen_best": _first_generation(bests),
+                "first_gen_mean": _first_generation(means)})
+    for t, sc in zip(names, last.successes[best_i], strict=True):
+        row[f"successes_{t}"] = int(sc)
+    row.update(verdict_columns(cfg, last.genomes[best_i]))
+    matched = [h for h in held if "selector_match" in h]
+    if matched:
+        row["selector_match"] = matched[0]["selector_match"]
+    row["wall_s"] = round(sum(g.wall_s for g in gens) + time.perf_counter() - t0, 3)
+    gen_rows = [{"condition": cond.name, "seed": seed, "generation": g + 1, "best": b,
+                 "mean": m} for g, (b, m) in enumerate(zip(bests, means, strict=True))]
+    return row, held, gen_rows
 
 
 def check_study_dir(study: Study, out: Path, resume: bool) -> None:
@@ -205,38 +357,80 @@ def check_study_dir(study: Study, out: Path, resume: bool) -> None:
         raise ConfigError(f"--out {out}: exists and is not empty (use --resume {out})")
 
 
+def _read_rows(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    with path.open(newline="") as f:
+        return [{k: _parse(k, v) for k, v in r.items()} for r in csv.DictReader(f)]
+
+
 def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
               quiet: bool = False) -> Path:
-    """Run every (condition, seed) not yet in ``out/runs.csv``; write the study's files."""
+    """Run every (condition, seed) not yet in ``out/runs.csv``; write the study's files.
+    ``lifetimes`` conditions run first, all at once on the executor; then each GA run in
+    turn, its generations on the executor."""
     out = Path(out)
     meta_path, runs_path = out / "study.json", out / "runs.csv"
     check_study_dir(study, out, resume)
     out.mkdir(parents=True, exist_ok=True)
     atomic_write(meta_path, json.dumps(study_meta(study), indent=1) + "\n")
     done = _read_runs(runs_path) if resume else {}
-    order = [(c.name, s) for c in study.conditions for s in study.seeds]
+    order = [(c.name, s) for c in study.conditions for s in study.seeds_of(c)]
+    keep = set(done)
+    held = [h for h in _read_rows(out / "heldout.csv")
+            if (h["condition"], h["seed"]) in keep] if resume else []
+    gen_rows = [h for h in _read_rows(out / "generations.csv")
+                if (h["condition"], h["seed"]) in keep] if resume else []
     conds = {c.name: c for c in study.conditions}
+    units = {c.name: job_units(study, c) for c in study.conditions}
     todo = [key for key in order if key not in done]
-    progress = StudyProgress(len(order), len(order) - len(todo), quiet)
+    progress = StudyProgress(len(order), len(order) - len(todo),
+                             sum(units[n] for n, _ in order),
+                             sum(units[n] for n, _ in order if (n, _) in done), quiet)
+
+    def save() -> None:
+        atomic_write(runs_path, _csv([done[k] for k in order if k in done]))
+        key = {k: i for i, k in enumerate(order)}
+        atomic_write(out / "heldout.csv", _csv(sorted(
+            held, key=lambda h: (key[(h["condition"], h["seed"])], str(h["genome"]),
+                                 h["lifetime_seed"]))))
+        atomic_write(out / "generations.csv", _csv(sorted(
+            gen_rows, key=lambda h: (key[(h["condition"], h["seed"])], h["generation"]))))
+
     futures: dict[Future, tuple[str, int]] = {}
 
     def collect(f: Future) -> None:
         row = f.result()
-        done[futures.pop(f)] = row
-        atomic_write(runs_path, _csv([done[k] for k in order if k in done]))
-        progress.job_done(row)
+        key = futures.pop(f)
+        done[key] = row
+        save()
+        progress.job_done(row, units[key[0]])
 
     for name, seed in todo:
         cond = conds[name]
-        job = StudyJob(name, seed, cond.config.to_dict(), condition_genome(cond, seed))
+        if cond.runner != "lifetimes":
+            continue
+        job = StudyJob(name, seed, cond.config.to_dict(), condition_genome(cond, seed),
+                       cond.kind)
         f = executor.submit(run_job, job)
         futures[f] = (name, seed)
         if f.done():  # an in-process executor has already run it
             collect(f)
     for f in as_completed(list(futures)):
         collect(f)
+    for name, seed in todo:
+        cond = conds[name]
+        if cond.runner != "evolve":
+            continue
+        row, h, g = evolve_run(study, cond, seed, out, executor, quiet,
+                               f"study {progress.done + 1}/{progress.total} {name} seed {seed}: ")
+        done[(name, seed)] = row
+        held += h
+        gen_rows += g
+        save()
+        progress.job_done(row, units[name])
     rows = [done[k] for k in order]
-    atomic_write(runs_path, _csv(rows))
+    save()
     write_summary(study, rows, out)
     return out
 
