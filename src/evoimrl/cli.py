@@ -456,6 +456,15 @@ def cmd_report(args: argparse.Namespace) -> int:
     from evoimrl.plots.report import build_report
 
     _need_matplotlib()
+    if (Path(args.run_dir) / "study.json").is_file():  # a study directory
+        from evoimrl.plots.study import build_study_report, check_study_results
+
+        check_study_results(Path(args.run_dir))
+        out = _check_out_file(args.out if args.out else Path(args.run_dir) / "report.html",
+                              "--out", (".html",))
+        _check_out_dir(Path(args.run_dir) / "figures", "STUDY_DIR")
+        build_study_report(Path(args.run_dir), out, args.quiet)
+        return 0
     run = RunDir(args.run_dir)
     cfg, _, _, _ = run.best_replay()  # a clear error for a broken run, before drawing
     run.read_generations()
@@ -683,11 +692,13 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--quiet", action="store_true", help="no progress output")
     f.set_defaults(func=cmd_figures)
 
-    r = sub.add_parser("report", help="one self-contained HTML page of a run",
+    r = sub.add_parser("report", help="one self-contained HTML page of a run or a study",
                        description="Draw the figures of RUN_DIR and write RUN_DIR/report.html: "
                        "figures embedded, the paper's claims beside the run's, the "
-                       "per-generation table and the configuration.")
-    r.add_argument("run_dir", metavar="RUN_DIR", help="an evoimrl evolve directory")
+                       "per-generation table and the configuration. For a study directory "
+                       "(evoimrl study --out DIR): its summary, comparisons, reinforcer "
+                       "verdicts and figures.")
+    r.add_argument("run_dir", metavar="RUN_DIR", help="an evoimrl evolve or study directory")
     r.add_argument("--out", metavar="FILE.html", help="default RUN_DIR/report.html")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_report)
