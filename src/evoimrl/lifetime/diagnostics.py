@@ -155,13 +155,18 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
     expert follows, the fraction at which the chosen expert is c's best follower
     (:func:`best_followers` of the life's actors). ``match`` is None without such steps;
     ``chance`` is 1 / experts; ``steps`` the steps counted; ``colours_followed`` how many
-    colours have a follower. Needs a trace (``run_lifetime(trace_every=...)``)."""
+    colours have a follower; ``specific_experts`` how many experts follow exactly one colour
+    specifically (:func:`follows_specifically`). Needs a trace
+    (``run_lifetime(trace_every=...)``)."""
     from evoimrl.world.robot import colour_context
 
     if result.trace is None:
         raise ValueError("selector_match needs a lifetime run with trace_every > 0")
     floor = build_world(cfg.world, cfg.robot).floor
-    best = best_followers(skill_table(cfg, result))
+    table = skill_table(cfg, result)
+    best = best_followers(table)
+    specific = sum(sum(follows_specifically(table, k, c) for c in range(3)) == 1
+                   for k in range(table.shape[0]))
     lt = cfg.lifetime
     start = lt.adulthood_steps_per_task - lt.fitness_window
     tr = result.trace
@@ -174,4 +179,5 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
             hits += int(row[K.T_EXPERT]) == best[c]
     return {"match": hits / total if total else None, "steps": total,
             "chance": 1.0 / cfg.experts.n_experts,
-            "colours_followed": sum(b is not None for b in best)}
+            "colours_followed": sum(b is not None for b in best),
+            "specific_experts": int(specific)}

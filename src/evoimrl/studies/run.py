@@ -74,6 +74,12 @@ def condition_genome(cond: Condition, seed: int) -> np.ndarray:
 
     if cond.genome == "handcoded":
         return handcoded_genome(cond.config)
+    if cond.genome == "followers":
+        from evoimrl.learners.expert import linear_follower
+
+        cfg = cond.config
+        return np.concatenate([linear_follower(cfg, k % 3)
+                               for k in range(cfg.experts.n_experts)])
     if cond.genome == "random":
         rng = np.random.Generator(np.random.PCG64(
             np.random.SeedSequence(seed, spawn_key=(GENOME_STREAM,))))
@@ -131,6 +137,7 @@ def study_meta(study: Study) -> dict[str, Any]:
     return {"name": study.name, "study_hash": study.text_hash, "preset": study.preset,
             "seeds": list(study.seeds), "version": __version__, "commit": _commit(),
             "conditions": {c.name: {"kind": c.kind, "genome": c.genome,
+                                    "preset": c.config.preset,
                                     "set": list(c.overrides), "config": c.config_file,
                                     "config_hash": _config_hash(c)}
                            for c in study.conditions}}
@@ -252,6 +259,7 @@ def run_heldout(job: HeldoutJob) -> dict[str, Any]:
         m = selector_match(cfg, res)
         row["selector_match"] = m["match"] if m["match"] is not None else ""
         row["colours_followed"] = m["colours_followed"]
+        row["specific_experts"] = m["specific_experts"]
     return row
 
 
@@ -332,7 +340,8 @@ def evolve_run(study: Study, cond: Condition, seed: int, out: Path, executor: Ex
     row.update(verdict_columns(cfg, last.genomes[best_i]))
     matched = [h for h in held if "selector_match" in h]
     if matched:
-        row["selector_match"] = matched[0]["selector_match"]
+        for k in ("selector_match", "colours_followed", "specific_experts"):
+            row[k] = matched[0][k]
     row["wall_s"] = round(sum(g.wall_s for g in gens) + time.perf_counter() - t0, 3)
     gen_rows = [{"condition": cond.name, "seed": seed, "generation": g + 1, "best": b,
                  "mean": m} for g, (b, m) in enumerate(zip(bests, means, strict=True))]

@@ -57,12 +57,14 @@ KIND_SETTINGS: dict[str, tuple[str, tuple[str, ...]]] = {
                                       "lifetime.childhood_steps_per_expert=0")),
 }
 KINDS = tuple(KIND_SETTINGS)
-GENOMES = ("handcoded", "random")
+GENOMES = ("handcoded", "random", "followers")  # followers: hand-built linear trail
+# followers as the experts' actors (evolution.genome = actors; learners.expert.linear_follower)
 # per-run columns of runs.csv summarised and comparable; for evolve kinds ``fitness`` is the
 # final best genome's mean over the held-out lifetime seeds (studies.run)
 METRICS = ("fitness", "specialisation", "noise_share", "skilled", "time_to_skill",
            "max_share", "ga_best", "ga_mean", "first_gen_best", "first_gen_mean",
-           "heldout_top", "heldout_random", "one_colour", "colours", "selector_match")
+           "heldout_top", "heldout_random", "one_colour", "colours", "selector_match",
+           "colours_followed", "specific_experts")
 HELDOUT_FIRST = 1_000_001  # default held-out lifetime seeds: 10 from here
 
 
@@ -182,7 +184,7 @@ def _condition(name: str, c: Any, preset: str, base: Path) -> Condition:
     where = f"conditions.{name}"
     if not isinstance(c, dict):
         raise ConfigError(f"{where}: must be a table")
-    allowed = {"kind", "genome", "config", "set", "seeds"}
+    allowed = {"kind", "genome", "config", "set", "seeds", "preset"}
     unknown = sorted(set(c) - allowed)
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}: unknown key; allowed: "
@@ -192,12 +194,13 @@ def _condition(name: str, c: Any, preset: str, base: Path) -> Condition:
         raise ConfigError(f"{where}.kind: must be one of {', '.join(KINDS)}, got {kind!r}")
     genome = c.get("genome", "handcoded")
     if not isinstance(genome, str):
-        raise ConfigError(f"{where}.genome: must be handcoded, random or a file path")
+        raise ConfigError(f"{where}.genome: must be handcoded, random, followers or a file "
+                          "path")
     if genome not in GENOMES:
         gpath = (base / genome).resolve()
         if not gpath.is_file():
-            raise ConfigError(f"{where}.genome: {genome!r} is not handcoded, random or a "
-                              "file")
+            raise ConfigError(f"{where}.genome: {genome!r} is not handcoded, random, "
+                              "followers or a file")
         genome = str(gpath)
     overrides = c.get("set", [])
     if not isinstance(overrides, list) or not all(isinstance(o, str) for o in overrides):
@@ -209,14 +212,20 @@ def _condition(name: str, c: Any, preset: str, base: Path) -> Condition:
         if not isinstance(cfile, str):
             raise ConfigError(f"{where}.config: must be a file path")
         cfile = str((base / cfile).resolve())
+    preset = c.get("preset", preset)
+    if not isinstance(preset, str):
+        raise ConfigError(f"{where}.preset: must be a preset name")
     try:
         cfg = load_config(preset, cfile, overrides)
     except ConfigError as e:
         raise ConfigError(f"{where}: {e}") from None
+    if genome == "followers" and cfg.evolution.genome != "actors":
+        raise ConfigError(f"{where}.genome: followers are actors; set evolution.genome=actors "
+                          "and lifetime.childhood_steps_per_expert=0")
     if KIND_SETTINGS[kind][0] == "evolve" and "genome" in c:
         raise ConfigError(f"{where}.genome: a {kind} condition evolves its genomes; drop "
                           "genome")
-    if genome in GENOMES and cfg.evolution.genome != "reinforcers" and kind != "evolve" \
+    if genome in ("handcoded", "random") and cfg.evolution.genome != "reinforcers" \
             and KIND_SETTINGS[kind][0] == "lifetimes":
         raise ConfigError(f"{where}.genome: {genome} genomes are reinforcers; with "
                           f"evolution.genome = {cfg.evolution.genome} give a genome file")
