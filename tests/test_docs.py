@@ -23,7 +23,7 @@ def _deviation_rows():
     rows = {}
     for line in section.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) >= 6 and cells[0].startswith("`") and "." in cells[0]:
+        if len(cells) >= 5 and cells[0].startswith("`") and "." in cells[0]:
             rows[cells[0].strip("`")] = (cells[2], cells[3])
     return rows
 
@@ -77,3 +77,25 @@ def test_a_stale_table_is_reported(tmp_path):
     assert regenerate(tmp_path) == ["docs/x.md: childhood-rewards"]  # rewritten
     assert regenerate(tmp_path, check=True) == []
     assert "old numbers" not in doc.read_text() and doc.read_text().startswith("before\n")
+
+
+def test_the_ablation_study_reverts_each_deviation_once():
+    """studies/ablation.toml has one condition per field of PAPER_DEVIATIONS, named after it,
+    whose configuration differs from paper's in that field, set to its literal value."""
+    from evoimrl.config import SECTIONS, Config, load_config
+    from evoimrl.presets import PAPER_DEVIATIONS
+    from evoimrl.studies.spec import load_study
+
+    study = load_study(Path(__file__).parents[1] / "studies" / "ablation.toml")
+    conds = {c.name: c.config for c in study.conditions}
+    fields = [f"{sec}.{key}" for sec, vals in PAPER_DEVIATIONS.items() for key in vals]
+    assert set(conds) == {"paper", "literal", *fields}
+    paper, literal = load_config("paper"), Config(preset="literal")
+    for name in fields:
+        sec, key = name.split(".")
+        cfg = conds[name]
+        assert getattr(getattr(cfg, sec), key) == getattr(getattr(literal, sec), key), name
+        changed = {f"{s}.{k}" for s in SECTIONS for k, v in vars(getattr(cfg, s)).items()
+                   if v != getattr(getattr(paper, s), k)}
+        allowed = {name} | ({"selector.entropy"} if name == "selector.policy" else set())
+        assert changed == allowed, name

@@ -95,7 +95,113 @@ def childhood_rewards(root: Path = ROOT) -> str:
     return "\n".join(lines) + "\n"
 
 
-TABLES: dict[str, Callable[[Path], str]] = {"childhood-rewards": childhood_rewards}
+def _stamp_any(results: Path, root: Path) -> str:
+    """The study's name, version, commit and summed wall time (any seeds per condition)."""
+    meta = json.loads((results / "study.json").read_text())
+    with (results / "runs.csv").open() as f:
+        wall = sum(float(r["wall_s"]) for r in csv.DictReader(f) if r.get("wall_s"))
+    return (f"Study `{meta['name']}`, evoimrl {meta['version']} at commit "
+            f"{meta['commit'] or '?'}, {wall / 60:.0f} min of summed run time; mean "
+            f"[95 % bootstrap CI] (n). Files: `{results.relative_to(root)}/`.")
+
+
+def paper_claims_table(root: Path = ROOT) -> str:
+    """One row per claim (evoimrl.studies.claims): section, our figure, verdict, command."""
+    from evoimrl.studies.claims import paper_claims
+
+    lines = [_stamp_any(root / "results" / "paper", root), "",
+             "| claim | section | ours | verdict | command |", "|---|---|---|---|---|"]
+    for c in paper_claims(root):
+        lines.append(f"| {c.claim} | {c.section} | {c.figure} | **{c.verdict}** | "
+                     f"`{c.command}` |")
+    return "\n".join(lines) + "\n"
+
+
+def paper_conditions(root: Path = ROOT) -> str:
+    """Per condition of results/paper: kind, scale, fitness (held-out for GA conditions), the
+    GA's own numbers, verdicts and the selector's match."""
+    from evoimrl.studies.claims import Results
+
+    results = root / "results" / "paper"
+    r = Results(results)
+    meta = json.loads((results / "study.json").read_text())
+    lines = [_stamp_any(results, root), "",
+             "| condition | kind | settings | fitness | GA best (final) | GA mean (final) | "
+             "random reinforcers, same seeds | one-colour reinforcers | selector match |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for name, c in meta["conditions"].items():
+        own = [x for x in c["set"] if not any(x.startswith(k) for k in (
+            "evolution.population", "evolution.parents", "evolution.offspring",
+            "lifetime.controller", "lifetime.childhood_steps", "evolution.genome",
+            "selector.lr_"))]
+        lines.append(f"| {name} | {c['kind']} | {' '.join(f'`{x}`' for x in own)} | "
+                     f"{r.cell(name, 'fitness')} | {r.cell(name, 'ga_best')} | "
+                     f"{r.cell(name, 'ga_mean')} | {r.cell(name, 'heldout_random')} | "
+                     f"{r.cell(name, 'one_colour', '.2f')} | "
+                     f"{r.cell(name, 'selector_match', '.2f')} |")
+    return "\n".join(lines) + "\n"
+
+
+def paper_tests(root: Path = ROOT) -> str:
+    """Every comparison results/paper declares."""
+    results = root / "results" / "paper"
+    lines = ["| a | b | mean a | mean b | difference | Cliff's delta | Holm p |",
+             "|---|---|---|---|---|---|---|"]
+    for t in _tests(results).values():
+        ma, mb = float(t["mean_a"]), float(t["mean_b"])
+        lines.append(f"| {t['a']} | {t['b']} | {ma:.3f} | {mb:.3f} | {ma - mb:+.3f} | "
+                     f"{float(t['cliffs_delta']):+.2f} | {float(t['p_holm']):.2g} |")
+    return "\n".join(lines) + "\n"
+
+
+def ablation(root: Path = ROOT) -> str:
+    """Each deviation of the paper preset put back to its literal value (results/ablation)."""
+    results = root / "results" / "ablation"
+    s = _summary(results)
+    t = _tests(results)
+    meta = json.loads((results / "study.json").read_text())
+    lines = [_stamp(results, root), "",
+             "| condition | fitness | vs paper (Holm p, Cliff's delta) | skilled experts | "
+             "specialisation | largest share of childhood |", "|---|---|---|---|---|---|"]
+    for name in meta["conditions"]:
+        test = t.get((name, "paper", "fitness"))
+        vs = "" if test is None else (f"{float(test['mean_a']) - float(test['mean_b']):+.3f} "
+                                      f"(p {float(test['p_holm']):.2g}, "
+                                      f"{float(test['cliffs_delta']):+.2f})")
+        label = {"paper": "`paper` preset", "literal": "`literal` preset (all ten)"}.get(
+            name, f"`{name}` literal")
+        lines.append(f"| {label} | {_cell(s, name, 'fitness')} | {vs} | "
+                     f"{_cell(s, name, 'skilled', '.1f', ci=False)} | "
+                     f"{_cell(s, name, 'specialisation', '.2f', ci=False)} | "
+                     f"{_cell(s, name, 'max_share', '.2f', ci=False)} |")
+    return "\n".join(lines) + "\n"
+
+
+def headline(root: Path = ROOT) -> str:
+    """Fixed genomes without evolution (results/headline): per condition n, mean [CI], sd,
+    median, max, the share of lives at >= 0.6, and the skilled experts."""
+    results = root / "results" / "headline"
+    s = _summary(results)
+    with (results / "runs.csv").open() as f:
+        runs = list(csv.DictReader(f))
+    meta = json.loads((results / "study.json").read_text())
+    lines = [_stamp_any(results, root), "",
+             "| condition | n | fitness | sd | median | max | lives >= 0.6 | skilled experts |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in meta["conditions"]:
+        v = sorted(float(r["fitness"]) for r in runs if r["condition"] == name)
+        med = v[len(v) // 2] if len(v) % 2 else (v[len(v) // 2 - 1] + v[len(v) // 2]) / 2
+        sd = s[(name, "fitness")]["sd"]
+        lines.append(f"| {name} | {len(v)} | {_cell(s, name, 'fitness')} | {sd:.3f} | "
+                     f"{med:.3f} | {max(v):.3f} | {sum(x >= 0.6 for x in v)} | "
+                     f"{_cell(s, name, 'skilled', '.1f', ci=False)} |")
+    return "\n".join(lines) + "\n"
+
+
+TABLES: dict[str, Callable[[Path], str]] = {
+    "childhood-rewards": childhood_rewards, "paper-claims": paper_claims_table,
+    "paper-conditions": paper_conditions, "paper-tests": paper_tests, "ablation": ablation,
+    "headline": headline}
 DOCS = ("README.md", "REPRODUCTION.md", "docs/*.md")
 
 
