@@ -53,7 +53,8 @@ class GenerationProgress:
         filled = int(width * self.done / self.population)
         bar = "#" * filled + "-" * (width - filled)
         mean = self.fit_sum / max(1, self.done)
-        line = (f"\r{self.label}gen {self.gen + 1}/{self.generations} [{bar}] {self.done}/{self.population}"
+        line = (f"\r{self.label}gen {self.gen + 1}/{self.generations} [{bar}] "
+                f"{self.done}/{self.population}"
                 f"  {_clock(time.perf_counter() - self.t0)} elapsed, ETA {_clock(self._eta())}"
                 f"  best {self.best:.3f} mean {mean:.3f}")
         self.stream.write(line)

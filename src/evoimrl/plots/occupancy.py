@@ -4,8 +4,9 @@
         --seed 1 --out results/childhood_rewards/occupancy_noise_dynamic.png
 
 Each ``lifetimes`` condition with a childhood whose name starts with ``--prefix`` lives one
-lifetime (the seed given, the condition's genome), traced every 5 childhood steps; a panel shows the share of childhood the
-robot's centre spent in each 10 x 10 cm cell, the floor beneath and the noise region outlined.
+lifetime (the seed given, the condition's genome), traced every 5 childhood steps; a panel
+shows the share of childhood the robot's centre spent in each 10 x 10 cm cell, the floor
+beneath and the noise region outlined.
 """
 
 from __future__ import annotations
