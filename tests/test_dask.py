@@ -109,3 +109,23 @@ def test_cli_runs_on_the_cluster(cluster, pool_run, tmp_path):
                         "--quiet", *sets], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     same_results(pool_run, tmp_path / "run")
+
+
+def test_a_study_on_the_cluster_gives_the_inline_study(cluster, tmp_path):
+    """Every kind of studies/smoke.toml (GA runs, baselines, held-out lifetimes) gives the
+    same files on the Dask cluster as in-process."""
+    from evoimrl.evolution.evaluate import InlineExecutor
+    from evoimrl.studies.run import run_study
+    from evoimrl.studies.spec import load_study
+    from test_study import SMOKE, rows
+
+    address, _ = cluster
+    run_study(load_study(SMOKE), tmp_path / "inline", InlineExecutor(), quiet=True)
+    ex, client = dask_executor(address)
+    try:
+        _wait_for_workers(client, 2)
+        run_study(load_study(SMOKE), tmp_path / "dask", ex, quiet=True)
+    finally:
+        client.close()
+    for name in ("runs.csv", "heldout.csv", "generations.csv", "summary.csv", "tests.csv"):
+        assert rows(tmp_path / "dask" / name) == rows(tmp_path / "inline" / name), name

@@ -94,7 +94,8 @@ def test_two_workers_give_the_same_rows(smoke_run, tmp_path):
         run_study(load_study(SMOKE), tmp_path / "s", ex, quiet=True)
     finally:
         ex.shutdown()
-    assert rows(tmp_path / "s" / "runs.csv") == rows(smoke_run / "runs.csv")
+    for name in ("runs.csv", "heldout.csv", "generations.csv"):
+        assert rows(tmp_path / "s" / name) == rows(smoke_run / name), name
     assert (tmp_path / "s" / "summary.csv").read_text() == (
         smoke_run / "summary.csv").read_text()
 
