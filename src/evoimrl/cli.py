@@ -259,7 +259,7 @@ def cmd_lifetime(args: argparse.Namespace) -> int:
         print(f"  {t.name}: {int(s):4d} / {int(m)} successes in the last "
               f"{cfg.lifetime.fitness_window:,} steps")
     ch = res.childhood
-    if ch is not None:
+    if ch is not None and cfg.childhood_steps > 0:
         print(f"  childhood: specialisation {ch['specialisation']:.3f} (colour under the "
               f"retina vs chosen expert, last 10 %)"
               + (f", noise share {ch['noise_share']:.3f}" if ch["noise_share"] is not None
