@@ -458,6 +458,14 @@ def write_summary(study: Study, rows: list[dict[str, Any]], out: Path) -> None:
     for s in summ:
         lines.append(f"| {s['condition']} | {s['metric']} | {s['n']} | {s['mean']:.3f} | "
                      f"{s['sd']:.3f} | [{s['ci_low']:.3f}, {s['ci_high']:.3f}] |")
+    ga = [r for r in rows if r.get("verdicts")]
+    if ga:
+        lines += ["", "Reinforcer verdicts of each GA run's final best genome "
+                  "(docs/model.md#reinforcer-verdicts):", "",
+                  "| condition | seed | verdicts | one colour | colours covered |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {r['condition']} | {r['seed']} | {r['verdicts']} | "
+                  f"{r['one_colour']:.2f} | {r['colours']} |" for r in ga]
     atomic_write(out / "summary.md", "\n".join(lines) + "\n")
     tests = []
     for cmp in study.comparisons:
