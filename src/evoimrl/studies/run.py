@@ -5,7 +5,8 @@ killed at any time loses at most the jobs in flight, and ``resume`` finishes wit
 files):
 
 - ``study.json``: the study's name, file hash, seeds, conditions (with each configuration's
-  hash), package version and commit;
+  hash), package version and the commit that started it (``resumed_with``: the commits of
+  later resumptions, if different);
 - ``runs.csv``: one row per (condition, seed). A ``lifetimes`` condition: the lifetime's
   fitness, successes per task and childhood measures (docs of
   :mod:`evoimrl.lifetime.childhood`), and its wall time. An ``evolve`` condition (a GA run
@@ -382,7 +383,13 @@ def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
     meta_path, runs_path = out / "study.json", out / "runs.csv"
     check_study_dir(study, out, resume)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write(meta_path, json.dumps(study_meta(study), indent=1) + "\n")
+    meta = study_meta(study)
+    if resume:  # the commit that started the study stays; later ones are listed
+        old = json.loads(meta_path.read_text())
+        later = [c for c in [*old.get("resumed_with", []), meta["commit"]]
+                 if c != old.get("commit")]
+        meta["commit"], meta["resumed_with"] = old.get("commit"), list(dict.fromkeys(later))
+    atomic_write(meta_path, json.dumps(meta, indent=1) + "\n")
     done = _read_runs(runs_path) if resume else {}
     order = [(c.name, s) for c in study.conditions for s in study.seeds_of(c)]
     keep = set(done)
