@@ -13,7 +13,8 @@ files):
   per seed, its run directory in ``runs/CONDITION-sSEED``): ``fitness`` is the final best
   genome's mean fitness over the study's held-out lifetime seeds (``heldout_seeds``, never
   used by the GA: checked), ``heldout_top`` the mean over the final population's best
-  ``heldout_top`` genomes, ``heldout_random`` that of the run seed's random genome (the GA's
+  ``heldout_top`` genomes (the study's or the condition's number), ``heldout_random`` that
+  of the run seed's random genome (the GA's
   starting point) on the same seeds; ``ga_best`` and ``ga_mean`` the final generation's best
   and mean as the GA saw them (one noisy lifetime each: the best overstates), the first
   generations (1-based) whose best and mean reached 0.6 (``first_gen_best``,
@@ -229,7 +230,7 @@ def job_units(study: Study, cond: Condition) -> float:
     if cond.runner == "lifetimes":
         return life / 1e6
     ev = cfg.evolution
-    tests = (study.heldout_top + (ev.genome == "reinforcers")) * len(study.heldout_seeds)
+    tests = (study.top_of(cond) + (ev.genome == "reinforcers")) * len(study.heldout_seeds)
     return life * (ev.population * ev.generations * ev.lifetimes_per_genome + tests) / 1e6
 
 
@@ -304,7 +305,7 @@ def evolve_run(study: Study, cond: Condition, seed: int, out: Path, executor: Ex
         raise RuntimeError(f"heldout_seeds: {sorted(clash)[0]} was a lifetime seed of the GA "
                            f"run {rd.path}; choose other held-out seeds")
     last = gens[-1]
-    top = select_parents(last.fitness, study.heldout_top)
+    top = select_parents(last.fitness, study.top_of(cond))
     genomes = [(("best" if r == 0 else f"top{r + 1}"), last.genomes[i])
                for r, i in enumerate(top)]
     if cfg.evolution.genome == "reinforcers":

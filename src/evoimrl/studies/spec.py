@@ -8,6 +8,7 @@
 
     heldout_seeds = {first = 1000001, count = 10}   # evolve kinds: the final genomes' test
     heldout_top = 5                  # ... the final population's best this many are tested
+                                     # (a condition may set its own heldout_top)
 
     [conditions.surprise]
     kind = "lifetimes"               # one lifetime per seed with a fixed genome
@@ -77,6 +78,7 @@ class Condition:
     overrides: tuple[str, ...]  # the kind's settings, then the condition's own
     config_file: str | None
     seeds: tuple[int, ...] | None = None  # None: the study's
+    heldout_top: int | None = None  # None: the study's
 
     @property
     def runner(self) -> str:
@@ -104,6 +106,9 @@ class Study:
 
     def seeds_of(self, cond: Condition) -> tuple[int, ...]:
         return cond.seeds if cond.seeds is not None else self.seeds
+
+    def top_of(self, cond: Condition) -> int:
+        return cond.heldout_top if cond.heldout_top is not None else self.heldout_top
 
 
 def _seeds(value: Any, where: str = "seeds") -> tuple[int, ...]:
@@ -170,10 +175,12 @@ def load_study(path: str | Path) -> Study:
                               f"got {metric!r}")
         comparisons.append(Comparison(c["a"], c["b"], metric))
     for c in conditions:
-        if c.runner == "evolve" and top > c.config.evolution.population:
-            raise ConfigError(f"heldout_top: must be at most conditions.{c.name}'s "
+        mine = c.heldout_top if c.heldout_top is not None else top
+        if c.runner == "evolve" and mine > c.config.evolution.population:
+            where = f"conditions.{c.name}.heldout_top" if c.heldout_top else "heldout_top"
+            raise ConfigError(f"{where}: must be at most conditions.{c.name}'s "
                               f"evolution.population ({c.config.evolution.population}), "
-                              f"got {top}")
+                              f"got {mine}")
     return Study(name=str(data.get("name", path.stem)), preset=preset, seeds=seeds,
                  conditions=conditions, comparisons=tuple(comparisons),
                  text_hash=hashlib.sha256(text.encode()).hexdigest()[:16],
@@ -184,7 +191,7 @@ def _condition(name: str, c: Any, preset: str, base: Path) -> Condition:
     where = f"conditions.{name}"
     if not isinstance(c, dict):
         raise ConfigError(f"{where}: must be a table")
-    allowed = {"kind", "genome", "config", "set", "seeds", "preset"}
+    allowed = {"kind", "genome", "config", "set", "seeds", "preset", "heldout_top"}
     unknown = sorted(set(c) - allowed)
     if unknown:
         raise ConfigError(f"{where}.{unknown[0]}: unknown key; allowed: "
@@ -207,6 +214,9 @@ def _condition(name: str, c: Any, preset: str, base: Path) -> Condition:
         raise ConfigError(f"{where}.set: must be a list of \"section.key=value\" strings")
     overrides = [*KIND_SETTINGS[kind][1], *overrides]
     seeds = _seeds(c["seeds"], f"{where}.seeds") if "seeds" in c else None
+    top = c.get("heldout_top")
+    if top is not None and (not isinstance(top, int) or isinstance(top, bool) or top < 1):
+        raise ConfigError(f"{where}.heldout_top: must be an integer >= 1, got {top!r}")
     cfile = c.get("config")
     if cfile is not None:
         if not isinstance(cfile, str):
@@ -229,4 +239,4 @@ def _condition(name: str, c: Any, preset: str, base: Path) -> Condition:
             and KIND_SETTINGS[kind][0] == "lifetimes":
         raise ConfigError(f"{where}.genome: {genome} genomes are reinforcers; with "
                           f"evolution.genome = {cfg.evolution.genome} give a genome file")
-    return Condition(name, kind, genome, cfg, tuple(overrides), cfile, seeds)
+    return Condition(name, kind, genome, cfg, tuple(overrides), cfile, seeds, top)
