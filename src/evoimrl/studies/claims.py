@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 ALPHA = 0.05
+NOT_YET = "not measured yet"  # the study has not reached these runs
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,9 @@ class Results:
         return float(s["mean"]) if s and s["mean"] else math.nan
 
     def ci(self, cond: str, metric: str) -> tuple[float, float]:
-        s = self.summary[(cond, metric)]
+        s = self.summary.get((cond, metric))
+        if s is None or not s["ci_low"]:
+            return math.nan, math.nan
         return float(s["ci_low"]), float(s["ci_high"])
 
     def beats(self, a: str, b: str, metric: str = "fitness") -> tuple[str, str]:
@@ -90,6 +93,8 @@ class Results:
         t = self.tests.get((a, b, metric))
         if t is None:
             raise KeyError(f"{self.path}/tests.csv: no comparison {a} vs {b} ({metric})")
+        if not t["mean_a"] or not t["mean_b"] or not t.get("p_holm"):
+            return NOT_YET, f"{a} vs {b}: not measured yet (n = {t['n_a']}, {t['n_b']})"
         ma, mb, p = float(t["mean_a"]), float(t["mean_b"]), float(t["p_holm"])
         words = (f"{a} {ma:.3f} vs {b} {mb:.3f} ({ma - mb:+.3f}, Holm p {p:.2g}, "
                  f"Cliff's delta {float(t['cliffs_delta']):+.2f}; n = {t['n_a']}, {t['n_b']})")
@@ -100,7 +105,7 @@ class Results:
 
 def _grade(x: float, full: float, part: float) -> str:
     if math.isnan(x):
-        return "not measured"
+        return NOT_YET
     return "reproduced" if x >= full else "partly" if x >= part else "not reproduced"
 
 
@@ -115,7 +120,8 @@ def paper_claims(root: Path) -> list[Claim]:
     n_runs = len(p.values("evolve", "fitness"))
     late = n_runs - sum(1 for v in first if v <= 20)
     held_lo = p.ci("evolve", "fitness")[0]
-    v = ("reproduced" if late == 0 and held_lo >= 0.6 else
+    v = (NOT_YET if not n_runs else
+         "reproduced" if late == 0 and held_lo >= 0.6 else
          "partly" if p.mean("evolve", "fitness") >= 0.6 else "not reproduced")
     out.append(Claim(
         "Average and best fitness rise quickly and settle in 10-20 generations, at 0.6-0.8",
@@ -124,7 +130,8 @@ def paper_claims(root: Path) -> list[Claim]:
         f"{p.cell('evolve', 'ga_mean')}; first generation with mean >= 0.6: "
         f"{', '.join(str(int(x)) for x in first) or 'never'} "
         f"({n_runs - len(first)} runs never); held-out fitness of the final best "
-        f"{p.cell('evolve', 'fitness')}", v, cmd))
+        f"{p.cell('evolve', 'fitness')}"
+        + (" (above the paper's band)" if p.mean("evolve", "ga_mean") > 0.8 else ""), v, cmd))
 
     one = p.mean("evolve", "one_colour")
     all3 = sum(1 for x in p.values("evolve", "colours") if x == 3)
@@ -146,7 +153,8 @@ def paper_claims(root: Path) -> list[Claim]:
     match = p.values("evolve", "selector_match")
     lo = p.ci("evolve", "selector_match")[0] if match else math.nan
     mm = float(np.mean(match)) if match else math.nan
-    v = ("reproduced" if mm >= 0.8 else "partly" if lo > 1 / n_exp else "not reproduced")
+    v = (NOT_YET if not match else "reproduced" if mm >= 0.8 else
+         "partly" if lo > 1 / n_exp else "not reproduced")
     out.append(Claim(
         "The adult selector picks the expert of the trail the robot is on and switches at "
         "junctions", "IV, Fig. 3c-h",
@@ -175,7 +183,8 @@ def paper_claims(root: Path) -> list[Claim]:
                           "Robust to other floors and tasks (reduced GA scale)")):
         means = [p.mean(c, "fitness") for c in conds]
         ok = sum(m >= 0.6 for m in means)
-        v = "reproduced" if ok == len(conds) else "partly" if ok else "not reproduced"
+        v = (NOT_YET if any(math.isnan(m) for m in means) else
+             "reproduced" if ok == len(conds) else "partly" if ok else "not reproduced")
         out.append(Claim(claim, "IV", "; ".join(f"{c}: {p.cell(c, 'fitness')}"
                                                 for c in conds), v, cmd))
 

@@ -26,7 +26,8 @@ files):
 - ``heldout.csv``: every held-out lifetime (condition, seed, genome, lifetime seed, fitness);
 - ``generations.csv``: every GA run's best and mean fitness per generation;
 - ``summary.csv`` and ``summary.md``: per condition and metric, n, mean, sd and the 95 %
-  bootstrap CI of the mean (:mod:`evoimrl.studies.stats`);
+  bootstrap CI of the mean (:mod:`evoimrl.studies.stats`), rewritten after the lifetimes and
+  after every GA run (a study stopped early has those of its finished runs);
 - ``tests.csv``: the comparisons the study declares (Mann-Whitney U, Cliff's delta,
   Holm-corrected p).
 
@@ -435,6 +436,9 @@ def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
             collect(f)
     for f in as_completed(list(futures)):
         collect(f)
+    # the summary and tests of what is done so far, rewritten after every GA run: a study
+    # stopped before its end still has them (each row says its n)
+    write_summary(study, [done[k] for k in order if k in done], out)
     for name, seed in todo:
         cond = conds[name]
         if cond.runner != "evolve":
@@ -445,6 +449,7 @@ def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
         held += h
         gen_rows += g
         save()
+        write_summary(study, [done[k] for k in order if k in done], out)
         progress.job_done(row, units[name])
     rows = [done[k] for k in order]
     save()

@@ -95,13 +95,29 @@ def childhood_rewards(root: Path = ROOT) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _planned(root: Path, name: str) -> int | None:
+    """The runs the study file ``studies/*.toml`` named ``name`` plans (None: no such file)."""
+    from evoimrl.studies.spec import load_study
+
+    for path in sorted((root / "studies").glob("*.toml")):
+        study = load_study(path)
+        if study.name == name:
+            return sum(len(study.seeds_of(c)) for c in study.conditions)
+    return None
+
+
 def _stamp_any(results: Path, root: Path) -> str:
-    """The study's name, version, commit and summed wall time (any seeds per condition)."""
+    """The study's name, version, commit, runs done (of those planned) and summed wall time
+    (any seeds per condition)."""
     meta = json.loads((results / "study.json").read_text())
     with (results / "runs.csv").open() as f:
-        wall = sum(float(r["wall_s"]) for r in csv.DictReader(f) if r.get("wall_s"))
+        rows = list(csv.DictReader(f))
+    wall = sum(float(r["wall_s"]) for r in rows if r.get("wall_s"))
+    planned = _planned(root, meta["name"])
+    done = (f"all {len(rows)} runs" if planned in (None, len(rows)) else
+            f"**{len(rows)} of its {planned} runs so far**")
     return (f"Study `{meta['name']}`, evoimrl {meta['version']} at commit "
-            f"{meta['commit'] or '?'}, {wall / 60:.0f} min of summed run time; mean "
+            f"{meta['commit'] or '?'}, {done}, {wall / 60:.0f} min of summed run time; mean "
             f"[95 % bootstrap CI] (n). Files: `{results.relative_to(root)}/`.")
 
 
@@ -148,6 +164,9 @@ def paper_tests(root: Path = ROOT) -> str:
     lines = ["| a | b | mean a | mean b | difference | Cliff's delta | Holm p |",
              "|---|---|---|---|---|---|---|"]
     for t in _tests(results).values():
+        if not t["mean_a"] or not t["mean_b"] or not t.get("p_holm"):
+            lines.append(f"| {t['a']} | {t['b']} | - | - | not measured yet | | |")
+            continue
         ma, mb = float(t["mean_a"]), float(t["mean_b"])
         lines.append(f"| {t['a']} | {t['b']} | {ma:.3f} | {mb:.3f} | {ma - mb:+.3f} | "
                      f"{float(t['cliffs_delta']):+.2f} | {float(t['p_holm']):.2g} |")
