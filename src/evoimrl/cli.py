@@ -670,10 +670,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     st = sub.add_parser("study", help="run a study file: conditions x seeds, with statistics",
                         description="Run every condition of a study file (a base preset, "
-                        "seeds, and conditions as --set overrides) for every seed, on local "
-                        "cores or a Dask cluster, into DIR: runs.csv, summary.csv/md (mean, "
-                        "sd, 95 %% bootstrap CI), tests.csv (Mann-Whitney U, Cliff's delta, "
-                        "Holm). Resumable after a crash.")
+                        "seeds, and conditions: --set overrides plus a kind, lifetimes, "
+                        "evolve, flat_ac, evolution_only or evolved_behaviours) for every "
+                        "seed, on local cores or a Dask cluster, into DIR: runs.csv, "
+                        "heldout.csv (GA runs' final genomes on held-out lifetime seeds), "
+                        "generations.csv, summary.csv/md (mean, sd, 95 %% bootstrap CI), "
+                        "tests.csv (Mann-Whitney U, Cliff's delta, Holm). Resumable after a "
+                        "crash; evoimrl report DIR draws it.")
     st.add_argument("study", metavar="FILE.toml", help="the study file (e.g. studies/smoke.toml)")
     st.add_argument("--out", metavar="DIR", help="new study directory")
     st.add_argument("--resume", metavar="DIR", help="finish the study in DIR")
