@@ -674,7 +674,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "evolve, flat_ac, evolution_only or evolved_behaviours) for every "
                         "seed, on local cores or a Dask cluster, into DIR: runs.csv, "
                         "heldout.csv (GA runs' final genomes on held-out lifetime seeds), "
-                        "generations.csv, summary.csv/md (mean, sd, 95 %% bootstrap CI), "
+                        "generations.csv, summary.csv/md (mean, sd, 95 % bootstrap CI), "
                         "tests.csv (Mann-Whitney U, Cliff's delta, Holm). Resumable after a "
                         "crash; evoimrl report DIR draws it.")
     st.add_argument("study", metavar="FILE.toml", help="the study file (e.g. studies/smoke.toml)")
