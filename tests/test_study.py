@@ -192,3 +192,19 @@ def test_occupancy_maps_one_panel_per_condition(tmp_path):
     assert out.stat().st_size > 20_000
     with pytest.raises(ConfigError, match="--prefix"):
         draw_occupancy(SMOKE, "nothing-", 1, tmp_path / "x.png")
+
+
+def test_report_of_a_study(smoke_run, tmp_path):
+    import shutil
+
+    out = tmp_path / "s"
+    shutil.copytree(smoke_run, out)
+    r = _cli("report", str(out), "--quiet")
+    assert r.returncode == 0, r.stderr
+    page = (out / "report.html").read_text()
+    assert page.count("<img") == 2 and "Reinforcer verdicts" in page and "evolve_k2" in page
+    assert (out / "figures" / "fitness_per_generation.png").stat().st_size > 10_000
+    (out / "summary.csv").unlink()  # a study that has not finished
+    r = _cli("report", str(out))
+    assert r.returncode == 2 and "summary.csv" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
