@@ -92,3 +92,21 @@ def test_evolve_writes_the_same_run_whatever_the_batch(tmp_path, batch):
     evolve(cfg, RunDir(tmp_path / "b2"), 7, InlineExecutor(), quiet=True)
     evolve(cfg, RunDir(tmp_path / "b"), 7, InlineExecutor(), quiet=True, batch=batch)
     same_results(tmp_path / "b2", tmp_path / "b")
+
+
+def test_lifetimes_per_genome_averages_lives_with_their_own_seeds():
+    """evolution.lifetimes_per_genome = k: an individual's fitness is the mean of k lives, the
+    first with its recorded seed (so k = 1 is the paper's GA), the others with seeds derived
+    from it; successes are summed."""
+    from evoimrl.evolution.evaluate import repeat_seeds
+
+    cfg1 = load_config("smoke")
+    cfg3 = load_config("smoke", overrides=["evolution.lifetimes_per_genome=3"])
+    g = np.stack([random_genome(cfg1, np.random.default_rng(i)) for i in range(2)])
+    one = evaluate(make_jobs(0, cfg1.to_toml(), g, np.array([5, 6]))[0])[0]
+    three = evaluate(make_jobs(0, cfg3.to_toml(), g, np.array([5, 6]))[0])[0]
+    lives = [run_lifetime(cfg1, g[0], s) for s in repeat_seeds(5, 3)]
+    assert one["fitness"] == lives[0].fitness
+    assert three["fitness"] == pytest.approx(np.mean([r.fitness for r in lives]))
+    assert three["successes"] == np.sum([r.successes for r in lives], axis=0).tolist()
+    assert len({r.fitness for r in lives}) > 1  # the lives differ
