@@ -1,6 +1,7 @@
 """The API reference matches the code (regenerate with `python docs/make_api.py`)."""
 
 import importlib.util
+import re
 from pathlib import Path
 
 DOCS = Path(__file__).parents[1] / "docs"
@@ -23,7 +24,7 @@ def _deviation_rows():
     rows = {}
     for line in section.splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) >= 5 and cells[0].startswith("`") and "." in cells[0]:
+        if len(cells) >= 5 and re.fullmatch(r"`[a-z_]+\.[a-z_]+`", cells[0]):
             rows[cells[0].strip("`")] = (cells[2], cells[3])
     return rows
 
