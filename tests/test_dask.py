@@ -122,8 +122,8 @@ def test_a_study_on_the_cluster_gives_the_inline_study(cluster, tmp_path):
     address, _ = cluster
     run_study(load_study(SMOKE), tmp_path / "inline", InlineExecutor(), quiet=True)
     ex, client = dask_executor(address)
-    try:
-        _wait_for_workers(client, 2)
+    try:  # (an earlier test of this module kills one of the two workers)
+        _wait_for_workers(client, 1)
         run_study(load_study(SMOKE), tmp_path / "dask", ex, quiet=True)
     finally:
         client.close()

@@ -113,7 +113,7 @@ def test_compile_notice_is_silent_once_the_kernel_is_cached():
 def test_ctrl_c_names_the_resume_command(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([*EVOIMRL, "evolve", "--preset", "smoke", "--out", str(out),
-                             "--workers", "1", "--set", "evolution.generations=50"],
+                             "--workers", "1", "--set", "evolution.generations=100000"],
                             stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline and not (out / "checkpoint.json").exists():
