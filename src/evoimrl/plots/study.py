@@ -14,13 +14,13 @@ from __future__ import annotations
 import base64
 import csv
 import html
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from evoimrl.errors import ConfigError
+from evoimrl.studies.run import read_study_json
 from evoimrl.studies.stats import summary
 
 FIGURES = {
@@ -49,13 +49,7 @@ def _rows(path: Path) -> list[dict[str, str]]:
 def check_study_results(study_dir: Path) -> dict:
     """The study's study.json, or ConfigError if ``study_dir`` holds no finished study."""
     study_dir = Path(study_dir)
-    meta_path = study_dir / "study.json"
-    if not meta_path.is_file():
-        raise ConfigError(f"STUDY_DIR {study_dir}: no study.json (not a study directory)")
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError):
-        raise ConfigError(f"STUDY_DIR {study_dir}: study.json is corrupt") from None
+    meta = read_study_json(study_dir, "STUDY_DIR")
     if not (study_dir / "summary.csv").is_file():
         raise ConfigError(f"STUDY_DIR {study_dir}: no summary.csv yet (the study has not "
                           "finished; continue it with evoimrl study FILE --resume DIR)")

@@ -55,7 +55,7 @@ import numpy as np
 from evoimrl import __version__
 from evoimrl.config import ConfigError, config_from_dict
 from evoimrl.evolution.rundir import atomic_write
-from evoimrl.studies.spec import METRICS, Condition, Study
+from evoimrl.studies.spec import KIND_SETTINGS, METRICS, Condition, Study
 from evoimrl.studies.stats import compare, holm, summary
 
 GENOME_STREAM = 3  # a "random" condition's genome: SeedSequence(seed, spawn_key=(3,))
@@ -73,7 +73,7 @@ class StudyJob:
 
 
 def condition_genome(cond: Condition, seed: int) -> np.ndarray:
-    from evoimrl.genomes import handcoded_genome, load_genome, random_genome
+    from evoimrl.genomes import handcoded_genome, load_genome
 
     if cond.genome == "handcoded":
         return handcoded_genome(cond.config)
@@ -84,10 +84,16 @@ def condition_genome(cond: Condition, seed: int) -> np.ndarray:
         return np.concatenate([linear_follower(cfg, k % 3)
                                for k in range(cfg.experts.n_experts)])
     if cond.genome == "random":
-        rng = np.random.Generator(np.random.PCG64(
-            np.random.SeedSequence(seed, spawn_key=(GENOME_STREAM,))))
-        return random_genome(cond.config, rng)
+        return seed_random_genome(cond.config, seed)
     return load_genome(cond.genome, cond.config)
+
+
+def seed_random_genome(cfg: Any, seed: int) -> np.ndarray:
+    """The random genome of ``seed``: SeedSequence(seed, spawn_key=(GENOME_STREAM,))."""
+    from evoimrl.genomes import random_genome
+
+    return random_genome(cfg, np.random.Generator(np.random.PCG64(
+        np.random.SeedSequence(seed, spawn_key=(GENOME_STREAM,)))))
 
 
 def run_job(job: StudyJob) -> dict[str, Any]:
@@ -165,16 +171,14 @@ def _fmt(v: Any) -> Any:
 
 
 def _read_runs(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
+    return {(r["condition"], r["seed"]): r for r in _read_rows(path)}
+
+
+def _read_rows(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
-        return {}
-    out = {}
+        return []
     with path.open(newline="") as f:
-        for r in csv.DictReader(f):
-            row: dict[str, Any] = {}
-            for k, v in r.items():
-                row[k] = _parse(k, v)
-            out[(row["condition"], row["seed"])] = row
-    return out
+        return [{k: _parse(k, v) for k, v in r.items()} for r in csv.DictReader(f)]
 
 
 def _parse(key: str, v: str) -> Any:
@@ -211,7 +215,7 @@ class StudyProgress:
         elapsed = now - self.t0
         rate = elapsed / max(1e-9, self.done_units - self.first_units)
         eta = rate * (self.units - self.done_units)
-        what = "GA run" if row["kind"] not in ("lifetimes", "flat_ac") else "lifetime"
+        what = "GA run" if KIND_SETTINGS[row["kind"]][0] == "evolve" else "lifetime"
         line = (f"study: {self.done}/{self.total} runs ({row['condition']} seed "
                 f"{row['seed']}, {what}: fitness {row['fitness']:.3f}); {elapsed:.0f} s "
                 f"elapsed, ETA {eta:.0f} s")
@@ -310,11 +314,7 @@ def evolve_run(study: Study, cond: Condition, seed: int, out: Path, executor: Ex
     genomes = [(("best" if r == 0 else f"top{r + 1}"), last.genomes[i])
                for r, i in enumerate(top)]
     if cfg.evolution.genome == "reinforcers":
-        rng = np.random.Generator(np.random.PCG64(
-            np.random.SeedSequence(seed, spawn_key=(GENOME_STREAM,))))
-        from evoimrl.genomes import random_genome
-
-        genomes.append(("random", random_genome(cfg, rng)))
+        genomes.append(("random", seed_random_genome(cfg, seed)))
     conf = cfg.to_dict()
     jobs = [HeldoutJob(cond.name, seed, label, conf, g, ls,
                        label == "best" and j == 0 and cfg.lifetime.controller == "hierarchy")
@@ -351,29 +351,27 @@ def evolve_run(study: Study, cond: Condition, seed: int, out: Path, executor: Ex
     return row, held, gen_rows
 
 
+def read_study_json(out: Path, label: str) -> dict[str, Any]:
+    """``out/study.json``, or ConfigError naming ``label`` if it is missing or corrupt."""
+    meta_path = Path(out) / "study.json"
+    if not meta_path.is_file():
+        raise ConfigError(f"{label} {out}: no study.json (not a study directory)")
+    try:
+        return json.loads(meta_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise ConfigError(f"{label} {out}: study.json is corrupt") from None
+
+
 def check_study_dir(study: Study, out: Path, resume: bool) -> None:
     """ConfigError unless ``out`` can start (empty or new) or resume (the same study) it."""
     out = Path(out)
-    meta_path = out / "study.json"
     if resume:
-        if not meta_path.exists():
-            raise ConfigError(f"--resume {out}: no study.json (not a study directory)")
-        try:
-            old = json.loads(meta_path.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            raise ConfigError(f"--resume {out}: study.json is corrupt") from None
+        old = read_study_json(out, "--resume")
         if old.get("study_hash") != study.text_hash:
             raise ConfigError(f"--resume {out}: the study file differs from the one this "
                               "directory was started with")
     elif out.exists() and any(out.iterdir()):
         raise ConfigError(f"--out {out}: exists and is not empty (use --resume {out})")
-
-
-def _read_rows(path: Path) -> list[dict[str, Any]]:
-    if not path.exists():
-        return []
-    with path.open(newline="") as f:
-        return [{k: _parse(k, v) for k, v in r.items()} for r in csv.DictReader(f)]
 
 
 def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
@@ -387,7 +385,7 @@ def run_study(study: Study, out: Path, executor: Executor, resume: bool = False,
     out.mkdir(parents=True, exist_ok=True)
     meta = study_meta(study)
     if resume:  # the commit that started the study stays; later ones are listed
-        old = json.loads(meta_path.read_text())
+        old = read_study_json(out, "--resume")
         later = [c for c in [*old.get("resumed_with", []), meta["commit"]]
                  if c != old.get("commit")]
         meta["commit"], meta["resumed_with"] = old.get("commit"), list(dict.fromkeys(later))
