@@ -12,9 +12,10 @@ The ECAL 2007 baselines evolve other weights (``evolution.genome``), always as r
 - ``actors_and_selectors``: those 2 N rows, then N rows of the adult selector's actor for each
   task in order (task t, expert k: row 2 N + t N + k).
 
-Genomes are made at random (the GA's first generation) or by hand (:func:`handcoded_genome`), and stored as plain files: ``.npz``
-without pickle, or JSON, so a genome file from elsewhere can never execute code. The GA's
-operator on genomes, mutation, is in :mod:`evoimrl.evolution.ga`.
+Genomes are made at random (the GA's first generation) or by hand (:func:`handcoded_genome`),
+and stored as plain files: ``.npz`` without pickle, or JSON, so a genome file from elsewhere
+can never execute code. The GA's operator on genomes, mutation, is in
+:mod:`evoimrl.evolution.ga`.
 """
 
 from __future__ import annotations

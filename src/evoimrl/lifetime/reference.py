@@ -190,23 +190,32 @@ def start_task(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
     st.since = 0
 
 
-def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
-                   rng: np.random.Generator) -> tuple[int, bool]:
-    """One adult step on ``task`` (model.md#adulthood); ``st.x_prev`` holds the current reading.
-    After a success, or (assumption) ``lifetime.adult_timeout`` steps without one, the robot
-    is put back at the start; a timeout's jump is not learned from. Returns (chosen expert,
-    reached the target)."""
-    sel, timeout = cfg.selector, cfg.lifetime.adult_timeout
-    x = st.x_prev
-    k, out = choose(st.SU, x, sel.policy, rng.random())
-    y = actor_output(st.A[k], x)  # frozen expert, no noise
-    _act_and_move(cfg, floor, st, y, 0.0, rng)
+def _arrive(cfg: Config, task: Task, st: ReferenceState) -> tuple[bool, bool]:
+    """After an adult move: (reached the target, timed out). Either puts the robot back at
+    the task's start pose; a timeout (assumption: ``lifetime.adult_timeout`` steps without a
+    success) is a jump nothing is learned from."""
+    timeout = cfg.lifetime.adult_timeout
     done = math.dist(st.pose[:2], task.target) <= cfg.world.target_radius
     st.since += 1
     cut = not done and timeout > 0 and st.since >= timeout
     if done or cut:  # (reward,) then back to the start pose
         st.since = 0
         st.pose[:] = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
+    return done, cut
+
+
+def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
+                   rng: np.random.Generator) -> tuple[int, bool]:
+    """One adult step on ``task`` (model.md#adulthood); ``st.x_prev`` holds the current reading.
+    After a success, or (assumption) ``lifetime.adult_timeout`` steps without one, the robot
+    is put back at the start; a timeout's jump is not learned from. Returns (chosen expert,
+    reached the target)."""
+    sel = cfg.selector
+    x = st.x_prev
+    k, out = choose(st.SU, x, sel.policy, rng.random())
+    y = actor_output(st.A[k], x)  # frozen expert, no noise
+    _act_and_move(cfg, floor, st, y, 0.0, rng)
+    done, cut = _arrive(cfg, task, st)
     x_next = _sense(cfg, floor, st.pose, rng)
     if (not cfg.lifetime.adult_requires_repeat or k == st.k_prev) and not cut:
         selector_update(st.SU, st.su, st.EU, st.eu, x, x_next, out, k,
@@ -236,23 +245,17 @@ def flat_task(cfg: Config, floor: Floor, task: Task, ti: int, st: ReferenceState
         st.A[0, 1, i] = rng.uniform(-a0, a0)
     st.V[0] = rng.uniform(-a0, a0, size=d)
     st.A[0, 1, -1] += ex.init_speed_bias
-    start = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
-    st.pose[:] = start
+    st.pose[:] = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
     x = _sense(cfg, floor, st.pose, rng)
     steps, window = lt.adulthood_steps_per_task, lt.adulthood_steps_per_task - lt.fitness_window
-    since = total = in_window = 0
+    st.since = total = in_window = 0
     for t in range(steps):
         pose = st.pose.copy()
         sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps
         y = actor_output(st.A[0], x)
         a = _act_and_move(cfg, floor, st, y, sigma, rng)
         rows.append((ti, t, pose[0], pose[1], pose[2], 0, math.nan, total))
-        done = math.dist(st.pose[:2], task.target) <= cfg.world.target_radius
-        since += 1
-        cut = not done and lt.adult_timeout > 0 and since >= lt.adult_timeout
-        if done or cut:
-            since = 0
-            st.pose[:] = start
+        done, cut = _arrive(cfg, task, st)
         x_next = _sense(cfg, floor, st.pose, rng)
         if not cut:
             expert_update(None, st.A[0], st.V[0], x, x_next, a, y, 0.0 if done else ex.discount,
