@@ -143,6 +143,13 @@ def test_a_second_run_into_the_same_directory_is_refused(smoke_run):
     ('seeds = [1]\nheldout_top = 0\n[conditions.a]\n', "heldout_top"),
     ('seeds = [1]\nheldout_top = 60\n[conditions.a]\nkind = "evolve"\n', "heldout_top"),
     ('seeds = [1]\nheldout_seeds = [2, 2]\n[conditions.a]\n', "heldout_seeds"),
+    ('seeds = [1]\n[conditions.a]\ngenome = "followers"\n', "conditions.a.genome"),
+    ('seeds = [1]\n[conditions.a]\npreset = "fast"\n', "conditions.a: preset"),
+    ('seeds = [1]\n[conditions.a]\npreset = 3\n', "conditions.a.preset"),
+    ('seeds = [1]\n[conditions.a]\nkind = "evolve"\nheldout_top = 0\n',
+     "conditions.a.heldout_top"),
+    ('seeds = [1]\n[conditions.a]\nkind = "evolve"\nheldout_top = 99\n',
+     "conditions.a.heldout_top"),
     ('seeds = [1]\n[conditions.a]\nkind = "flat_ac"\nset = ["evolution.genome=actors"]\n',
      "evolution.genome"),
 ])
