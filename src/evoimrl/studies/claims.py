@@ -177,7 +177,8 @@ def paper_claims(root: Path) -> list[Claim]:
         v, words = p.beats(a, b)
         out.append(Claim(claim, sec, words, v, cmd))
 
-    for conds, claim in ((("evolve-small", "evolve_4experts-small", "evolve_6experts-small"),
+    for conds, claim in ((("evolve-small", "evolve_4experts-small",
+                           "evolve_5experts-small", "evolve_6experts-small"),
                           "Robust to 3-6 experts (reduced GA scale)"),
                          (("evolve-small", "evolve_triangles-small", "evolve_squares-small"),
                           "Robust to other floors and tasks (reduced GA scale)")):
