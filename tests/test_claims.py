@@ -45,3 +45,16 @@ def test_cells_and_grades(results):
     assert results.cell("a", "ga_best") == "-"
     assert [_grade(x, 0.9, 0.5) for x in (0.95, 0.6, 0.2)] == [
         "reproduced", "partly", "not reproduced"]
+
+
+def test_junction_switching_is_read_per_condition(results, tmp_path):
+    assert results.junctions("a") is None  # no junctions.csv
+    _write(tmp_path / "junctions.csv", [
+        {"condition": "a", "seed": 1, "crossings": 40, "switched": 0.5},
+        {"condition": "a", "seed": 2, "crossings": 10, "switched": 0.7},
+        {"condition": "a", "seed": 3, "crossings": 0, "switched": ""},
+        {"condition": "b", "seed": 1, "crossings": 5, "switched": 1.0}])
+    j = results.junctions("a")
+    assert j["mean"] == pytest.approx(0.6) and j["crossings"] == 50
+    assert j["cell"].endswith("(n = 2)") and 0.5 <= j["ci_low"] <= 0.6
+    assert results.junctions("c") is None

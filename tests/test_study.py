@@ -86,6 +86,42 @@ def test_evolve_rows_are_the_final_genomes_on_heldout_seeds(smoke_run):
     assert runs[("flat_ac", "1")]["kind"] == "flat_ac"
 
 
+def test_junction_switching_of_the_ga_runs(smoke_run, tmp_path):
+    """python -m evoimrl.studies.junctions: each evolve run's final best genome on the first
+    held-out seed, traced at every step; bad input is one line and exit code 2."""
+    import shutil
+    import subprocess
+    import sys
+
+    from evoimrl.studies.claims import Results
+    from evoimrl.studies.junctions import run_junctions
+
+    study_dir = tmp_path / "smoke"
+    shutil.copytree(smoke_run, study_dir)
+    got = run_junctions(load_study(SMOKE), study_dir, progress=False)
+    assert [(r["seed"], r["lifetime_seed"]) for r in got] == [(1, HELDOUT[0]), (2, HELDOUT[0])]
+    for r in got:
+        assert r["crossings"] >= 0 and r["chance"] == pytest.approx(1 / 3)
+        assert r["switched"] == "" if r["crossings"] == 0 else 0 <= r["switched"] <= 1
+        assert r["match_every_step"] == "" or 0 <= r["match_every_step"] <= 1
+    cmd = [sys.executable, "-m", "evoimrl.studies.junctions", str(SMOKE), str(study_dir)]
+    r = subprocess.run(cmd + ["--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert rows(study_dir / "junctions.csv") == [{k: str(v) for k, v in g.items()} for g in got]
+    if any(g["crossings"] for g in got):
+        assert Results(study_dir).junctions("evolve")["crossings"] == sum(
+            g["crossings"] for g in got)
+    for extra, needle in ((["--condition", "flat_ac"], "--condition"),
+                          (["--condition", "nope"], "--condition")):
+        r = subprocess.run(cmd + extra, capture_output=True, text=True)
+        assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
+    r = subprocess.run([sys.executable, "-m", "evoimrl.studies.junctions",
+                        str(ROOT / "studies" / "paper.toml"), str(study_dir)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "another study file" in r.stderr
+
+
 def test_two_workers_give_the_same_rows(smoke_run, tmp_path):
     from evoimrl.evolution.executors import local_executor
 

@@ -14,8 +14,10 @@ comparison is below ALPHA and a's mean is the larger):
   when the mean [CI] of the held-out fitness reaches 0.6 but some run was late;
 - one colour per reinforcer / per expert: ``reproduced`` at >= 0.9 of them, ``partly`` at
   >= 0.5;
-- the selector uses the trail's expert: ``reproduced`` when the mean on-trail match is >= 0.8,
-  ``partly`` when its CI lies above chance (1 / experts), else ``not reproduced``;
+- the selector uses the trail's expert and switches at junctions: ``reproduced`` when the mean
+  on-trail match is >= 0.8 and so is the mean switching at crossings (when measured:
+  ``junctions.csv``), ``partly`` when the CI of either lies above chance (1 / experts), else
+  ``not reproduced``;
 - "beats": ``reproduced`` when a > b, ``not reproduced`` when b > a or when no difference is
   detected (the mean difference is given);
 - robustness (experts, floors): ``reproduced`` when every condition's mean held-out fitness
@@ -88,6 +90,25 @@ class Results:
             return math.nan, math.nan
         return float(s["ci_low"]), float(s["ci_high"])
 
+    def junctions(self, cond: str) -> dict[str, float | int | str] | None:
+        """The runs' junction switching (``junctions.csv`` of
+        :mod:`evoimrl.studies.junctions`): mean, CI, its cell, the crossings; None without
+        the file or its rows."""
+        from evoimrl.studies.stats import summary
+
+        path = self.path / "junctions.csv"
+        if not path.is_file():
+            return None
+        rows = [r for r in _rows(path) if r["condition"] == cond]
+        s = summary([float(r["switched"]) for r in rows if r["switched"]])
+        if not s["n"]:
+            return None
+        cell = f"{s['mean']:.3f}"
+        if s["n"] > 1:
+            cell += f" [{s['ci_low']:.3f}, {s['ci_high']:.3f}]"
+        return {"mean": s["mean"], "ci_low": s["ci_low"], "cell": f"{cell} (n = {s['n']})",
+                "crossings": sum(int(r["crossings"]) for r in rows)}
+
     def beats(self, a: str, b: str, metric: str = "fitness") -> tuple[str, str]:
         """(verdict, words) of the declared comparison a vs b."""
         t = self.tests.get((a, b, metric))
@@ -153,14 +174,22 @@ def paper_claims(root: Path) -> list[Claim]:
     match = p.values("evolve", "selector_match")
     lo = p.ci("evolve", "selector_match")[0] if match else math.nan
     mm = float(np.mean(match)) if match else math.nan
-    v = (NOT_YET if not match else "reproduced" if mm >= 0.8 else
-         "partly" if lo > 1 / n_exp else "not reproduced")
+    sw = p.junctions("evolve")
+    words = (f"on-trail steps of the fitness windows at which the chosen expert is that "
+             f"colour's best follower: {p.cell('evolve', 'selector_match')}; ")
+    if sw is None:
+        words += "switching at junctions not measured"
+        sw_ok, sw_lo = True, math.nan
+    else:
+        words += (f"crossings from one colour's trail to another's after which the chosen "
+                  f"expert is the new colour's best follower: {sw['cell']} "
+                  f"({sw['crossings']} crossings; `python -m evoimrl.studies.junctions`)")
+        sw_ok, sw_lo = sw["mean"] >= 0.8, sw["ci_low"]
+    v = (NOT_YET if not match else "reproduced" if mm >= 0.8 and sw_ok else
+         "partly" if lo > 1 / n_exp or sw_lo > 1 / n_exp else "not reproduced")
     out.append(Claim(
         "The adult selector picks the expert of the trail the robot is on and switches at "
-        "junctions", "IV, Fig. 3c-h",
-        f"on-trail steps of the fitness windows at which the chosen expert is that colour's "
-        f"best follower: {p.cell('evolve', 'selector_match')}; chance {1 / n_exp:.2f} "
-        "(switching at junctions is not measured separately)", v, cmd))
+        "junctions", "IV, Fig. 3c-h", words + f"; chance {1 / n_exp:.2f}", v, cmd))
 
     for a, b, claim, sec in (
             ("evolve", "flat_ac", "Evolution and learning together beat learning alone (one "

@@ -6,7 +6,7 @@ A table in a Markdown file sits between two markers::
     ...
     <!-- /table -->
 
-``python -m evoimrl.studies.tables`` (or ``evoimrl tables``) rewrites every marked table of
+``python -m evoimrl.studies.tables`` rewrites every marked table of
 README.md, REPRODUCTION.md and docs/*.md from the files under ``results/``; ``--check`` only
 reports the tables that differ (the test suite runs it, so the docs cannot drift from the
 results).
@@ -217,10 +217,33 @@ def headline(root: Path = ROOT) -> str:
     return "\n".join(lines) + "\n"
 
 
+def flat_horizon(root: Path = ROOT) -> str:
+    """The learning-only baseline at three discounts (results/flat_horizon), with the
+    declared comparisons against the experts' discount."""
+    from evoimrl.studies.spec import KIND_SETTINGS
+
+    results = root / "results" / "flat_horizon"
+    s = _summary(results)
+    t = _tests(results)
+    meta = json.loads((results / "study.json").read_text())
+    lines = [_stamp_any(results, root), "",
+             "| condition | settings | fitness | vs flat_ac (Holm p, Cliff's delta) |",
+             "|---|---|---|---|"]
+    for name, c in meta["conditions"].items():
+        test = t.get((name, "flat_ac", "fitness"))
+        vs = "" if test is None else (f"{float(test['mean_a']) - float(test['mean_b']):+.3f} "
+                                      f"(p {float(test['p_holm']):.2g}, "
+                                      f"{float(test['cliffs_delta']):+.2f})")
+        own = [x for x in c["set"] if x not in KIND_SETTINGS[c["kind"]][1]]
+        sets = " ".join(f"`{x}`" for x in own) or "`experts.discount=0.9` (the preset's)"
+        lines.append(f"| {name} | {sets} | {_cell(s, name, 'fitness')} | {vs} |")
+    return "\n".join(lines) + "\n"
+
+
 TABLES: dict[str, Callable[[Path], str]] = {
     "childhood-rewards": childhood_rewards, "paper-claims": paper_claims_table,
     "paper-conditions": paper_conditions, "paper-tests": paper_tests, "ablation": ablation,
-    "headline": headline}
+    "headline": headline, "flat-horizon": flat_horizon}
 DOCS = ("README.md", "REPRODUCTION.md", "docs/*.md")
 
 
