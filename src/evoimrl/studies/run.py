@@ -130,10 +130,17 @@ def childhood_row(res: Any) -> dict[str, Any]:
 
 
 def _commit() -> str:
+    """The checkout's commit, ``+modified`` when its code or study files differ from it."""
+    here = Path(__file__).parent
     try:
         out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                             text=True, timeout=5, cwd=Path(__file__).parent)
-        return out.stdout.strip() if out.returncode == 0 else ""
+                             text=True, timeout=5, cwd=here)
+        if out.returncode != 0:
+            return ""
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ":/src", ":/studies"], capture_output=True, text=True,
+                               timeout=5, cwd=here)
+        return out.stdout.strip() + ("+modified" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return ""
 
