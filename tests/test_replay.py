@@ -110,16 +110,31 @@ def test_compile_notice_is_silent_once_the_kernel_is_cached():
     assert kernel_cached(3) is True
 
 
+def _default_sigint():
+    """In the child: SIGINT to its default, as in a terminal. A process started in the
+    background by a non-interactive shell (``cmd &``) ignores SIGINT, its children inherit
+    that, and Python then never raises KeyboardInterrupt."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_names_the_resume_command(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen([*EVOIMRL, "evolve", "--preset", "smoke", "--out", str(out),
-                             "--workers", "1", "--set", "evolution.generations=100000"],
-                            stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and not (out / "checkpoint.json").exists():
-        time.sleep(0.05)
-    time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    log = tmp_path / "stderr.txt"  # a file, not a pipe: the progress lines never block it
+    with log.open("w") as f:
+        proc = subprocess.Popen([*EVOIMRL, "evolve", "--preset", "smoke", "--out", str(out),
+                                 "--workers", "1", "--set", "evolution.generations=100000"],
+                                stderr=f, text=True, preexec_fn=_default_sigint)
+        deadline = time.time() + 120
+        while time.time() < deadline and not (out / "checkpoint.json").exists():
+            time.sleep(0.05)
+        time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            raise AssertionError("no exit 60 s after SIGINT: " + log.read_text()[-600:]) from None
+    err = log.read_text()
+    assert proc.returncode == 130, err[-600:]
     assert f"evoimrl evolve --resume {out}" in err and "Traceback" not in err
