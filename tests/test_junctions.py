@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from evoimrl.lifetime import kernels as K
-from evoimrl.lifetime.junctions import GAP, contexts, crossings
-from evoimrl.world.robot import colour_context, retina_centre
+from evoimrl.lifetime.junctions import GAP, crossings
+from evoimrl.world.robot import colour_context, colour_contexts, retina_centre
 from evoimrl.world.world import build_world
 
 # on the hexagon floor, the red trail (80, 120)-(120, 120) meets the green trail
@@ -50,13 +50,13 @@ def trace_of(cfg, poses, experts):
     return tr
 
 
-def test_contexts_match_colour_context(smoke):
+def test_colour_contexts_match_colour_context(smoke):
     floor = build_world(smoke.world, smoke.robot).floor
     rng = np.random.default_rng(0)
     x, y = rng.uniform(20, 220, 2000), rng.uniform(20, 220, 2000)
     h = rng.uniform(0, 2 * math.pi, 2000)
     want = [colour_context(floor, smoke.robot, *p) for p in zip(x, y, h, strict=True)]
-    got = contexts(smoke, x, y, h)
+    got = colour_contexts(floor, smoke.robot, x, y, h)
     assert got.tolist() == want
     assert set(want) >= {0, 1, 2, 3}  # the test covers colours and bare floor
 
@@ -71,7 +71,8 @@ def red_then_green(cfg):
 
 def test_a_switch_at_the_junction_is_counted(smoke):
     red, green = red_then_green(smoke)
-    ctx = contexts(smoke, *np.array(red + green).T)
+    floor = build_world(smoke.world, smoke.robot).floor
+    ctx = colour_contexts(floor, smoke.robot, *np.array(red + green).T)
     assert ctx[0] == 0 and ctx[-1] == 1  # red, then green under the retina's centre
     best = [0, 1, 2]
     xs = crossings(smoke, trace_of(smoke, red + green, [0] * len(red) + [1] * len(green)), best)

@@ -158,7 +158,7 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
     colours have a follower; ``specific_experts`` how many experts follow exactly one colour
     specifically (:func:`follows_specifically`). Needs a trace
     (``run_lifetime(trace_every=...)``)."""
-    from evoimrl.world.robot import colour_context
+    from evoimrl.world.robot import colour_contexts
 
     if result.trace is None:
         raise ValueError("selector_match needs a lifetime run with trace_every > 0")
@@ -171,12 +171,12 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
     start = lt.adulthood_steps_per_task - lt.fitness_window
     tr = result.trace
     rows = tr[(tr[:, K.T_PHASE] >= 0) & (tr[:, K.T_STEP] >= start)]
+    ctx = colour_contexts(floor, cfg.robot, rows[:, K.T_X], rows[:, K.T_Y], rows[:, K.T_HEADING])
     hits = total = 0
-    for row in rows:
-        c = colour_context(floor, cfg.robot, row[K.T_X], row[K.T_Y], row[K.T_HEADING])
+    for c, k in zip(ctx, rows[:, K.T_EXPERT], strict=True):
         if c < 3 and best[c] is not None:
             total += 1
-            hits += int(row[K.T_EXPERT]) == best[c]
+            hits += int(k) == best[c]
     return {"match": hits / total if total else None, "steps": total,
             "chance": 1.0 / cfg.experts.n_experts,
             "colours_followed": sum(b is not None for b in best),

@@ -8,8 +8,8 @@ counts every on-trail step; this module isolates the junctions.
 Definitions (assumption; the paper shows traces, not a number), over every step of each
 task's fitness window (a lifetime traced at every step, ``run_lifetime(trace_every=1)``):
 
-- the colour under the retina's centre at each step (:func:`contexts`; 0-2 one colour,
-  3 bare floor, 4 several);
+- the colour under the retina's centre at each step
+  (:func:`evoimrl.world.robot.colour_contexts`; 0-2 one colour, 3 bare floor, 4 several);
 - a *colour run*: consecutive steps on one colour c that some expert follows, at least
   ``settle`` (3) steps long;
 - a *crossing*: two colour runs of different colours c1 -> c2 with at most ``gap`` (10)
@@ -30,30 +30,11 @@ import numpy as np
 from evoimrl.config import Config
 from evoimrl.lifetime import kernels as K  # noqa: N812
 from evoimrl.lifetime.run import LifetimeResult
-from evoimrl.world.robot import retina_centre
+from evoimrl.world.robot import colour_contexts
 from evoimrl.world.world import build_world
 
 SETTLE = 3  # assumption: steps of a run that count as its start or end (module docstring)
 GAP = 10  # assumption: most steps between two runs of one crossing
-
-_CONTEXT_OF_BITS = np.array([3, 0, 1, 4, 2, 4, 4, 4])  # colour bits -> context
-
-
-def contexts(cfg: Config, x: np.ndarray, y: np.ndarray, heading: np.ndarray) -> np.ndarray:
-    """The colour under the retina's centre for each pose (vectorised
-    :func:`evoimrl.world.robot.colour_context`): 0-2 one colour, 3 bare floor, 4 several."""
-    world = build_world(cfg.world, cfg.robot)
-    a, lat = retina_centre(cfg.robot)
-    c, s = np.cos(heading), np.sin(heading)
-    inv = 1.0 / cfg.world.raster_resolution
-    ix = np.floor((x + a * c - lat * s) * inv).astype(np.int64) + world.pad
-    iy = np.floor((y + a * s + lat * c) * inv).astype(np.int64) + world.pad
-    ny, nx = world.raster.shape
-    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-    bits = np.zeros(len(x), dtype=np.int64)
-    bits[inside] = world.raster[iy[inside], ix[inside]] & 7
-    return _CONTEXT_OF_BITS[bits]
-
 
 def _runs(values: np.ndarray) -> list[tuple[int, int, int]]:
     """(start, end exclusive, value) of each run of equal values."""
@@ -76,6 +57,7 @@ def crossings(cfg: Config, trace: np.ndarray, best: list[int | None],
     switched after. ``best``: per colour, its best follower or None."""
     lt = cfg.lifetime
     start = lt.adulthood_steps_per_task - lt.fitness_window
+    floor = build_world(cfg.world, cfg.robot).floor
     out: list[dict[str, int]] = []
     for task in range(int(trace[:, K.T_PHASE].max()) + 1):
         rows = trace[(trace[:, K.T_PHASE] == task) & (trace[:, K.T_STEP] >= start)]
@@ -83,7 +65,8 @@ def crossings(cfg: Config, trace: np.ndarray, best: list[int | None],
             continue
         if np.any(np.diff(rows[:, K.T_STEP]) != 1):
             raise ValueError("crossings needs a trace of every step (trace_every=1)")
-        ctx = contexts(cfg, rows[:, K.T_X], rows[:, K.T_Y], rows[:, K.T_HEADING])
+        ctx = colour_contexts(floor, cfg.robot, rows[:, K.T_X], rows[:, K.T_Y],
+                              rows[:, K.T_HEADING])
         # a return to the start between two rows: a success or a timeout (a jump)
         jump = np.hypot(np.diff(rows[:, K.T_X]), np.diff(rows[:, K.T_Y])) > 2 * cfg.robot.max_speed
         episode = np.concatenate(([0], np.cumsum(jump)))

@@ -51,6 +51,14 @@ def _cell(s: dict[tuple[str, str], dict[str, float]], cond: str, metric: str,
     return out
 
 
+def _vs(test: dict[str, str] | None) -> str:
+    """A declared comparison in a cell: difference of the means (Holm p, Cliff's delta)."""
+    if test is None:
+        return ""
+    return (f"{float(test['mean_a']) - float(test['mean_b']):+.3f} "
+            f"(p {float(test['p_holm']):.2g}, {float(test['cliffs_delta']):+.2f})")
+
+
 def _stamp(results: Path, root: Path) -> str:
     meta = json.loads((results / "study.json").read_text())
     seeds = meta["seeds"]
@@ -82,10 +90,7 @@ def childhood_rewards(root: Path = ROOT) -> str:
             cond = f"{r}-{sig}"
             if (cond, "fitness") not in s:
                 continue
-            test = t.get((cond, f"{r}-none", "fitness"))
-            vs = "" if test is None else (f"{float(test['mean_a']) - float(test['mean_b']):+.3f}"
-                                          f" (p {float(test['p_holm']):.2g}, "
-                                          f"{float(test['cliffs_delta']):+.2f})")
+            vs = _vs(t.get((cond, f"{r}-none", "fitness")))
             lines.append(f"| {r} | {sig} | {_cell(s, cond, 'fitness')} | {vs} | "
                          f"{_cell(s, cond, 'specialisation', '.2f')} | "
                          f"{_cell(s, cond, 'skilled', '.1f', ci=False)} | "
@@ -183,10 +188,7 @@ def ablation(root: Path = ROOT) -> str:
              "| condition | fitness | vs paper (Holm p, Cliff's delta) | skilled experts | "
              "specialisation | largest share of childhood |", "|---|---|---|---|---|---|"]
     for name in meta["conditions"]:
-        test = t.get((name, "paper", "fitness"))
-        vs = "" if test is None else (f"{float(test['mean_a']) - float(test['mean_b']):+.3f} "
-                                      f"(p {float(test['p_holm']):.2g}, "
-                                      f"{float(test['cliffs_delta']):+.2f})")
+        vs = _vs(t.get((name, "paper", "fitness")))
         label = {"paper": "`paper` preset", "literal": "`literal` preset (all ten)"}.get(
             name, f"`{name}` literal")
         lines.append(f"| {label} | {_cell(s, name, 'fitness')} | {vs} | "
@@ -230,10 +232,7 @@ def flat_horizon(root: Path = ROOT) -> str:
              "| condition | settings | fitness | vs flat_ac (Holm p, Cliff's delta) |",
              "|---|---|---|---|"]
     for name, c in meta["conditions"].items():
-        test = t.get((name, "flat_ac", "fitness"))
-        vs = "" if test is None else (f"{float(test['mean_a']) - float(test['mean_b']):+.3f} "
-                                      f"(p {float(test['p_holm']):.2g}, "
-                                      f"{float(test['cliffs_delta']):+.2f})")
+        vs = _vs(t.get((name, "flat_ac", "fitness")))
         own = [x for x in c["set"] if x not in KIND_SETTINGS[c["kind"]][1]]
         sets = " ".join(f"`{x}`" for x in own) or "`experts.discount=0.9` (the preset's)"
         lines.append(f"| {name} | {sets} | {_cell(s, name, 'fitness')} | {vs} |")

@@ -95,6 +95,24 @@ def context_of_bits(bits: int) -> int:
     return bits.bit_length() - 1
 
 
+_CONTEXT_OF_BITS = np.array([context_of_bits(b) for b in range(8)])
+
+
+def colour_contexts(floor: Floor, robot: RobotConfig, x: np.ndarray, y: np.ndarray,
+                    heading: np.ndarray) -> np.ndarray:
+    """:func:`colour_context` of many poses at once (arrays of x, y, heading)."""
+    a, lat = retina_centre(robot)
+    c, s = np.cos(heading), np.sin(heading)
+    inv = 1.0 / floor.resolution
+    ix = np.floor((x + a * c - lat * s) * inv).astype(np.int64)
+    iy = np.floor((y + a * s + lat * c) * inv).astype(np.int64)
+    ny, nx = floor.raster.shape
+    inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
+    bits = np.zeros(len(ix), dtype=np.int64)
+    bits[inside] = floor.raster[iy[inside], ix[inside]] & 7
+    return _CONTEXT_OF_BITS[bits]
+
+
 def in_region(region: tuple[float, ...], x: float, y: float) -> bool:
     """Is (x, y) inside the rectangle (x0, y0, x1, y1) (lower edges included)?"""
     return bool(region) and region[0] <= x < region[2] and region[1] <= y < region[3]
