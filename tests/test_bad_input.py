@@ -161,6 +161,13 @@ CASES = [
     (["lifetime", *H, "--set", "nodot=1"], "section.key"),
     (["lifetime", *H, "--set", "world.arena_size=1e9"], "world.arena_size"),  # not 4e18 cells
     (["lifetime", *H, "--set", "robot.retina_rows=[0, 1e9]"], "robot.retina_rows"),
+    (["lifetime", *H, "--set", "selector.control=options"], "selector.control"),
+    (["lifetime", *H, "--set", "experts.max_experts=2"], "experts.max_experts"),
+    (["evolve", *S, "--set", "selector.control=persist", "--set",
+      "lifetime.adult_requires_repeat=true", "--out", "{d}/never"], "selector.control"),
+    # a persist genome needs its termination gene: the stored 3 x 37 genome has none
+    (["lifetime", "--genome", "{d}/good.npz", *S, "--set", "selector.control=persist"],
+     "termination"),
     (["bench", "--repeats", "0"], "--repeats"),
     (["bench", "--repeats", "-2"], "--repeats"),
     (["evolve", *S, "--workers", "0", "--out", "{d}/never"], "must be an integer >= 1"),

@@ -27,8 +27,8 @@ def smoke_run(tmp_path_factory):
     return out
 
 
-CONDITIONS = ("evolve", "evolve_k2", "evolution_only", "evolved_behaviours", "flat_ac",
-              "handcoded", "random", "none")
+CONDITIONS = ("evolve", "evolve_k2", "evolve_persist", "evolution_only", "evolved_behaviours",
+              "flat_ac", "handcoded", "random", "none")
 HELDOUT = (1000001, 1000002)
 
 
@@ -84,6 +84,17 @@ def test_evolve_rows_are_the_final_genomes_on_heldout_seeds(smoke_run):
     assert not [h for h in held if h["condition"] == "evolution_only" and h["genome"] ==
                 "random"]
     assert runs[("flat_ac", "1")]["kind"] == "flat_ac"
+    # the genes beyond the paper: every expert lives; a choice every step, or options of
+    # 1 / beta steps on average
+    assert runs[("evolve", "1")]["n_experts"] == "3"
+    assert runs[("evolve", "1")]["option_steps"] == ""
+    persist = runs[("evolve_persist", "1")]
+    assert float(persist["option_steps"]) > 1.0
+    assert float(persist["decisions_per_trial"]) > 0
+    per_trial = [float(h["decisions_per_trial"]) for h in held
+                 if h["condition"] == "evolve_persist" and h["seed"] == "1"
+                 and h["genome"] == "best"]
+    assert float(persist["decisions_per_trial"]) == pytest.approx(np.mean(per_trial))
 
 
 def test_junction_switching_of_the_ga_runs(smoke_run, tmp_path):
@@ -208,7 +219,7 @@ def test_study_command_runs_and_resumes(tmp_path, smoke_run):
     out = tmp_path / "s"
     r = _cli("study", str(SMOKE), "--out", str(out), "--workers", "1")
     assert r.returncode == 0, r.stderr
-    assert "8 conditions, 16 runs (8 GA runs, 8 lifetimes)" in r.stderr and "ETA" in r.stderr
+    assert "9 conditions, 18 runs (10 GA runs, 8 lifetimes)" in r.stderr and "ETA" in r.stderr
     assert rows(out / "runs.csv") == rows(smoke_run / "runs.csv")
     assert _cli("study", str(SMOKE), "--resume", str(out), "--quiet").returncode == 0
     assert rows(out / "runs.csv") == rows(smoke_run / "runs.csv")

@@ -53,6 +53,10 @@ class ExpertConfig:
     # useless reinforcer instead of their genome's, to test whom the selector trains
     useless_kind: str = "constant"  # "constant": r = 0 always; "random": r ~ U(-1, 1) drawn
     # afresh at every learning step from the lifetime's generator
+    max_experts: int = 0  # beyond the paper (its future work): 0 = the number of experts is
+    # n_experts (the paper); M > 0: the genome holds M experts and an "exists" gene for each,
+    # so evolution decides how many of them live (evoimrl.genomes); n_experts is then the
+    # number that exist in a hand-coded genome
 
     def validate(self) -> None:
         _require(1 <= self.n_experts <= 32, "experts.n_experts", "must be in [1, 32]",
@@ -71,6 +75,11 @@ class ExpertConfig:
                  "must be in [0, experts.n_experts]", self.useless_reinforcers)
         _require(self.useless_kind in USELESS_KINDS, "experts.useless_kind",
                  f"must be one of {list(USELESS_KINDS)}", self.useless_kind)
+        _require(self.max_experts == 0 or self.n_experts <= self.max_experts <= 32,
+                 "experts.max_experts", "must be 0 (off) or in [experts.n_experts, 32]",
+                 self.max_experts)
+        _require(self.max_experts == 0 or self.useless_reinforcers == 0, "experts.max_experts",
+                 "must be 0 with experts.useless_reinforcers > 0", self.max_experts)
 
 
 ACTOR_RULES = {"literal": 0, "gaussian": 1}
@@ -78,6 +87,7 @@ CONTROLLERS = ("hierarchy", "flat")
 GENOMES = ("reinforcers", "actors", "actors_and_selectors")
 SELECTOR_POLICIES = {"literal": 0, "softmax": 1}
 USELESS_KINDS = {"constant": 0, "random": 1}
+CONTROLS = {"step": 0, "persist": 1}
 # the selector's childhood reward (docs/model.md#childhood-rewards)
 CHILD_REWARDS = {"surprise": 0, "none": 1, "prediction_error": 2, "competence_progress": 3,
                  "surprise_positive": 4, "surprise_corrected": 5}
@@ -107,6 +117,9 @@ class SelectorConfig:
     # critic_trace) also in childhood; false: only in adulthood, where the reward is delayed
     entropy: float = 0.0  # assumption (exploration): entropy-bonus weight of the softmax actor,
     # U_j += lr_actor * entropy * dH/dz_j * x~ each learning step; 0 = none (literal)
+    control: str = "step"  # "step": a choice every step (Sec. III-C); "persist" (beyond the
+    # paper, its future work): the chosen expert keeps control until it terminates, with an
+    # evolved termination probability per expert (docs/model.md#prolonged-control)
 
     def validate(self) -> None:
         _require(0 <= self.discount < 1, "selector.discount", "must be in [0, 1)", self.discount)
@@ -133,6 +146,8 @@ class SelectorConfig:
         _require(self.entropy >= 0, "selector.entropy", "must be >= 0", self.entropy)
         _require(self.entropy == 0 or self.policy == "softmax", "selector.entropy",
                  "needs selector.policy = softmax", self.entropy)
+        _require(self.control in CONTROLS, "selector.control",
+                 f"must be one of {list(CONTROLS)}", self.control)
 
 
 @dataclass(frozen=True)
@@ -239,6 +254,17 @@ class Config:
                  == "reinforcers", "evolution.genome",
                  "must be reinforcers with lifetime.controller = flat (nothing of it evolves)",
                  self.evolution.genome)
+        for name, on in (("experts.max_experts", self.experts.max_experts > 0),
+                         ("selector.control", self.selector.control == "persist")):
+            value = getattr(getattr(self, name.split(".")[0]), name.split(".")[1])
+            _require(not on or self.evolution.genome == "reinforcers", name,
+                     f"needs evolution.genome = reinforcers (its genes extend the reinforcers'"
+                     f"), got {self.evolution.genome}", value)
+            _require(not on or self.lifetime.controller == "hierarchy", name,
+                     "needs lifetime.controller = hierarchy", value)
+        _require(self.selector.control == "step" or not self.lifetime.adult_requires_repeat,
+                 "selector.control", "must be step with lifetime.adult_requires_repeat = true",
+                 self.selector.control)
 
     @property
     def childhood_steps(self) -> int:

@@ -5,6 +5,15 @@ shape :func:`genome_shape` = ``(experts.n_experts, robot.n_inputs + 1)``, one ro
 the bias last, so ``r_k(x) = 2 sigmoid(genome[k] . [x, 1]) - 1``
 (:func:`evoimrl.learners.reinforcer.reinforcer_output`).
 
+Beyond the paper, two options add genes to each expert's row, after the bias, in this order
+(:func:`expert_genes`):
+
+- ``exists`` (with ``experts.max_experts`` = M > 0): the genome has M rows and expert k lives
+  iff its gene is > 0 (if none is, the expert with the largest gene lives: a robot has at least
+  one); :func:`realise` gives the configuration and genome of the experts that live;
+- ``termination`` (with ``selector.control = persist``): expert k hands control back to the
+  selector after a step with probability beta_k = sigmoid(gene) (:func:`termination`).
+
 The ECAL 2007 baselines evolve other weights (``evolution.genome``), always as rows of
 ``inputs + 1`` weights, bias last (:func:`genome_parts` splits them):
 
@@ -28,12 +37,25 @@ import numpy as np
 
 from evoimrl.config import Config, ConfigError
 
+HANDCODED_TERMINATION = -3.0  # a hand-coded genome's termination gene: beta = 0.047, a mean
+# of 1 / beta = 21 steps in control
+
+
+def expert_genes(cfg: Config) -> tuple[str, ...]:
+    """The genes of each expert's row after its reinforcer's weights, in column order."""
+    return tuple(name for name, on in (("exists", cfg.experts.max_experts > 0),
+                                       ("termination", cfg.selector.control == "persist"))
+                 if on)
+
 
 def genome_shape(cfg: Config) -> tuple[int, int]:
-    """(rows, inputs + 1): with ``evolution.genome = reinforcers`` one reinforcer weight vector
-    per expert, bias last; see the module's docs for the others."""
+    """(rows, inputs + 1 + genes): with ``evolution.genome = reinforcers`` one reinforcer
+    weight vector per expert (``experts.max_experts`` of them when set), bias last, then the
+    expert's genes (:func:`expert_genes`); see the module's docs for the other kinds."""
     n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
     kind = cfg.evolution.genome
+    if kind == "reinforcers":
+        return cfg.experts.max_experts or n, d + len(expert_genes(cfg))
     if kind == "actors":
         return 2 * n, d
     if kind == "actors_and_selectors":
@@ -50,7 +72,7 @@ def genome_parts(cfg: Config, genome: np.ndarray
     g = check_genome(cfg, genome)
     n, d = cfg.experts.n_experts, g.shape[1]
     if cfg.evolution.genome == "reinforcers":
-        return g, None, None
+        return g[:, :cfg.robot.n_inputs + 1], None, None
     actors = g[: 2 * n].reshape(n, 2, d).copy()
     selectors = None
     if cfg.evolution.genome == "actors_and_selectors":
@@ -58,15 +80,67 @@ def genome_parts(cfg: Config, genome: np.ndarray
     return np.zeros((n, d)), actors, selectors
 
 
+def gene(cfg: Config, genome: np.ndarray, name: str) -> np.ndarray:
+    """Column ``name`` (:func:`expert_genes`) of a checked genome, one value per expert."""
+    genes = expert_genes(cfg)
+    if name not in genes:
+        raise ValueError(f"gene {name!r}: not in this configuration's genome {genes}")
+    return np.asarray(genome)[:, cfg.robot.n_inputs + 1 + genes.index(name)].copy()
+
+
+def existing_experts(cfg: Config, genome: np.ndarray) -> np.ndarray:
+    """The indices of the experts that live: all, or with ``experts.max_experts`` those whose
+    ``exists`` gene is > 0 (at least the one with the largest gene)."""
+    if cfg.experts.max_experts == 0:
+        return np.arange(np.asarray(genome).shape[0])
+    g = gene(cfg, genome, "exists")
+    idx = np.flatnonzero(g > 0)
+    return idx if len(idx) else np.array([int(np.argmax(g))])
+
+
+def realise(cfg: Config, genome: np.ndarray) -> tuple[Config, np.ndarray]:
+    """The configuration and genome of the experts that live (:func:`existing_experts`):
+    with ``experts.max_experts`` = 0 the arguments themselves; else ``experts.n_experts`` =
+    the number alive, ``max_experts`` = 0, and their rows without the ``exists`` gene."""
+    if cfg.experts.max_experts == 0:
+        return cfg, genome
+    from dataclasses import replace
+
+    g = check_genome(cfg, genome)
+    idx = existing_experts(cfg, g)
+    col = cfg.robot.n_inputs + 1 + expert_genes(cfg).index("exists")
+    sub = np.delete(g[idx], col, axis=1)
+    return replace(cfg, experts=replace(cfg.experts, n_experts=len(idx), max_experts=0)), sub
+
+
+def living_reinforcers(cfg: Config, genome: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, reinforcer weights (n, inputs + 1)) of the experts that live, genes left out:
+    what the verdicts and the reinforcer figure read."""
+    idx = existing_experts(cfg, genome)
+    return idx, genome_parts(cfg, genome)[0][idx]
+
+
+def termination(cfg: Config, genome: np.ndarray) -> np.ndarray:
+    """beta_k, the probability that expert k hands control back after a step: 1 (a choice
+    every step) unless ``selector.control = persist``, then sigmoid(termination gene)."""
+    g = np.asarray(genome)
+    if cfg.selector.control != "persist":
+        return np.ones(g.shape[0])
+    return 1.0 / (1.0 + np.exp(-gene(cfg, g, "termination")))
+
+
 def check_genome(cfg: Config, genome: np.ndarray) -> np.ndarray:
     """The genome as a contiguous float array, or ConfigError if its shape or values are bad."""
     g = np.asarray(genome, dtype=np.float64)
     want = genome_shape(cfg)
     if g.shape != want:
-        rows = {"reinforcers": "experts.n_experts", "actors": "2 x experts.n_experts",
+        rows = {"reinforcers": "experts.max_experts" if cfg.experts.max_experts
+                else "experts.n_experts", "actors": "2 x experts.n_experts",
                 "actors_and_selectors": "(2 + tasks) x experts.n_experts"}
+        genes = "".join(f" + {name}" for name in expert_genes(cfg))
         raise ConfigError(f"genome: shape must be {want} ({rows[cfg.evolution.genome]} x "
-                          f"inputs+1, evolution.genome = {cfg.evolution.genome}), got {g.shape}")
+                          f"inputs+1{genes}, evolution.genome = {cfg.evolution.genome}), got "
+                          f"{g.shape}")
     if not np.all(np.isfinite(g)):
         raise ConfigError("genome: weights must be finite")
     return np.ascontiguousarray(g)
@@ -85,11 +159,18 @@ def handcoded_genome(cfg: Config, weight: float = 4.0, bias: float = -2.0) -> np
     if cfg.evolution.genome != "reinforcers":
         raise ConfigError(f"genome handcoded: hand-coded genomes are reinforcers; "
                           f"evolution.genome is {cfg.evolution.genome}")
-    n, d = genome_shape(cfg)
-    g = np.zeros((n, d))
+    n, cols = genome_shape(cfg)
+    d = cfg.robot.n_inputs + 1
+    g = np.zeros((n, cols))
     for k in range(n):
         g[k, k % 3: d - 1: 3] = weight
-        g[k, -1] = bias
+        g[k, d - 1] = bias
+    genes = expert_genes(cfg)
+    if "exists" in genes:  # the first experts.n_experts live
+        g[:, d + genes.index("exists")] = np.where(np.arange(n) < cfg.experts.n_experts, 1.0,
+                                                   -1.0)
+    if "termination" in genes:
+        g[:, d + genes.index("termination")] = HANDCODED_TERMINATION
     return g
 
 

@@ -93,7 +93,8 @@ I_SNAP_EVERY = 17  # childhood steps between two copies of the actors; 0: none
 I_CHILD_TRACES = 18  # 1: the selector's traces in childhood too; 0: only in adulthood
 I_FLAT = 19  # 1: the flat actor-critic baseline (flat_task) instead of experts and selector
 I_GIVEN_SELECTORS = 20  # 1: each task's selector actor starts from Lane.S0 (evolved)
-N_I = 21
+I_CONTROL = 21  # 0: a choice every step; 1: prolonged control (config.CONTROLS, Lane.B)
+N_I = 22
 
 # --- the selector's childhood rewards (I_CHILD_REWARD; learners/intrinsic.py) ---
 CR_SURPRISE = 0
@@ -131,9 +132,12 @@ Setting = namedtuple("Setting", "P I raster ahead lateral tasks")
 # one lifetime's weights (input-major, see the module docstring), its random generator, its
 # childhood start pose, its outputs (successes (T,), curves (T, bins), trace (rows, N_T),
 # stats (N, 3)), its scratch space (:class:`Work`), its childhood state (:class:`Child`) and
-# the adult selectors' initial actors S0 (T, D, N), used with I_GIVEN_SELECTORS
+# the adult selectors' initial actors S0 (T, D, N), used with I_GIVEN_SELECTORS; each
+# expert's termination probability B (N,) (with I_CONTROL = persist) and the count of the
+# selector's choices (column 0) and of returns to the start (column 1) in each task, then
+# (row T) in childhood: decisions (T + 1, 2), the choices counted with I_CONTROL = persist only
 Lane = namedtuple("Lane", "R A V SU su rng start_pose successes curves trace stats work "
-                          "child S0")
+                          "child S0 B decisions")
 # one lifetime's childhood outputs and childhood-reward state (:func:`childhood_space`):
 # counts (N, N_CONTEXTS) of (chosen expert, colour under the retina) in the measures' window,
 # choices per curve bin (N, bins), the actors every I_SNAP_EVERY steps (S, D, 2 N), steps
@@ -142,9 +146,10 @@ Lane = namedtuple("Lane", "R A V SU su rng start_pose successes curves trace sta
 # divergence (phase: -2 none, -1 childhood, else the task; step; network: expert k, or -1
 # the selector)
 Child = namedtuple("Child", "counts bins snaps noise Wp C diverged")
-# scratch space of one lifetime (:func:`workspace`): the two active-input buffers (current and
-# previous or next, swapped every step), the choice's (pi, z) now and at the previous step,
-# the selector's per-expert factors, the packed update vector and the packed sums
+# scratch space of one lifetime (:func:`workspace`): the active-input buffers (0, 1: current
+# and previous or next, swapped every step; 2: scratch of region_noise; 3: the input at the
+# selector's last choice, with I_CONTROL = persist), the choice's (pi, z) now and at the
+# previous step, the selector's per-expert factors, the packed update vector and the packed sums
 # (:func:`learn_and_score`), the actor outputs y and actions a now and at the previous step,
 # the pose (x, y, heading, cos, sin), the lazy-trace scalars (TS_*), the selector's traces
 # EU, eu, the packed selector G and the adult pattern cache (:func:`actor_cache`)
@@ -167,7 +172,7 @@ def workspace(n_experts, n_weights):
     m = 2 * n_experts + 5  # (pi, z) and 2 N + 2 packed columns, with room to spare
     ckeys, cvals = actor_cache(n_experts)
     # active-index buffers get 3 spare slots for the branch-free writes of sense()
-    return Work(bufs=np.zeros((3, n_weights + 3), dtype=np.int64), probs=np.zeros(m),
+    return Work(bufs=np.zeros((4, n_weights + 3), dtype=np.int64), probs=np.zeros(m),
                 probs_prev=np.zeros(m), grad=np.zeros(m), upd=np.zeros(m), y=np.zeros(2),
                 a=np.zeros(2), y_prev=np.zeros(2), a_prev=np.zeros(2), pose=np.zeros(5),
                 ts=np.zeros(N_TS), EU=np.zeros((n_weights, n_experts)),
@@ -920,6 +925,14 @@ def child_signal(P, mode, ch, k, c_prev, c, prev, n_prev, r, s):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def hands_back(L, k):
+    """Prolonged control: does expert k, in control, hand control back to the selector after
+    this step? With probability ``L.B[k]`` (one uniform, none when it is 1)."""
+    b = L.B[k]
+    return b >= 1.0 or L.rng.random() < b
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _diverged(L, phase, t, network):
     """Record the first non-finite value of the life (phase, step, network)."""
     d = L.child.diverged
@@ -945,6 +958,13 @@ def childhood(w, L, experts):
     (:func:`reinforcement`, drawn before the expert learns). ``L.stats[k]`` accumulates
     (choices, learning steps, sum of surprise) per expert; ``L.child`` (:class:`Child`) the
     measures of :mod:`evoimrl.lifetime.childhood` and the first divergence.
+
+    With prolonged control (``I_CONTROL`` = persist, docs/model.md#prolonged-control) step 1
+    chooses only when the expert in control hands control back (:func:`hands_back`, drawn
+    before the choice) and the selector learns once per choice, when control comes back:
+    from the input of the choice x_d to the input after the option's last learning step x_e,
+    with delta = G + gamma^n V(x_e) - V(x_d), G the discounted sum of the n childhood rewards
+    of the option (its traces decay by gamma^n lambda). With every B = 1 this is the step rule.
     ``experts``: see :func:`lifetime_kernel`. Returns the next free trace row."""
     ne = len(experts)
     P, I, rng, work = w.P, w.I, L.rng, L.work
@@ -971,6 +991,11 @@ def childhood(w, L, experts):
     row = 0
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
+    persist = I[I_CONTROL] != 0
+    dec = work.bufs[3]  # the input of the last choice (persist)
+    n_dec = n_learned = 0
+    g_ret, g_acc = 0.0, 1.0  # the option's discounted reward so far, gamma^(its rewards)
+    child_row = L.decisions.shape[0] - 1
     for t in range(steps):
         if snap_every > 0 and t % snap_every == 0:
             snap = ch.snaps[t // snap_every]
@@ -982,7 +1007,11 @@ def childhood(w, L, experts):
         if dynamic:
             n_cur, _ = region_noise(P, pose, w.ahead, w.lateral, cur, n_cur, work.bufs[2], rng)
         c = context_of(P, w.raster, pose)
-        k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng, ne)
+        decide = (not persist) or k_prev < 0 or hands_back(L, k_prev)
+        if decide:
+            k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng, ne)
+        else:
+            k = k_prev
         if probs[k] != probs[k]:  # nan: the selector's weights are no longer finite
             _diverged(L, -1.0, t, -1.0)
         s = np.nan
@@ -993,13 +1022,36 @@ def childhood(w, L, experts):
             if s - s != 0.0:  # nan or inf: expert k's evaluator is no longer finite
                 _diverged(L, -1.0, t, k)
             if mode != CR_NONE:
-                reward = child_signal(P, mode, ch, k, c_prev, c, prev, n_prev, r, s)
-                selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k,
-                               P[P_CHILD_REWARD_SCALE] * reward, False, P[P_S_GAMMA],
-                               P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a, lam_v,
-                               I[I_SELECTOR_POLICY], P[P_S_ENTROPY], grad, ne)
+                reward = P[P_CHILD_REWARD_SCALE] * child_signal(P, mode, ch, k, c_prev, c,
+                                                                prev, n_prev, r, s)
+                if persist:
+                    g_ret += g_acc * reward
+                    g_acc *= P[P_S_GAMMA]
+                    n_learned += 1
+                else:
+                    selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev,
+                                   k, reward, False, P[P_S_GAMMA], P[P_S_LR_CRITIC],
+                                   P[P_S_LR_ACTOR], lam_a, lam_v, I[I_SELECTOR_POLICY],
+                                   P[P_S_ENTROPY], grad, ne)
             L.stats[k, 1] += 1.0
             L.stats[k, 2] += s
+        if persist and decide:  # the option of k_prev ends: the selector learns, once
+            if n_learned > 0:
+                if k == k_prev:  # its last learning step ended on this input
+                    selector_learn(SU, su, EU, eu, ts, dec, n_dec, cur, n_cur, probs_prev,
+                                   k_prev, g_ret, False, g_acc, P[P_S_LR_CRITIC],
+                                   P[P_S_LR_ACTOR], lam_a, lam_v, I[I_SELECTOR_POLICY],
+                                   P[P_S_ENTROPY], grad, ne)
+                else:  # ... on the previous one
+                    selector_learn(SU, su, EU, eu, ts, dec, n_dec, prev, n_prev, probs_prev,
+                                   k_prev, g_ret, False, g_acc, P[P_S_LR_CRITIC],
+                                   P[P_S_LR_ACTOR], lam_a, lam_v, I[I_SELECTOR_POLICY],
+                                   P[P_S_ENTROPY], grad, ne)
+            for i in range(n_cur):
+                dec[i] = cur[i]
+            n_dec, n_learned = n_cur, 0
+            g_ret, g_acc = 0.0, 1.0
+            L.decisions[child_row, 0] += 1.0
         L.stats[k, 0] += 1.0
         if t >= window_start:
             ch.counts[k, c] += 1.0
@@ -1154,6 +1206,7 @@ def _outcome(w, r, L, ti, t, since, total, successes):
         pose[0] = task[0]
         pose[1] = task[1]
         set_heading(pose, task[2])
+        L.decisions[ti, 1] += 1.0
     return reward, done, cut, since, total, successes
 
 
@@ -1237,6 +1290,97 @@ def plain_step(w, r, L, ti, t, state, ne):
     return n_nxt, key_nxt, v_cur, k_prev, since, total, successes, fill, row, 1 - p
 
 
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _choose_or_keep(w, r, L, ti, state, cur, n_cur, ne, packed):
+    """Prolonged control, the start of an adult step: a choice (from the logits left by the
+    previous step when ``packed``, else :func:`select` on x), its input kept as x_d and a new
+    option's return, or, when the expert in control keeps it, that expert. Returns (expert,
+    inputs in x_d, discounted reward so far, gamma^steps)."""
+    k_prev, n_d, g_ret, g_acc, decide = state[3], state[10], state[11], state[12], state[13]
+    if not decide:
+        return k_prev, n_d, g_ret, g_acc
+    work = L.work
+    if packed:
+        k = choose(r.policy, ne, work.probs, L.rng)
+    else:
+        k = select(L.SU, work.EU, work.ts, cur, n_cur, r.policy, work.probs, L.rng, ne)
+    dec = work.bufs[3]
+    for i in range(n_cur):
+        dec[i] = cur[i]
+    L.decisions[ti, 0] += 1.0
+    return k, n_cur, 0.0, 1.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def persist_step(w, r, L, ti, t, state, ne, packed):
+    """Adult step t of task ti with prolonged control (``I_CONTROL`` = persist,
+    docs/model.md#prolonged-control), on the packed selector (``packed``: both traces on) or
+    the plain one. The selector chooses only when control has come back to it (after the
+    previous step, with the expert's probability B_k: :func:`hands_back`, drawn after x' is
+    sensed; always at a task's start and after a return to the start), and learns once per
+    choice, when control comes back or the episode ends: from the input of the choice x_d to
+    x', delta = G + gamma^tau V(x') - V(x_d) (V(x') = 0 after a success), G the discounted
+    reward of the tau steps since the choice; its traces decay by gamma^tau lambda (the
+    semi-Markov actor-critic). Nothing is learned across a timeout's jump. With every B = 1
+    this is :func:`packed_step` or :func:`plain_step`, draw for draw. Returns the next state:
+    the step state and (inputs in x_d, G, gamma^tau, whether the next step chooses)."""
+    n_cur, key_cur, v_cur, k_prev, since, total, successes, fill, row, p, _, _, _, _ = state
+    work = L.work
+    cur, nxt, dec = work.bufs[p], work.bufs[1 - p], work.bufs[3]
+    slot, fill = _commands(w, r, L, key_cur, cur, n_cur, fill, ne)
+    k, n_d, g_ret, g_acc = _choose_or_keep(w, r, L, ti, state, cur, n_cur, ne, packed)
+    if r.every > 0 and t % r.every == 0:
+        row = _record(L.trace, row, ti, t, work.pose, k, np.nan, total)
+    _act_and_move(w, L, slot, k, cur, n_cur)
+    reward, done, cut, since, total, successes = _outcome(w, r, L, ti, t, since, total,
+                                                          successes)
+    n_nxt, key_nxt = _sense_next(w, r, L, nxt)
+    g_ret += g_acc * reward
+    g_acc *= r.gamma
+    decide = cut or done or hands_back(L, k)
+    if decide and not cut:
+        if packed:
+            v_cur = learn_and_score(work.G, work.ts, dec, n_d, nxt, n_nxt, work.probs, k,
+                                    g_ret, done, v_cur, g_acc, r.lr_critic, r.lr_actor,
+                                    r.lam_a, r.lam_v, r.policy, r.entropy, work.grad,
+                                    work.upd, ne)
+        else:
+            selector_learn(L.SU, L.su, work.EU, work.eu, work.ts, dec, n_d, nxt, n_nxt,
+                           work.probs, k, g_ret, done, g_acc, r.lr_critic, r.lr_actor,
+                           r.lam_a, r.lam_v, r.policy, r.entropy, work.grad, ne)
+    elif cut and packed:
+        v_cur = scores(work.G, work.ts, nxt, n_nxt, work.probs, work.grad, ne)
+    if done or cut:
+        if packed:
+            traces_end_packed(work.G, work.ts, ne)
+        else:
+            traces_end(L.SU, L.su, work.EU, work.eu, work.ts)
+        k_prev = -1
+    else:
+        k_prev = k
+    return (n_nxt, key_nxt, v_cur, k_prev, since, total, successes, fill, row, 1 - p, n_d,
+            g_ret, g_acc, decide)
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def adulthood_persist(w, r, L, ti, fill, row, experts):
+    """:func:`adulthood_task` with prolonged control (:func:`persist_step`)."""
+    ne = len(experts)
+    b = adult_begin(w, r, L, ti, fill, row, experts)
+    s = (b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], 0, 0.0, 1.0, True)
+    if r.packed:
+        for t in range(r.steps):
+            s = persist_step(w, r, L, ti, t, s, ne, True)
+            if s[2] - s[2] != 0.0:
+                _diverged(L, ti, t, -1.0)
+    else:
+        for t in range(r.steps):
+            s = persist_step(w, r, L, ti, t, s, ne, False)
+            if L.work.probs[0] != L.work.probs[0]:
+                _diverged(L, ti, t, -1.0)
+    return adult_end(r, L, ti, s, experts)
+
+
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def adulthood_task(w, L, ti, fill, row, experts):
     """Sec. III-C adulthood of lane ``L`` on task ``ti``. Experts are frozen and act without
@@ -1246,6 +1390,8 @@ def adulthood_task(w, L, ti, fill, row, experts):
     free trace row)."""
     ne = len(experts)
     r = adult_rules(w)
+    if w.I[I_CONTROL] != 0:
+        return adulthood_persist(w, r, L, ti, fill, row, experts)
     s = adult_begin(w, r, L, ti, fill, row, experts)
     if r.packed:
         for t in range(r.steps):

@@ -54,6 +54,17 @@ class ReferenceState:
     Cf: np.ndarray = field(default=None)  # type: ignore[assignment]
     Cs: np.ndarray = field(default=None)  # type: ignore[assignment]
     B: np.ndarray = field(default=None)  # type: ignore[assignment]
+    # prolonged control (selector.control = persist): each expert's termination probability,
+    # the input and outputs of the selector's last choice, the option's discounted reward so
+    # far, gamma^(rewards so far), rewards so far, and whether the next adult step chooses
+    beta: np.ndarray = field(default=None)  # type: ignore[assignment]
+    x_d: np.ndarray | None = None
+    out_d: np.ndarray | None = None
+    g_ret: float = 0.0
+    g_acc: float = 1.0
+    n_learned: int = 0
+    decide: bool = True
+    choices: int = 0  # the selector's choices so far
 
     def __post_init__(self) -> None:
         if self.EU is None:
@@ -66,6 +77,14 @@ class ReferenceState:
         for name in ("Cf", "Cs", "B"):
             if getattr(self, name) is None:
                 setattr(self, name, np.zeros((n, intrinsic.N_CONTEXTS)))
+        if self.beta is None:
+            self.beta = np.ones(n)
+
+
+def hands_back(st: ReferenceState, k: int, rng: np.random.Generator) -> bool:
+    """Prolonged control: expert k hands control back with probability beta_k (a uniform
+    drawn unless beta_k = 1)."""
+    return bool(st.beta[k] >= 1.0 or rng.random() < st.beta[k])
 
 
 def reinforcement(cfg: Config, R: np.ndarray, k: int, x: np.ndarray,
@@ -146,23 +165,42 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
                    rng: np.random.Generator) -> tuple[int, float]:
     """One childhood step (model.md#childhood). Returns (chosen expert, surprise or nan)."""
     sel, ex = cfg.selector, cfg.experts
+    persist = sel.control == "persist"
+    lam_a = sel.actor_trace if sel.childhood_traces else 0.0
+    lam_v = sel.critic_trace if sel.childhood_traces else 0.0
     x = _sense(cfg, floor, st.pose, rng)  # 1. retina
     c = colour_context(floor, cfg.robot, float(st.pose[0]), float(st.pose[1]),
                        float(st.pose[2]))
-    k, out = choose(st.SU, x, sel.policy, rng.random())  # 1. choose an expert
+    # 1. choose an expert (persist: only when the one in control hands control back)
+    decide = not persist or st.k_prev < 0 or hands_back(st, st.k_prev, rng)
+    if decide:
+        k, out = choose(st.SU, x, sel.policy, rng.random())
+        st.choices += 1
+    else:
+        k, out = st.k_prev, st.out_prev
     s = math.nan
     if k == st.k_prev:  # 2. learn only when the same expert acts twice in a row
         r = reinforcement(cfg, R, k, x, rng)
         s = expert_update(R[k], st.A[k], st.V[k], st.x_prev, x, st.a_prev, st.y_prev,
                           ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule, r)
         if sel.child_reward != "none":
-            reward = child_reward(cfg, st, k, c, x, r, s)
-            selector_update(st.SU, st.su, st.EU, st.eu, st.x_prev, x, st.out_prev, k,
-                            sel.child_reward_scale * reward, False, sel.discount,
-                            sel.lr_critic, sel.lr_actor,
-                            sel.actor_trace if sel.childhood_traces else 0.0,
-                            sel.critic_trace if sel.childhood_traces else 0.0,
-                            sel.policy, sel.entropy)
+            reward = sel.child_reward_scale * child_reward(cfg, st, k, c, x, r, s)
+            if persist:  # the option's discounted reward
+                st.g_ret += st.g_acc * reward
+                st.g_acc *= sel.discount
+                st.n_learned += 1
+            else:
+                selector_update(st.SU, st.su, st.EU, st.eu, st.x_prev, x, st.out_prev, k,
+                                reward, False, sel.discount, sel.lr_critic, sel.lr_actor,
+                                lam_a, lam_v, sel.policy, sel.entropy)
+    if persist and decide:  # the option of k_prev ends: the selector learns once, from the
+        # choice's input to the input its last learning step ended on
+        if st.n_learned > 0:
+            x_end = x if k == st.k_prev else st.x_prev
+            selector_update(st.SU, st.su, st.EU, st.eu, st.x_d, x_end, st.out_d, st.k_prev,
+                            st.g_ret, False, st.g_acc, sel.lr_critic, sel.lr_actor, lam_a,
+                            lam_v, sel.policy, sel.entropy)
+        st.x_d, st.out_d, st.g_ret, st.g_acc, st.n_learned = x, out, 0.0, 1.0, 0
     steps = cfg.childhood_steps
     sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps
     y = actor_output(st.A[k], x)  # 3. act with noise and move
@@ -188,6 +226,7 @@ def start_task(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
     st.x_prev = _sense(cfg, floor, st.pose, rng)
     st.k_prev = -1
     st.since = 0
+    st.decide = True
 
 
 def _arrive(cfg: Config, task: Task, st: ReferenceState) -> tuple[bool, bool]:
@@ -212,7 +251,10 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
     reached the target)."""
     sel = cfg.selector
     x = st.x_prev
+    if sel.control == "persist":
+        return _persist_adult_step(cfg, floor, task, st, rng)
     k, out = choose(st.SU, x, sel.policy, rng.random())
+    st.choices += 1
     y = actor_output(st.A[k], x)  # frozen expert, no noise
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done, cut = _arrive(cfg, task, st)
@@ -221,6 +263,40 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
         selector_update(st.SU, st.su, st.EU, st.eu, x, x_next, out, k,
                         sel.adult_reward if done else 0.0, done, sel.discount, sel.lr_critic,
                         sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy, sel.entropy)
+    if done or cut:
+        st.EU[:] = 0.0
+        st.eu[:] = 0.0
+    st.k_prev = -1 if done or cut else k
+    st.x_prev = x_next
+    return k, done
+
+
+def _persist_adult_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
+                        rng: np.random.Generator) -> tuple[int, bool]:
+    """:func:`adulthood_step` with prolonged control (docs/model.md#prolonged-control): the
+    selector chooses only when control has come back to it, and learns once per choice, when
+    control comes back (drawn after x' is sensed) or the episode ends, from the choice's
+    input x_d to x': delta = G + gamma^tau V(x') - V(x_d), G the discounted reward since the
+    choice, traces decayed by gamma^tau lambda; nothing across a timeout's jump."""
+    sel = cfg.selector
+    x = st.x_prev
+    if st.decide:
+        k, out = choose(st.SU, x, sel.policy, rng.random())
+        st.x_d, st.out_d, st.g_ret, st.g_acc = x, out, 0.0, 1.0
+        st.choices += 1
+    else:
+        k = st.k_prev
+    y = actor_output(st.A[k], x)
+    _act_and_move(cfg, floor, st, y, 0.0, rng)
+    done, cut = _arrive(cfg, task, st)
+    x_next = _sense(cfg, floor, st.pose, rng)
+    st.g_ret += st.g_acc * (sel.adult_reward if done else 0.0)
+    st.g_acc *= sel.discount
+    st.decide = cut or done or hands_back(st, k, rng)
+    if st.decide and not cut:
+        selector_update(st.SU, st.su, st.EU, st.eu, st.x_d, x_next, st.out_d, k, st.g_ret,
+                        done, st.g_acc, sel.lr_critic, sel.lr_actor, sel.actor_trace,
+                        sel.critic_trace, sel.policy, sel.entropy)
     if done or cut:
         st.EU[:] = 0.0
         st.eu[:] = 0.0
@@ -272,11 +348,13 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
     """A whole life with the reference rules, recording every step like the kernel's trace
     with ``trace_every=1`` (columns of :data:`evoimrl.lifetime.kernels.T_COLUMNS`).
     ``actors`` (N, 2, D) replace the drawn initial actors, as in ``run_lifetime``."""
-    from evoimrl.genomes import genome_parts
+    from evoimrl.genomes import genome_parts, realise, termination
     from evoimrl.lifetime.run import as_generator, initial_state
     from evoimrl.world.world import build_world
 
     world = build_world(cfg.world, cfg.robot)
+    cfg, genome = realise(cfg, genome)  # the experts that live (experts.max_experts)
+    beta = termination(cfg, genome)
     genome, evolved_actors, given_selectors = genome_parts(cfg, genome)
     rng = as_generator(seed)
     init = initial_state(cfg, rng)
@@ -285,13 +363,16 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
     if actors is not None:
         init.A[:] = actors
     st = ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),
-                        SU=init.SU.copy(), su=init.su.copy())
+                        SU=init.SU.copy(), su=init.su.copy(), beta=beta)
     rows = []
     for t in range(cfg.childhood_steps):
         pose = st.pose.copy()
         k, s = childhood_step(cfg, world.floor, genome, st, t, rng)
         rows.append((-1, t, pose[0], pose[1], pose[2], k, s, 0))
     child_A, child_V = st.A.copy(), st.V.copy()
+    decisions = np.zeros((len(world.tasks) + 1, 2))  # per task, then childhood: (choices,
+    # returns to the start), as the kernel's Lane.decisions
+    decisions[-1, 0] = st.choices
     window = cfg.lifetime.adulthood_steps_per_task - cfg.lifetime.fitness_window
     successes, selectors = [], []
     for ti, task in enumerate(world.tasks):
@@ -303,16 +384,20 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
         if given_selectors is not None:  # the evolved actor of this task's selector
             st.SU[:] = given_selectors[ti]
         total = in_window = 0
+        st.choices = 0
         for t in range(cfg.lifetime.adulthood_steps_per_task):
             pose = st.pose.copy()
             k, done = adulthood_step(cfg, world.floor, task, st, rng)
             rows.append((ti, t, pose[0], pose[1], pose[2], k, math.nan, total))
             total += done
             in_window += done and t >= window
+            decisions[ti, 1] += st.since == 0  # back at the start
+        decisions[ti, 0] = st.choices
         successes.append(in_window)
         selectors.append(np.concatenate([st.SU, st.su[None, :]]))
     return {"trace": np.array(rows, dtype=np.float64), "actors": child_A,
             "final_actors": st.A.copy(), "final_evaluators": st.V.copy(),
             "evaluators": child_V, "selector": st.SU.copy(),
             "selectors": np.array(selectors),  # (T, N + 1, D): actor rows, evaluator row
+            "decisions": decisions,
             "successes": np.array(successes, dtype=np.int64)}

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from evoimrl.config import ACTOR_RULES, CHILD_REWARDS, SELECTOR_POLICIES, Config
-from evoimrl.genomes import genome_parts
+from evoimrl.config import ACTOR_RULES, CHILD_REWARDS, CONTROLS, SELECTOR_POLICIES, Config
+from evoimrl.genomes import existing_experts, genome_parts, realise, termination
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.childhood import SKILL_EVERY, WINDOW
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
@@ -72,6 +72,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     I[K.I_CHILD_TRACES] = int(cfg.selector.childhood_traces)
     I[K.I_FLAT] = int(cfg.lifetime.controller == "flat")
     I[K.I_GIVEN_SELECTORS] = int(cfg.evolution.genome == "actors_and_selectors")
+    I[K.I_CONTROL] = CONTROLS[cfg.selector.control]
     P[K.P_E_INIT] = cfg.experts.init_weight
     P[K.P_E_SPEED_BIAS] = cfg.experts.init_speed_bias
     I[K.I_USELESS] = cfg.experts.useless_reinforcers
@@ -126,6 +127,16 @@ class LifetimeResult:
     selector: np.ndarray  # (N, D) selector actor after the last task
     childhood: dict | None = None  # measures of evoimrl.lifetime.childhood
     diverged: dict | None = None  # the first non-finite value: phase, step, network
+    experts: tuple[int, ...] = ()  # the genome's experts that lived (experts.max_experts);
+    # rows of stats, actors, evaluators and selector are theirs, in this order
+    decisions: np.ndarray | None = None  # (T + 1, 2): per task, then childhood, the
+    # selector's choices and the returns to the start (selector.control)
+
+    def decisions_per_trial(self) -> float:
+        """The selector's adult choices per trial (start to success or timeout; the trial
+        under way at a task's end counts too)."""
+        d = self.decisions[:-1]
+        return float(d[:, 0].sum() / (d[:, 1] + 1).sum())
 
     def to_dict(self) -> dict:
         out = {
@@ -136,6 +147,9 @@ class LifetimeResult:
         }
         if self.childhood is not None:
             out["childhood"] = self.childhood
+        if self.decisions is not None:
+            out["experts"] = list(self.experts)
+            out["decisions_per_trial"] = self.decisions_per_trial()
         return out
 
 
@@ -181,7 +195,7 @@ def _prepare(cfg: Config, world: World, genome: np.ndarray,
                   work=K.workspace(n, d),
                   child=K.childhood_space(n, d, cfg.childhood_steps, cfg.lifetime.curve_bin,
                                           SKILL_EVERY if measures else 0),
-                  S0=S0)
+                  S0=S0, B=termination(cfg, genome), decisions=np.zeros((n_tasks + 1, 2)))
 
 
 def _divergence(cfg: Config, world: World, d: np.ndarray) -> dict | None:
@@ -220,7 +234,7 @@ def _time_to_skill(cfg: Config, lane: K.Lane) -> list[int | None]:
 
 
 def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int,
-            measures: bool = False) -> LifetimeResult:
+            measures: bool = False, alive: tuple[int, ...] = ()) -> LifetimeResult:
     from evoimrl.lifetime.childhood import measures as childhood_measures
 
     d, n = lane.V.shape
@@ -236,7 +250,18 @@ def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int
         successes=lane.successes, max_successes=mx, curves=lane.curves,
         trace=lane.trace[:used] if trace_every > 0 else None, stats=lane.stats,
         actors=lane.A.reshape(d, n, 2).transpose(1, 2, 0).copy(), evaluators=lane.V.T.copy(),
-        selector=lane.SU.T.copy(), childhood=childhood, diverged=diverged)
+        selector=lane.SU.T.copy(), childhood=childhood, diverged=diverged,
+        experts=alive or tuple(range(n)), decisions=_decisions(cfg, lane))
+
+
+def _decisions(cfg: Config, lane: K.Lane) -> np.ndarray:
+    """The lane's choices and returns per task and in childhood; with a choice every step
+    the kernel does not count the choices: they are the steps."""
+    d = lane.decisions.copy()
+    if cfg.selector.control == "step":
+        d[:-1, 0] = cfg.lifetime.adulthood_steps_per_task
+        d[-1, 0] = cfg.childhood_steps
+    return d
 
 
 def _setting(cfg: Config, world: World, trace_every: int, measures: bool = False
@@ -261,12 +286,14 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     the rest of the childhood measures are always there). A life whose weights become
     non-finite has fitness 0 and says where (``result.diverged``)."""
     world = build_world(cfg.world, cfg.robot)
+    alive = tuple(int(i) for i in existing_experts(cfg, genome))
+    cfg, genome = realise(cfg, genome)
     lane = _prepare(cfg, world, genome, seed, trace_every, actors, measures)
     args = (_setting(cfg, world, trace_every, measures), lane,
             K.experts_tag(cfg.experts.n_experts))
     ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", cfg.experts.n_experts)
     used = K.lifetime_kernel(*args)
-    return _result(cfg, world, lane, used, trace_every, measures)
+    return _result(cfg, world, lane, used, trace_every, measures, alive)
 
 
 def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
@@ -279,12 +306,17 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
     if len(genomes) != len(seeds):
         raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
     world = build_world(cfg.world, cfg.robot)
-    setting = _setting(cfg, world, trace_every)
-    tag = K.experts_tag(cfg.experts.n_experts)
+    settings: dict[int, K.Setting] = {}  # per number of living experts (experts.max_experts)
     results = []
     for g, s in zip(genomes, seeds, strict=True):
-        lane = _prepare(cfg, world, g, s, trace_every, None)
-        args = (setting, lane, tag)
-        ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", len(tag))
-        results.append(_result(cfg, world, lane, K.lifetime_kernel(*args), trace_every))
+        alive = tuple(int(i) for i in existing_experts(cfg, g))
+        cfg_g, g = realise(cfg, g)
+        n = cfg_g.experts.n_experts
+        if n not in settings:
+            settings[n] = _setting(cfg_g, world, trace_every)
+        lane = _prepare(cfg_g, world, g, s, trace_every, None)
+        args = (settings[n], lane, K.experts_tag(n))
+        ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", n)
+        results.append(_result(cfg_g, world, lane, K.lifetime_kernel(*args), trace_every,
+                               alive=alive))
     return results

@@ -250,7 +250,11 @@ def reinforcer_verdict(w: np.ndarray, cfg: Config | None = None) -> str:
 
 
 def fig_reinforcers(cfg: Config, genome: np.ndarray):
-    """What each reinforcer rewards: its weights as a 2 x 6 map per colour, and a verdict."""
+    """What each reinforcer rewards: its weights as a 2 x 6 map per colour, and a verdict
+    (the experts that live; their genes left out: :func:`evoimrl.genomes.living_reinforcers`)."""
+    from evoimrl.genomes import living_reinforcers
+
+    names, genome = living_reinforcers(cfg, genome)
     n = genome.shape[0]
     rows, cols = len(cfg.robot.retina_rows), len(cfg.robot.retina_columns)
     # a 2 x 6 map is 3 times wider than tall: rows of ~1.2 in leave no empty band between them
@@ -269,7 +273,7 @@ def fig_reinforcers(cfg: Config, genome: np.ndarray):
             if k == 0:
                 ax.set_title(COLOUR_NAMES[c], color=TRAIL[COLOUR_NAMES[c]])
             if c == 0:
-                ax.set_ylabel(f"expert {k}: '{reinforcer_verdict(genome[k], cfg)}'\n"
+                ax.set_ylabel(f"expert {names[k]}: '{reinforcer_verdict(genome[k], cfg)}'\n"
                               f"bias {genome[k, -1]:+.2f}\nahead (cm)", fontsize=8)
             if k == n - 1:
                 ax.set_xlabel("lateral (cm, + = left)", fontsize=7)

@@ -41,7 +41,9 @@ def build_report(run_dir: Path, out: Path | None = None, quiet: bool = False) ->
     config_text = run.saved_config()
     fig_dir = run.figures_dir
     draw_all(cfg, genome, seed, fig_dir, [gens], ("png",), quiet)
-    verdicts = [reinforcer_verdict(w, cfg) for w in genome]
+    from evoimrl.genomes import living_reinforcers
+
+    verdicts = [reinforcer_verdict(w, cfg) for w in living_reinforcers(cfg, genome)[1]]
     best, mean = gens["best"], gens["mean"]
     claims = [
         ("Average and best fitness rise quickly and settle in 10-20 generations",

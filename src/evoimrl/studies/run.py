@@ -112,6 +112,9 @@ def run_job(job: StudyJob) -> dict[str, Any]:
         choices = res.stats[:, 0]
         row["max_share"] = float(choices.max() / max(1.0, choices.sum()))
         row.update(childhood_row(res))
+    if cfg.lifetime.controller == "hierarchy":
+        row["n_experts"] = len(res.experts)
+        row["decisions_per_trial"] = res.decisions_per_trial()
     row["diverged"] = int(res.diverged is not None)
     row["wall_s"] = round(time.perf_counter() - t0, 3)
     return row
@@ -267,6 +270,8 @@ def run_heldout(job: HeldoutJob) -> dict[str, Any]:
     row: dict[str, Any] = {"condition": job.condition, "seed": job.seed,
                            "genome": job.genome_label, "lifetime_seed": job.lifetime_seed,
                            "fitness": res.fitness}
+    if cfg.lifetime.controller == "hierarchy":
+        row["decisions_per_trial"] = res.decisions_per_trial()
     if job.match:
         from evoimrl.lifetime.diagnostics import selector_match
 
@@ -285,10 +290,29 @@ def verdict_columns(cfg: Any, genome: np.ndarray) -> dict[str, Any]:
         return {}
     pats = colour_patterns(cfg.robot.retina_rows, cfg.robot.retina_columns,
                            cfg.world.trail_width)
-    v = [reinforcer_verdict(w, pats) for w in genome]
+    from evoimrl.genomes import living_reinforcers
+
+    v = [reinforcer_verdict(w, pats) for w in living_reinforcers(cfg, genome)[1]]
     single = [x for x in v if x in ("red", "green", "blue")]
     return {"verdicts": "/".join(v), "one_colour": len(single) / len(v),
             "colours": len(set(single))}
+
+
+def gene_columns(cfg: Any, genomes: np.ndarray, best: int) -> dict[str, Any]:
+    """What the beyond-the-paper genes of a final population say: the experts that live in
+    the best genome (``n_experts``) and on average (``n_experts_mean``); with prolonged
+    control the best genome's mean steps in control per choice over its living experts,
+    1 / beta_k (``option_steps``)."""
+    from evoimrl.genomes import existing_experts, realise, termination
+
+    if cfg.evolution.genome != "reinforcers":
+        return {}
+    alive = [len(existing_experts(cfg, g)) for g in genomes]
+    out: dict[str, Any] = {"n_experts": alive[best], "n_experts_mean": float(np.mean(alive))}
+    if cfg.selector.control == "persist":
+        sub_cfg, sub = realise(cfg, genomes[best])
+        out["option_steps"] = float(np.mean(1.0 / termination(sub_cfg, sub)))
+    return out
 
 
 def _first_generation(values: list[float]) -> int | str:
@@ -348,6 +372,11 @@ def evolve_run(study: Study, cond: Condition, seed: int, out: Path, executor: Ex
     for t, sc in zip(names, last.successes[best_i], strict=True):
         row[f"successes_{t}"] = int(sc)
     row.update(verdict_columns(cfg, last.genomes[best_i]))
+    row.update(gene_columns(cfg, last.genomes, best_i))
+    dpt = [h["decisions_per_trial"] for h in held
+           if h["genome"] == "best" and "decisions_per_trial" in h]
+    if dpt:
+        row["decisions_per_trial"] = float(np.mean(dpt))
     matched = [h for h in held if "selector_match" in h]
     if matched:
         for k in ("selector_match", "colours_followed", "specific_experts"):

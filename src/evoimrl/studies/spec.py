@@ -65,7 +65,8 @@ GENOMES = ("handcoded", "random", "followers")  # followers: hand-built linear t
 METRICS = ("fitness", "specialisation", "noise_share", "skilled", "time_to_skill",
            "max_share", "ga_best", "ga_mean", "first_gen_best", "first_gen_mean",
            "heldout_top", "heldout_random", "one_colour", "colours", "selector_match",
-           "colours_followed", "specific_experts")
+           "colours_followed", "specific_experts", "n_experts", "n_experts_mean",
+           "decisions_per_trial", "option_steps")
 HELDOUT_FIRST = 1_000_001  # default held-out lifetime seeds: 10 from here
 
 

@@ -1,0 +1,206 @@
+"""Beyond the paper (docs/model.md#beyond-the-paper): prolonged control (``selector.control =
+persist``) and an evolved number of experts (``experts.max_experts``), kernel against the
+readable reference, and each reduced to the paper's rule where it should be."""
+
+import numpy as np
+import pytest
+
+from evoimrl.config import ConfigError, load_config
+from evoimrl.genomes import (
+    existing_experts,
+    expert_genes,
+    gene,
+    genome_shape,
+    handcoded_genome,
+    random_genome,
+    realise,
+    termination,
+)
+from evoimrl.learners.expert import linear_follower
+from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime.reference import reference_lifetime
+from evoimrl.lifetime.run import run_lifetime, run_lifetimes
+
+SHORT = ["lifetime.childhood_steps_per_expert=700", "lifetime.adulthood_steps_per_task=600",
+         "lifetime.fitness_window=300", "lifetime.curve_bin=100"]
+PERSIST = ["selector.control=persist"]
+
+VARIANTS = {  # (preset, overrides, termination gene or None for the random genome's)
+    "paper": ("paper", [], None),
+    "literal": ("literal", [], None),
+    "paper-long-options": ("paper", [], -3.0),
+    "paper-childhood-traces": ("paper", ["selector.childhood_traces=true"], -1.0),
+    "literal-traces-softmax": ("literal", ["selector.policy=softmax", "selector.actor_trace=0.9",
+                                           "selector.critic_trace=0.5"], -2.0),
+    "paper-competence-progress": ("paper", ["selector.child_reward=competence_progress",
+                                            "selector.progress_fast=0.2",
+                                            "selector.progress_slow=0.02"], -1.5),
+    "paper-no-child-reward": ("paper", ["selector.child_reward=none"], -2.0),
+}
+
+
+def _persist_genome(cfg, gene_value, seed=7):
+    g = random_genome(cfg, np.random.default_rng(seed))
+    if gene_value is not None:
+        g[:, -1] = gene_value
+    return g
+
+
+def _assert_same_life(fast, ref):
+    ft, rt = fast.trace, ref["trace"]
+    assert ft.shape == rt.shape
+    np.testing.assert_array_equal(ft[:, K.T_EXPERT], rt[:, K.T_EXPERT])
+    np.testing.assert_allclose(ft[:, [K.T_X, K.T_Y, K.T_HEADING]],
+                               rt[:, [K.T_X, K.T_Y, K.T_HEADING]], atol=1e-9)
+    np.testing.assert_allclose(ft[:, K.T_SURPRISE], rt[:, K.T_SURPRISE], atol=1e-9,
+                               equal_nan=True)
+    np.testing.assert_array_equal(ft[:, K.T_SUCCESS], rt[:, K.T_SUCCESS])
+    np.testing.assert_allclose(fast.actors, ref["actors"], atol=1e-9)
+    np.testing.assert_allclose(fast.evaluators, ref["evaluators"], atol=1e-9)
+    np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
+    np.testing.assert_array_equal(fast.successes, ref["successes"])
+    np.testing.assert_array_equal(fast.decisions, ref["decisions"])
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_persist_kernel_matches_reference_step_by_step(variant):
+    preset, overrides, value = VARIANTS[variant]
+    cfg = load_config(preset, overrides=SHORT + PERSIST + overrides)
+    genome = _persist_genome(cfg, value)
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1)
+    _assert_same_life(fast, reference_lifetime(cfg, genome, seed=11))
+    # not vacuous: options last more than one step, and the selector learned
+    child = fast.decisions[-1, 0]
+    assert 0 < child < cfg.childhood_steps
+    assert fast.decisions[:-1, 0].sum() < 6 * cfg.lifetime.adulthood_steps_per_task
+    runs = np.diff(fast.trace[:, K.T_EXPERT]) == 0
+    assert runs.mean() > 0.4
+
+
+@pytest.mark.parametrize("preset", ["paper", "literal"])
+def test_persist_reaching_targets_matches_reference(preset):
+    """Followers reach targets: the option's return ends at a success (terminal value)."""
+    cfg = load_config(preset, overrides=[
+        "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1500",
+        "lifetime.fitness_window=750", "lifetime.curve_bin=100", *PERSIST])
+    followers = np.stack([linear_follower(cfg, k % 3) for k in range(3)])
+    genome = handcoded_genome(cfg)
+    genome[:, -1] = -2.0
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1, actors=followers)
+    ref = reference_lifetime(cfg, genome, seed=11, actors=followers)
+    _assert_same_life(fast, ref)
+    assert fast.decisions[:-1, 1].sum() >= 5  # returns to the start (successes, timeouts)
+
+
+@pytest.mark.parametrize("preset", ["paper", "literal"])
+def test_persist_with_certain_termination_is_the_papers_step_rule(preset):
+    """beta = 1 draws nothing and learns at every step: the life is the step rule's, bit for
+    bit (the same kernel paths would otherwise differ)."""
+    cfg_step = load_config(preset, overrides=SHORT)
+    cfg = load_config(preset, overrides=SHORT + PERSIST)
+    genome = _persist_genome(cfg, 1e3)
+    assert np.all(termination(cfg, genome) == 1.0)
+    a = run_lifetime(cfg, genome, seed=5, trace_every=1)
+    b = run_lifetime(cfg_step, genome[:, :-1], seed=5, trace_every=1)
+    np.testing.assert_array_equal(a.trace, b.trace)
+    np.testing.assert_array_equal(a.selector, b.selector)
+    np.testing.assert_array_equal(a.actors, b.actors)
+    np.testing.assert_array_equal(a.decisions, b.decisions)
+
+
+def test_decisions_per_trial():
+    cfg = load_config("paper", overrides=SHORT + PERSIST)
+    step = load_config("paper", overrides=SHORT)
+    g = _persist_genome(cfg, -3.0)
+    long = run_lifetime(cfg, g, seed=3)
+    every = run_lifetime(step, g[:, :-1], seed=3)
+    # a choice every step: the choices are the steps
+    assert every.decisions[:-1, 0].tolist() == [600.0] * 6
+    assert every.decisions[-1, 0] == step.childhood_steps
+    assert every.decisions_per_trial() == pytest.approx(
+        3600 / (every.decisions[:-1, 1] + 1).sum())
+    # beta = sigmoid(-3) = 0.047: about 21 steps per choice
+    per_choice = 3600 / long.decisions[:-1, 0].sum()
+    assert 12 < per_choice < 35
+    assert long.to_dict()["decisions_per_trial"] == long.decisions_per_trial()
+
+
+def test_genome_genes_and_shapes():
+    cfg = load_config("smoke", overrides=PERSIST + ["experts.max_experts=5"])
+    assert expert_genes(cfg) == ("exists", "termination")
+    assert genome_shape(cfg) == (5, cfg.robot.n_inputs + 3)
+    h = handcoded_genome(cfg)
+    np.testing.assert_array_equal(gene(cfg, h, "exists"), [1, 1, 1, -1, -1])
+    np.testing.assert_array_equal(gene(cfg, h, "termination"), [-3.0] * 5)
+    assert existing_experts(cfg, h).tolist() == [0, 1, 2]
+    sub_cfg, sub = realise(cfg, h)
+    assert sub_cfg.experts.n_experts == 3 and sub_cfg.experts.max_experts == 0
+    assert sub.shape == (3, cfg.robot.n_inputs + 2)
+    assert expert_genes(sub_cfg) == ("termination",)
+    # no exists gene > 0: the expert with the largest one lives
+    h[:, cfg.robot.n_inputs + 1] = [-0.5, -0.1, -2, -3, -0.2]
+    assert existing_experts(cfg, h).tolist() == [1]
+    assert expert_genes(load_config("smoke")) == ()
+
+
+def test_an_evolved_number_of_experts_lives_the_experts_that_exist():
+    """A genome of 4 experts of which 0, 2, 3 exist lives exactly as the 3-expert genome of
+    those rows, bit for bit, alone or in a batch; the result names them."""
+    cfg = load_config("paper", overrides=SHORT + ["experts.max_experts=4"])
+    g = random_genome(cfg, np.random.default_rng(2))
+    g[:, -1] = [0.5, -0.5, 0.1, 0.9]
+    three = load_config("paper", overrides=SHORT)
+    a = run_lifetime(cfg, g, seed=9, trace_every=1)
+    b = run_lifetime(three, g[[0, 2, 3], :-1], seed=9, trace_every=1)
+    assert a.experts == (0, 2, 3) and b.experts == (0, 1, 2)
+    np.testing.assert_array_equal(a.trace, b.trace)
+    np.testing.assert_array_equal(a.actors, b.actors)
+    assert a.fitness == b.fitness
+    ref = reference_lifetime(cfg, g, seed=9)
+    np.testing.assert_array_equal(ref["trace"][:, K.T_EXPERT], a.trace[:, K.T_EXPERT])
+    g4 = g.copy()
+    g4[:, -1] = 1.0  # all four exist
+    batch = run_lifetimes(cfg, [g4, g, g4], [1, 9, 1])
+    assert batch[1].fitness == a.fitness and batch[1].experts == (0, 2, 3)
+    assert batch[0].experts == (0, 1, 2, 3)
+    assert batch[0].actors.shape[0] == 4 and batch[1].actors.shape[0] == 3
+    np.testing.assert_array_equal(batch[0].actors, batch[2].actors)
+
+
+@pytest.mark.parametrize("overrides, field", [
+    (["selector.control=options"], "selector.control"),
+    (["experts.max_experts=2"], "experts.max_experts"),
+    (["experts.max_experts=33"], "experts.max_experts"),
+    (["experts.max_experts=6", "experts.n_experts=6", "experts.useless_reinforcers=2"],
+     "experts.max_experts"),
+    (["selector.control=persist", "lifetime.adult_requires_repeat=true"], "selector.control"),
+    (["selector.control=persist", "lifetime.controller=flat",
+      "lifetime.childhood_steps_per_expert=0"], "selector.control"),
+    (["experts.max_experts=4", "evolution.genome=actors",
+      "lifetime.childhood_steps_per_expert=0"], "experts.max_experts"),
+])
+def test_bad_values_name_the_field(overrides, field):
+    with pytest.raises(ConfigError, match=field):
+        load_config("smoke", overrides=overrides)
+
+
+def test_a_genome_without_its_genes_is_refused():
+    cfg = load_config("smoke", overrides=PERSIST)
+    with pytest.raises(ConfigError, match="termination"):
+        run_lifetime(cfg, np.zeros((3, cfg.robot.n_inputs + 1)))
+
+
+def test_gene_columns_of_a_final_population():
+    """The study's columns for the genes: living experts of the best and on average, and the
+    best genome's mean steps per choice 1 / beta over its living experts."""
+    from evoimrl.studies.run import gene_columns
+
+    cfg = load_config("smoke", overrides=["experts.max_experts=4", *PERSIST])
+    gs = np.stack([handcoded_genome(cfg)] * 3)
+    gs[1, :, cfg.robot.n_inputs + 1] = [1, -1, -1, -1]  # one expert lives
+    gs[2, :, -1] = 0.0  # beta = 1/2
+    gs[2, 3, -1] = 50.0  # (a dead expert: not counted)
+    out = gene_columns(cfg, gs, 2)
+    assert out == {"n_experts": 3, "n_experts_mean": pytest.approx(7 / 3),
+                   "option_steps": pytest.approx(2.0)}
+    assert "option_steps" not in gene_columns(load_config("smoke"), gs[:, :3, :-2], 0)
