@@ -165,10 +165,17 @@ def paper_conditions(root: Path = ROOT) -> str:
 
 def paper_tests(root: Path = ROOT) -> str:
     """Every comparison results/paper declares."""
-    results = root / "results" / "paper"
-    lines = ["| a | b | mean a | mean b | difference | Cliff's delta | Holm p |",
-             "|---|---|---|---|---|---|---|"]
+    return _tests_table(root / "results" / "paper")
+
+
+def _tests_table(results: Path, metric: bool = False) -> str:
+    """Every comparison a study declares (``metric``: with a column naming its metric)."""
+    head = "| a | b | " + ("metric | " if metric else "")
+    lines = [head + "mean a | mean b | difference | Cliff's delta | Holm p |",
+             "|---|---|" + ("---|" if metric else "") + "---|---|---|---|---|"]
     for t in _tests(results).values():
+        if metric:
+            t = {**t, "b": f"{t['b']} | {t['metric']}"}
         if not t["mean_a"] or not t["mean_b"] or not t.get("p_holm"):
             lines.append(f"| {t['a']} | {t['b']} | - | - | not measured yet | | |")
             continue
@@ -239,7 +246,43 @@ def flat_horizon(root: Path = ROOT) -> str:
     return "\n".join(lines) + "\n"
 
 
+def future_conditions(root: Path = ROOT) -> str:
+    """Beyond the paper (results/future): per condition its settings, fitness (held-out for
+    GA conditions) against its declared baseline, the experts that live, the adult choices
+    per trial and the steps in control per choice."""
+    results = root / "results" / "future"
+    s = _summary(results)
+    t = _tests(results)
+    meta = json.loads((results / "study.json").read_text())
+    lines = [_stamp_any(results, root), "",
+             "| condition | settings | fitness | vs (Holm p, Cliff's delta) | experts living "
+             "(best genome) | experts living (final population) | adult choices per trial | "
+             "steps per choice (best genome, 1 / beta) |", "|---|---|---|---|---|---|---|---|"]
+    for name, c in meta["conditions"].items():
+        own = [x for x in c["set"] if not x.startswith(("evolution.population",
+                                                        "evolution.generations",
+                                                        "evolution.parents",
+                                                        "evolution.offspring"))]
+        base = next(((a, b) for (a, b, m) in t if a == name and m == "fitness"), None)
+        vs = f"vs {base[1]}: {_vs(t[(*base, 'fitness')])}" if base else ""
+        lines.append(f"| {name} | {' '.join(f'`{x}`' for x in own)} | "
+                     f"{_cell(s, name, 'fitness')} | {vs} | "
+                     f"{_cell(s, name, 'n_experts', '.1f')} | "
+                     f"{_cell(s, name, 'n_experts_mean', '.1f')} | "
+                     f"{_cell(s, name, 'decisions_per_trial', '.1f')} | "
+                     f"{_cell(s, name, 'option_steps', '.1f')} |")
+    return "
+".join(lines) + "
+"
+
+
+def future_tests(root: Path = ROOT) -> str:
+    """Every comparison results/future declares, with its metric."""
+    return _tests_table(root / "results" / "future", metric=True)
+
+
 TABLES: dict[str, Callable[[Path], str]] = {
+    "future-conditions": future_conditions, "future-tests": future_tests,
     "childhood-rewards": childhood_rewards, "paper-claims": paper_claims_table,
     "paper-conditions": paper_conditions, "paper-tests": paper_tests, "ablation": ablation,
     "headline": headline, "flat-horizon": flat_horizon}
