@@ -22,7 +22,13 @@ files):
   reinforcers' verdicts (model.md#reinforcer-verdicts: ``verdicts``, ``one_colour`` the
   fraction rewarding one colour, ``colours`` how many colours they cover),
   ``selector_match`` (:func:`evoimrl.lifetime.diagnostics.selector_match` on the first
-  held-out lifetime) and the wall time of the GA and the tests;
+  held-out lifetime), the experts that live in the final best genome and on average in the
+  final population (``n_experts``, ``n_experts_mean``; ``experts.max_experts``), the
+  selector's adult choices per trial over the best genome's held-out lifetimes
+  (``decisions_per_trial``; with a choice every step, the steps per trial) and, with
+  ``selector.control = persist``, the best genome's mean steps per choice 1 / beta over its
+  living experts (``option_steps``), and the wall time of the GA and the tests. A
+  ``lifetimes`` row of the hierarchy also has ``n_experts`` and ``decisions_per_trial``;
 - ``heldout.csv``: every held-out lifetime (condition, seed, genome, lifetime seed, fitness);
 - ``generations.csv``: every GA run's best and mean fitness per generation;
 - ``summary.csv`` and ``summary.md``: per condition and metric, n, mean, sd and the 95 %
