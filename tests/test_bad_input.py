@@ -163,6 +163,7 @@ CASES = [
     (["lifetime", *H, "--set", "robot.retina_rows=[0, 1e9]"], "robot.retina_rows"),
     (["lifetime", *H, "--set", "selector.control=options"], "selector.control"),
     (["lifetime", *H, "--set", "experts.max_experts=2"], "experts.max_experts"),
+    (["lifetime", *H, "--set", "selector.hidden=-1"], "selector.hidden"),
     (["evolve", *S, "--set", "selector.control=persist", "--set",
       "lifetime.adult_requires_repeat=true", "--out", "{d}/never"], "selector.control"),
     # a persist genome needs its termination gene: the stored 3 x 37 genome has none

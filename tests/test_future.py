@@ -1,6 +1,7 @@
 """Beyond the paper (docs/model.md#beyond-the-paper): prolonged control (``selector.control =
-persist``) and an evolved number of experts (``experts.max_experts``), kernel against the
-readable reference, and each reduced to the paper's rule where it should be."""
+persist``), an evolved number of experts (``experts.max_experts``) and a selector with a
+hidden layer (``selector.hidden``), kernel against the readable reference, and each reduced to
+the paper's rule where it should be."""
 
 import numpy as np
 import pytest
@@ -178,6 +179,11 @@ def test_an_evolved_number_of_experts_lives_the_experts_that_exist():
       "lifetime.childhood_steps_per_expert=0"], "selector.control"),
     (["experts.max_experts=4", "evolution.genome=actors",
       "lifetime.childhood_steps_per_expert=0"], "experts.max_experts"),
+    (["selector.hidden=300"], "selector.hidden"),
+    (["selector.hidden=4", "lifetime.controller=flat", "lifetime.childhood_steps_per_expert=0"],
+     "selector.hidden"),
+    (["selector.hidden=4", "evolution.genome=actors_and_selectors",
+      "lifetime.childhood_steps_per_expert=0"], "selector.hidden"),
 ])
 def test_bad_values_name_the_field(overrides, field):
     with pytest.raises(ConfigError, match=field):
@@ -204,3 +210,115 @@ def test_gene_columns_of_a_final_population():
     assert out == {"n_experts": 3, "n_experts_mean": pytest.approx(7 / 3),
                    "option_steps": pytest.approx(2.0)}
     assert "option_steps" not in gene_columns(load_config("smoke"), gs[:, :3, :-2], 0)
+
+
+HIDDEN = {  # overrides with selector.hidden = 5
+    "paper": ("paper", []),
+    "literal": ("literal", []),
+    "paper-childhood-traces": ("paper", ["selector.childhood_traces=true"]),
+    "literal-traces": ("literal", ["selector.actor_trace=0.9", "selector.critic_trace=0.5"]),
+    "paper-persist": ("paper", PERSIST),
+}
+
+
+def _assert_same_hidden_life(fast, ref):
+    ft, rt = fast.trace, ref["trace"]
+    np.testing.assert_array_equal(ft[:, K.T_EXPERT], rt[:, K.T_EXPERT])
+    np.testing.assert_allclose(ft[:, [K.T_X, K.T_Y, K.T_HEADING]],
+                               rt[:, [K.T_X, K.T_Y, K.T_HEADING]], atol=1e-9)
+    np.testing.assert_allclose(ft[:, K.T_SURPRISE], rt[:, K.T_SURPRISE], atol=1e-9,
+                               equal_nan=True)
+    np.testing.assert_allclose(fast.actors, ref["actors"], atol=1e-9)
+    np.testing.assert_array_equal(fast.successes, ref["successes"])
+    for name, w in ref["selector_layers"].items():
+        np.testing.assert_allclose(fast.selector_layers[name], w, atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize("variant", list(HIDDEN))
+def test_hidden_selector_kernel_matches_reference_step_by_step(variant):
+    preset, overrides = HIDDEN[variant]
+    cfg = load_config(preset, overrides=SHORT + ["selector.hidden=5"] + overrides)
+    genome = random_genome(cfg, np.random.default_rng(7))
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1)
+    _assert_same_hidden_life(fast, reference_lifetime(cfg, genome, seed=11))
+    layers = fast.selector_layers
+    assert layers["Wa1"].shape == (5, cfg.robot.n_inputs + 1)
+    assert layers["Wa2"].shape == (3, 6) and layers["wv2"].shape == (6,)
+    # not vacuous: the choice is not fixed, and the plain selector's weights are unused
+    assert len(set(fast.trace[:, K.T_EXPERT].tolist())) == 3
+    assert not fast.selector.any()
+
+
+@pytest.mark.parametrize("preset", ["paper", "literal"])
+def test_hidden_selector_reaching_targets_matches_reference(preset):
+    """Followers reach targets: the terminal update and the traces' reset at a success."""
+    cfg = load_config(preset, overrides=[
+        "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1500",
+        "lifetime.fitness_window=750", "lifetime.curve_bin=100", "selector.hidden=4"])
+    followers = np.stack([linear_follower(cfg, k % 3) for k in range(3)])
+    genome = handcoded_genome(cfg)
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1, actors=followers)
+    ref = reference_lifetime(cfg, genome, seed=11, actors=followers)
+    _assert_same_hidden_life(fast, ref)
+    assert fast.trace[:, K.T_SUCCESS].max() >= 2
+
+
+def test_the_hidden_layer_back_propagates_and_learns_what_two_layers_cannot():
+    """The readable twin's update follows the gradient (central differences), and its
+    evaluator learns the values of an exclusive-or of two inputs, which the 2-layer
+    evaluator cannot (its best fit is 0.5 everywhere)."""
+    from evoimrl.learners.selector import HiddenSelector, hidden_update, selector_update
+
+    rng = np.random.default_rng(0)
+    W1, W2 = rng.normal(size=(4, 3)), rng.normal(size=(2, 5))
+    xt, fac = np.array([1.0, 0.0, 1.0]), np.array([0.3, -0.7])
+
+    def f(a, b):
+        return fac @ (b @ np.append(np.tanh(a @ xt), 1.0))
+
+    net = HiddenSelector(W1.copy(), W2.copy(), np.zeros((4, 3)), np.zeros(5))
+    out = np.array([0.5, 0.5])  # softmax: factors [1, 0] - pi = [0.5, -0.5] for k = 0
+    hidden_update(net, xt[:2], xt[:2], out, 0, 1.0, True, 0.9, 0.0, 1.0, 0, 0, "softmax")
+    fac = np.array([0.5, -0.5])  # delta = 1 (V = 0): the step is the gradient
+    eps = 1e-6
+    for w, moved, which in ((W1, net.Wa1, 0), (W2, net.Wa2, 1)):
+        num = np.zeros_like(w)
+        for idx in np.ndindex(w.shape):
+            d = np.zeros_like(w)
+            d[idx] = eps
+            up, down = ((W1 + d, W2), (W1 - d, W2)) if which == 0 else ((W1, W2 + d),
+                                                                         (W1, W2 - d))
+            num[idx] = (f(*up) - f(*down)) / (2 * eps)
+        np.testing.assert_allclose(moved - w, num, atol=1e-8)
+    xs = [np.array(v, float) for v in ((0, 0), (0, 1), (1, 0), (1, 1))]
+    target = [0.0, 1.0, 1.0, 0.0]
+    net = HiddenSelector(rng.uniform(-1, 1, (8, 3)), rng.uniform(-1, 1, (2, 9)),
+                         rng.uniform(-1, 1, (8, 3)), rng.uniform(-1, 1, 9))
+    SU, su = np.zeros((2, 3)), np.zeros(3)
+    EU, eu = np.zeros_like(SU), np.zeros_like(su)
+    for _ in range(20000):
+        i = int(rng.integers(4))
+        x = xs[i]
+        hidden_update(net, x, x, out, 0, target[i], True, 0.9, 0.1, 0.0, 0, 0, "softmax")
+        selector_update(SU, su, EU, eu, x, x, out, 0, target[i], True, 0.9, 0.1, 0.0, 0, 0,
+                        "softmax")
+    hidden = [net.value(x) for x in xs]
+    plain = [float(su @ np.append(x, 1.0)) for x in xs]
+    assert max(abs(v - t) for v, t in zip(hidden, target, strict=True)) < 0.1
+    assert max(abs(v - t) for v, t in zip(plain, target, strict=True)) > 0.4
+
+
+def test_the_measures_of_a_life_read_the_experts_that_lived():
+    """selector_match, the skill table and the junction measure of a life of an evolved
+    number of experts use the experts that lived (here 4 of max 5)."""
+    from evoimrl.lifetime.diagnostics import selector_match, skill_table
+    from evoimrl.lifetime.junctions import junction_switching
+
+    cfg = load_config("paper", overrides=SHORT + ["experts.max_experts=5"])
+    g = handcoded_genome(cfg)
+    g[:, -1] = [1, 1, -1, 1, 1]
+    res = run_lifetime(cfg, g, seed=4, trace_every=1)
+    assert res.experts == (0, 1, 3, 4)
+    assert skill_table(cfg, res).shape == (4, 3, 2)
+    assert selector_match(cfg, res)["chance"] == 0.25
+    assert junction_switching(cfg, res)["chance"] == 0.25

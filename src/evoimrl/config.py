@@ -117,6 +117,9 @@ class SelectorConfig:
     # critic_trace) also in childhood; false: only in adulthood, where the reward is delayed
     entropy: float = 0.0  # assumption (exploration): entropy-bonus weight of the softmax actor,
     # U_j += lr_actor * entropy * dH/dz_j * x~ each learning step; 0 = none (literal)
+    hidden: int = 0  # beyond the paper (its future work): 0 = the paper's 2-layer actor and
+    # evaluator; H > 0: each has one hidden layer of H tanh units, trained by back-propagating
+    # the same errors (docs/model.md#deeper-networks)
     control: str = "step"  # "step": a choice every step (Sec. III-C); "persist" (beyond the
     # paper, its future work): the chosen expert keeps control until it terminates, with an
     # evolved termination probability per expert (docs/model.md#prolonged-control)
@@ -146,6 +149,8 @@ class SelectorConfig:
         _require(self.entropy >= 0, "selector.entropy", "must be >= 0", self.entropy)
         _require(self.entropy == 0 or self.policy == "softmax", "selector.entropy",
                  "needs selector.policy = softmax", self.entropy)
+        _require(0 <= self.hidden <= 256, "selector.hidden", "must be in [0, 256]",
+                 self.hidden)
         _require(self.control in CONTROLS, "selector.control",
                  f"must be one of {list(CONTROLS)}", self.control)
 
@@ -262,6 +267,11 @@ class Config:
                      f"), got {self.evolution.genome}", value)
             _require(not on or self.lifetime.controller == "hierarchy", name,
                      "needs lifetime.controller = hierarchy", value)
+        _require(self.selector.hidden == 0 or (self.lifetime.controller == "hierarchy" and
+                                               self.evolution.genome != "actors_and_selectors"),
+                 "selector.hidden", "must be 0 with lifetime.controller = flat or "
+                 "evolution.genome = actors_and_selectors (evolved 2-layer selectors)",
+                 self.selector.hidden)
         _require(self.selector.control == "step" or not self.lifetime.adult_requires_repeat,
                  "selector.control", "must be step with lifetime.adult_requires_repeat = true",
                  self.selector.control)

@@ -7,6 +7,7 @@ Plain, dense reference of :func:`evoimrl.lifetime.kernels.select` and
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -83,4 +84,94 @@ def selector_update(U: np.ndarray, u_w: np.ndarray, EU: np.ndarray, eu: np.ndarr
         U += lr_actor * delta * np.outer(g, xt)
     if policy == "softmax" and entropy > 0:
         U += lr_actor * entropy * np.outer(entropy_gradient(out_prev), xt)
+    return delta
+
+
+@dataclass
+class HiddenSelector:
+    """The selector with one hidden layer of H tanh units (beyond the paper,
+    ``selector.hidden`` = H > 0): actor logits z = Wa2 [tanh(Wa1 x~), 1], evaluation
+    V = wv2 . [tanh(Wv1 x~), 1]; eligibility traces of every weight. Plain, dense reference
+    of :func:`evoimrl.lifetime.kernels.selector_learn_hidden`."""
+
+    Wa1: np.ndarray  # (H, D)
+    Wa2: np.ndarray  # (N, H + 1)
+    Wv1: np.ndarray  # (H, D)
+    wv2: np.ndarray  # (H + 1,)
+    traces: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.clear_traces()
+
+    def clear_traces(self) -> None:
+        self.traces = {name: np.zeros_like(getattr(self, name))
+                       for name in ("Wa1", "Wa2", "Wv1", "wv2")}
+
+    def logits(self, x: np.ndarray) -> np.ndarray:
+        return self.Wa2 @ np.append(np.tanh(self.Wa1 @ with_bias(x)), 1.0)
+
+    def value(self, x: np.ndarray) -> float:
+        return float(self.wv2 @ np.append(np.tanh(self.Wv1 @ with_bias(x)), 1.0))
+
+
+def policy_outputs(z: np.ndarray, policy: str) -> tuple[np.ndarray, np.ndarray]:
+    """(outputs, probabilities) of the logits z (:func:`choice_probabilities`)."""
+    if policy == "literal":
+        p = np.array([sigmoid(float(v)) for v in z])
+        return p, p / p.sum()
+    e = np.array([math.exp(float(v - z.max())) for v in z])
+    pi = e / e.sum()
+    return pi, pi
+
+
+def hidden_choose(net: HiddenSelector, x: np.ndarray, policy: str,
+                  u: float) -> tuple[int, np.ndarray]:
+    """:func:`choose` with the hidden-layer selector."""
+    out, _ = policy_outputs(net.logits(x), policy)
+    total = float(out.sum()) if policy == "literal" else 1.0
+    k = int(np.searchsorted(np.cumsum(out), u * total, side="right"))
+    return min(k, len(out) - 1), out
+
+
+def _layer_gradients(W1: np.ndarray, W2: np.ndarray, xt: np.ndarray,
+                     fac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gradients (of W1, of W2) of sum_j fac_j y_j, y = W2 [tanh(W1 x~), 1]."""
+    h = np.tanh(W1 @ xt)
+    d_h = (1.0 - h * h) * (W2[:, :-1].T @ fac)
+    return np.outer(d_h, xt), np.outer(fac, np.append(h, 1.0))
+
+
+def hidden_update(net: HiddenSelector, x_prev: np.ndarray, x: np.ndarray, out_prev: np.ndarray,
+                  k: int, reward: float, terminal: bool, gamma: float, lr_critic: float,
+                  lr_actor: float, lam_actor: float, lam_critic: float, policy: str,
+                  entropy: float = 0.0) -> float:
+    """:func:`selector_update` for the hidden-layer selector: the same TD error delta and
+    actor factors g (:func:`actor_factor`), back-propagated through the hidden layer at
+    x_prev with the current weights; with lambda > 0 every weight's trace
+    e <- gamma lambda e + gradient and w += lr delta e, else w += lr delta gradient; then the
+    entropy bonus along its own gradient (taken at the same weights). In place."""
+    xt = with_bias(x_prev)
+    v_next = 0.0 if terminal else net.value(x)
+    delta = reward + gamma * v_next - net.value(x_prev)
+    gv1, gv2 = _layer_gradients(net.Wv1, net.wv2[None, :], xt, np.ones(1))
+    fac = actor_factor(out_prev, k, policy)
+    ga1, ga2 = _layer_gradients(net.Wa1, net.Wa2, xt, fac)
+    extra = None
+    if policy == "softmax" and entropy > 0:
+        extra = _layer_gradients(net.Wa1, net.Wa2, xt,
+                                 lr_actor * entropy * entropy_gradient(out_prev))
+    for names, grads, lam, lr in ((("Wv1", "wv2"), (gv1, gv2[0]), lam_critic, lr_critic),
+                                  (("Wa1", "Wa2"), (ga1, ga2), lam_actor, lr_actor)):
+        for name, g in zip(names, grads, strict=True):
+            w = getattr(net, name)
+            if lam > 0:
+                e = net.traces[name]
+                e *= gamma * lam
+                e += g
+                w += lr * delta * e
+            else:
+                w += lr * delta * g
+    if extra is not None:
+        net.Wa1 += extra[0]
+        net.Wa2 += extra[1]
     return delta

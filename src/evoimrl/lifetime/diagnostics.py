@@ -46,7 +46,7 @@ import numpy as np
 
 from evoimrl.config import Config
 from evoimrl.lifetime import kernels as K  # noqa: N812
-from evoimrl.lifetime.run import LifetimeResult, kernel_params
+from evoimrl.lifetime.run import LifetimeResult, kernel_params, lived_config
 from evoimrl.world.world import build_world
 
 FOLLOWER_ON_COLOUR = 0.8  # assumption: the follower targets (module docstring)
@@ -113,6 +113,8 @@ def expert_skill(cfg: Config, actors: LifetimeResult | np.ndarray, expert: int, 
     ``actors`` is a :class:`LifetimeResult` (its post-childhood actors) or an (N, 2, D)
     array. Returns ``on_colour``, ``speed``, ``patrol_on_colour``, ``patrol_speed`` and
     ``trials`` (the number of start poses); definitions in the module docstring."""
+    if isinstance(actors, LifetimeResult):
+        cfg = lived_config(cfg, actors)
     world = build_world(cfg.world, cfg.robot)
     P, _ = kernel_params(cfg)
     starts = trial_starts(cfg, colour)
@@ -130,6 +132,8 @@ def expert_skill(cfg: Config, actors: LifetimeResult | np.ndarray, expert: int, 
 def skill_table(cfg: Config, actors: LifetimeResult | np.ndarray,
                 steps: int = 200) -> np.ndarray:
     """(N, 3, 2) array: [expert, colour] -> (on_colour, speed) of :func:`expert_skill`."""
+    if isinstance(actors, LifetimeResult):
+        cfg = lived_config(cfg, actors)
     n = cfg.experts.n_experts
     tab = np.zeros((n, 3, 2))
     for k in range(n):
@@ -158,6 +162,7 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
     colours have a follower; ``specific_experts`` how many experts follow exactly one colour
     specifically (:func:`follows_specifically`). Needs a trace
     (``run_lifetime(trace_every=...)``)."""
+    cfg = lived_config(cfg, result)
     from evoimrl.world.robot import colour_contexts
 
     if result.trace is None:

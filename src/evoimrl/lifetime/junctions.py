@@ -29,7 +29,7 @@ import numpy as np
 
 from evoimrl.config import Config
 from evoimrl.lifetime import kernels as K  # noqa: N812
-from evoimrl.lifetime.run import LifetimeResult
+from evoimrl.lifetime.run import LifetimeResult, lived_config
 from evoimrl.world.robot import colour_contexts
 from evoimrl.world.world import build_world
 
@@ -96,6 +96,7 @@ def junction_switching(cfg: Config, result: LifetimeResult,
 
     if result.trace is None:
         raise ValueError("junction_switching needs a lifetime run with trace_every = 1")
+    cfg = lived_config(cfg, result)
     best = best_followers(skill_table(cfg, result) if table is None else table)
     xs = crossings(cfg, result.trace, best)
     n = len(xs)

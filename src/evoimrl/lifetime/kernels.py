@@ -94,7 +94,8 @@ I_CHILD_TRACES = 18  # 1: the selector's traces in childhood too; 0: only in adu
 I_FLAT = 19  # 1: the flat actor-critic baseline (flat_task) instead of experts and selector
 I_GIVEN_SELECTORS = 20  # 1: each task's selector actor starts from Lane.S0 (evolved)
 I_CONTROL = 21  # 0: a choice every step; 1: prolonged control (config.CONTROLS, Lane.B)
-N_I = 22
+I_S_HIDDEN = 22  # the selector's hidden units (selector.hidden; Lane.SH); 0: none
+N_I = 23
 
 # --- the selector's childhood rewards (I_CHILD_REWARD; learners/intrinsic.py) ---
 CR_SURPRISE = 0
@@ -137,7 +138,21 @@ Setting = namedtuple("Setting", "P I raster ahead lateral tasks")
 # selector's choices (column 0) and of returns to the start (column 1) in each task, then
 # (row T) in childhood: decisions (T + 1, 2), the choices counted with I_CONTROL = persist only
 Lane = namedtuple("Lane", "R A V SU su rng start_pose successes curves trace stats work "
-                          "child S0 B decisions")
+                          "child S0 B decisions SH")
+# the selector with one hidden layer of H tanh units (selector.hidden = H > 0; H = 0: arrays
+# with no hidden column, unused): the actor's first layer Wa1 (D, H), input-major, and its
+# output layer Wa2 (H + 1, N), the evaluator's Wv1 (D, H) and wv2 (H + 1, 1), the bias of a
+# layer's input last; their eligibility traces Ea1, Ea2, Ev1, ev2 (same shapes, explicit);
+# scratch: the hidden activations (H + 1: the last is the bias' 1) of the actor h and of the
+# evaluator g, and back-propagated factors (H,) dh and dh2
+Hidden = namedtuple("Hidden", "Wa1 Wa2 Wv1 wv2 Ea1 Ea2 Ev1 ev2 h g dh dh2")
+
+
+def hidden_selector(n_experts, n_weights, hidden):
+    """An all-zero :class:`Hidden` for N experts, D weights per unit and H hidden units."""
+    d, h, n = n_weights, hidden, n_experts
+    return Hidden(*(np.zeros(shape) for shape in ((d, h), (h + 1, n), (d, h), (h + 1, 1)) * 2),
+                  h=np.zeros(h + 1), g=np.zeros(h + 1), dh=np.zeros(h), dh2=np.zeros(h))
 # one lifetime's childhood outputs and childhood-reward state (:func:`childhood_space`):
 # counts (N, N_CONTEXTS) of (chosen expert, colour under the retina) in the measures' window,
 # choices per curve bin (N, bins), the actors every I_SNAP_EVERY steps (S, D, 2 N), steps
@@ -819,6 +834,178 @@ def selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k, 
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _hidden_layer(W1, active, n, out):
+    """out[:H] = tanh(W1 x~) over the active inputs and the bias, out[H] = 1."""
+    H = W1.shape[1]
+    b = W1.shape[0] - 1
+    for i in range(H):
+        out[i] = W1[b, i]
+    for a in range(n):
+        r = active[a]
+        for i in range(H):
+            out[i] += W1[r, i]
+    for i in range(H):
+        out[i] = math.tanh(out[i])
+    out[H] = 1.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _layer_out(W2, hid, j):
+    """Output j of a layer W2 (H + 1, m) on the activations ``hid`` (H + 1)."""
+    z = 0.0
+    for i in range(W2.shape[0]):
+        z += W2[i, j] * hid[i]
+    return z
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def select_hidden(SH, active, n, policy, probs, rng, ne):
+    """:func:`select` with the hidden-layer selector: logits z = Wa2 [tanh(Wa1 x~), 1]."""
+    _hidden_layer(SH.Wa1, active, n, SH.h)
+    for j in range(ne):
+        probs[j] = _layer_out(SH.Wa2, SH.h, j)
+    return choose(policy, ne, probs, rng)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _hidden_value(SH, active, n):
+    """V(x) of the hidden-layer evaluator (its activations left in ``SH.g``)."""
+    _hidden_layer(SH.Wv1, active, n, SH.g)
+    return _layer_out(SH.wv2, SH.g, 0)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _backprop(W2, hid, fac, m, dh):
+    """dh_i = (1 - h_i^2) sum_j fac_j W2[i, j]: the factor of the first layer's column i in
+    the gradient of sum_j fac_j y_j, y = W2 [h, 1] (W2 before this step's update)."""
+    for i in range(dh.shape[0]):
+        acc = 0.0
+        for j in range(m):
+            acc += fac[j] * W2[i, j]
+        dh[i] = (1.0 - hid[i] * hid[i]) * acc
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _mlp_update(W1, W2, E1, E2, hid, fac, dh, extra, dh2, active, n, m, decay, step):
+    """One update of a network with a hidden layer along the gradient of sum_j fac_j y_j at
+    the input ``active``: with traces (``decay`` > 0) E <- decay E + gradient, W <- W + step E
+    (every weight), else W <- W + step gradient (the first layer's active rows); then, if
+    ``extra`` is given (m factors, already scaled; the entropy bonus), W += the gradient of
+    sum_j extra_j y_j, without traces. ``dh``, ``dh2``: the back-propagated factors of fac and
+    extra, computed by the caller with the weights before any update."""
+    H = dh.shape[0]
+    b = W1.shape[0] - 1
+    if decay > 0.0:
+        for r in range(W1.shape[0]):
+            for i in range(H):
+                E1[r, i] *= decay
+        for i in range(H + 1):
+            for j in range(m):
+                E2[i, j] = decay * E2[i, j] + hid[i] * fac[j]
+        for i in range(H):
+            E1[b, i] += dh[i]
+        for a in range(n):
+            r = active[a]
+            for i in range(H):
+                E1[r, i] += dh[i]
+        for r in range(W1.shape[0]):
+            for i in range(H):
+                W1[r, i] += step * E1[r, i]
+        for i in range(H + 1):
+            for j in range(m):
+                W2[i, j] += step * E2[i, j]
+    else:
+        for i in range(H + 1):
+            for j in range(m):
+                W2[i, j] += step * hid[i] * fac[j]
+        for i in range(H):
+            W1[b, i] += step * dh[i]
+        for a in range(n):
+            r = active[a]
+            for i in range(H):
+                W1[r, i] += step * dh[i]
+    if extra.shape[0] > 0:
+        for i in range(H + 1):
+            for j in range(m):
+                W2[i, j] += hid[i] * extra[j]
+        for i in range(H):
+            W1[b, i] += dh2[i]
+        for a in range(n):
+            r = active[a]
+            for i in range(H):
+                W1[r, i] += dh2[i]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def selector_learn_hidden(SH, prev, n_prev, cur, n_cur, probs_prev, k, reward, terminal,
+                          gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy,
+                          grad, ne):
+    """:func:`selector_learn` for the hidden-layer selector (selector.hidden > 0): the same
+    TD error and the same actor factors g_j, back-propagated through the hidden layer (the
+    gradient at prev with the current weights), with explicit eligibility traces; the
+    entropy bonus along its own gradient. Returns delta."""
+    v_next = 0.0 if terminal else _hidden_value(SH, cur, n_cur)
+    v_prev = _hidden_value(SH, prev, n_prev)  # SH.g: the evaluator's activations at prev
+    delta = reward + gamma * v_next - v_prev
+    one = grad[2 * ne:2 * ne + 1]  # the evaluator's factor
+    one[0] = 1.0
+    _backprop(SH.wv2, SH.g, one, 1, SH.dh)
+    _mlp_update(SH.Wv1, SH.wv2, SH.Ev1, SH.ev2, SH.g, one, SH.dh, grad[:0], SH.dh2, prev,
+                n_prev, 1, gamma * lam_critic, lr_critic * delta)
+    selector_actor_grad(probs_prev, k, ne, policy, grad)
+    _hidden_layer(SH.Wa1, prev, n_prev, SH.h)
+    _backprop(SH.Wa2, SH.h, grad, ne, SH.dh)
+    extra = grad[ne:ne]
+    if policy == 1 and entropy > 0.0:
+        extra = grad[ne:2 * ne]
+        _entropy_factors(probs_prev, ne, lr_actor * entropy, extra)
+        _backprop(SH.Wa2, SH.h, extra, ne, SH.dh2)
+    _mlp_update(SH.Wa1, SH.Wa2, SH.Ea1, SH.Ea2, SH.h, grad, SH.dh, extra, SH.dh2, prev,
+                n_prev, ne, gamma * lam_actor, lr_actor * delta)
+    return delta
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _clear_hidden_traces(SH):
+    SH.Ea1[:, :] = 0.0
+    SH.Ea2[:, :] = 0.0
+    SH.Ev1[:, :] = 0.0
+    SH.ev2[:, :] = 0.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def selector_choose(L, active, n, policy, probs, ne):
+    """The choice of the lane's selector, plain (:func:`select`) or with a hidden layer."""
+    if L.SH.h.shape[0] > 1:
+        return select_hidden(L.SH, active, n, policy, probs, L.rng, ne)
+    return select(L.SU, L.work.EU, L.work.ts, active, n, policy, probs, L.rng, ne)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def selector_update(L, prev, n_prev, cur, n_cur, probs_prev, k, reward, terminal, gamma,
+                    lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy, ne):
+    """The update of the lane's selector, plain (:func:`selector_learn`) or with a hidden
+    layer (:func:`selector_learn_hidden`)."""
+    work = L.work
+    if L.SH.h.shape[0] > 1:
+        return selector_learn_hidden(L.SH, prev, n_prev, cur, n_cur, probs_prev, k, reward,
+                                     terminal, gamma, lr_critic, lr_actor, lam_actor,
+                                     lam_critic, policy, entropy, work.grad, ne)
+    return selector_learn(L.SU, L.su, work.EU, work.eu, work.ts, prev, n_prev, cur, n_cur,
+                          probs_prev, k, reward, terminal, gamma, lr_critic, lr_actor,
+                          lam_actor, lam_critic, policy, entropy, work.grad, ne)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def selector_traces_end(L):
+    """End of an episode or phase for the lane's selector (:func:`traces_end`)."""
+    if L.SH.h.shape[0] > 1:
+        _clear_hidden_traces(L.SH)
+    else:
+        traces_end(L.SU, L.su, L.work.EU, L.work.eu, L.work.ts)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _clear_traces(EU, eu, ts):
     EU[:, :] = 0.0
     eu[:, :] = 0.0
@@ -976,9 +1163,9 @@ def childhood(w, L, experts):
     lam_a = P[P_S_ACTOR_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
     lam_v = P[P_S_CRITIC_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
     c_prev = 3
-    pose, ts, probs, probs_prev, grad = work.pose, work.ts, work.probs, work.probs_prev, work.grad
+    pose, ts, probs, probs_prev = work.pose, work.ts, work.probs, work.probs_prev
     y, a, y_prev, a_prev = work.y, work.a, work.y_prev, work.a_prev
-    R, A, V, SU, su, EU, eu = L.R, L.A, L.V, L.SU, L.su, work.EU, work.eu
+    R, A, V, EU, eu = L.R, L.A, L.V, work.EU, work.eu
     pose[0] = L.start_pose[0]
     pose[1] = L.start_pose[1]
     set_heading(pose, L.start_pose[2])
@@ -986,6 +1173,7 @@ def childhood(w, L, experts):
     every = I[I_TRACE_EVERY]
     cur, prev = work.bufs[0], work.bufs[1]
     _clear_traces(EU, eu, ts)
+    _clear_hidden_traces(L.SH)
     n_prev = 0
     k_prev = -1
     row = 0
@@ -1008,10 +1196,7 @@ def childhood(w, L, experts):
             n_cur, _ = region_noise(P, pose, w.ahead, w.lateral, cur, n_cur, work.bufs[2], rng)
         c = context_of(P, w.raster, pose)
         decide = (not persist) or k_prev < 0 or hands_back(L, k_prev)
-        if decide:
-            k = select(SU, EU, ts, cur, n_cur, I[I_SELECTOR_POLICY], probs, rng, ne)
-        else:
-            k = k_prev
+        k = selector_choose(L, cur, n_cur, I[I_SELECTOR_POLICY], probs, ne) if decide else k_prev
         if probs[k] != probs[k]:  # nan: the selector's weights are no longer finite
             _diverged(L, -1.0, t, -1.0)
         s = np.nan
@@ -1029,24 +1214,21 @@ def childhood(w, L, experts):
                     g_acc *= P[P_S_GAMMA]
                     n_learned += 1
                 else:
-                    selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev,
-                                   k, reward, False, P[P_S_GAMMA], P[P_S_LR_CRITIC],
-                                   P[P_S_LR_ACTOR], lam_a, lam_v, I[I_SELECTOR_POLICY],
-                                   P[P_S_ENTROPY], grad, ne)
+                    selector_update(L, prev, n_prev, cur, n_cur, probs_prev, k, reward, False,
+                                    P[P_S_GAMMA], P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a,
+                                    lam_v, I[I_SELECTOR_POLICY], P[P_S_ENTROPY], ne)
             L.stats[k, 1] += 1.0
             L.stats[k, 2] += s
         if persist and decide:  # the option of k_prev ends: the selector learns, once
             if n_learned > 0:
                 if k == k_prev:  # its last learning step ended on this input
-                    selector_learn(SU, su, EU, eu, ts, dec, n_dec, cur, n_cur, probs_prev,
-                                   k_prev, g_ret, False, g_acc, P[P_S_LR_CRITIC],
-                                   P[P_S_LR_ACTOR], lam_a, lam_v, I[I_SELECTOR_POLICY],
-                                   P[P_S_ENTROPY], grad, ne)
+                    selector_update(L, dec, n_dec, cur, n_cur, probs_prev, k_prev, g_ret,
+                                    False, g_acc, P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a,
+                                    lam_v, I[I_SELECTOR_POLICY], P[P_S_ENTROPY], ne)
                 else:  # ... on the previous one
-                    selector_learn(SU, su, EU, eu, ts, dec, n_dec, prev, n_prev, probs_prev,
-                                   k_prev, g_ret, False, g_acc, P[P_S_LR_CRITIC],
-                                   P[P_S_LR_ACTOR], lam_a, lam_v, I[I_SELECTOR_POLICY],
-                                   P[P_S_ENTROPY], grad, ne)
+                    selector_update(L, dec, n_dec, prev, n_prev, probs_prev, k_prev, g_ret,
+                                    False, g_acc, P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a,
+                                    lam_v, I[I_SELECTOR_POLICY], P[P_S_ENTROPY], ne)
             for i in range(n_cur):
                 dec[i] = cur[i]
             n_dec, n_learned = n_cur, 0
@@ -1075,7 +1257,7 @@ def childhood(w, L, experts):
             probs_prev[j] = probs[j]
         k_prev = k
         c_prev = c
-    traces_end(SU, su, EU, eu, ts)
+    selector_traces_end(L)
     work.ckeys[:] = -1  # the experts are frozen from here on: an empty pattern cache
     return row
 
@@ -1089,6 +1271,17 @@ def reset_selector(SU, su, init, rng):
             SU[i, j] = rng.uniform(-init, init)
     for i in range(su.shape[0]):
         su[i, 0] = rng.uniform(-init, init)
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def reset_hidden_selector(SH, init, rng):
+    """:func:`reset_selector` of the hidden-layer selector: U[-a, a] drawn for Wa1 unit by
+    unit (input by input), Wa2 expert by expert (hidden unit by hidden unit, bias last),
+    then Wv1 and wv2 the same way."""
+    for W in (SH.Wa1, SH.Wa2, SH.Wv1, SH.wv2):
+        for j in range(W.shape[1]):
+            for i in range(W.shape[0]):
+                W[i, j] = rng.uniform(-init, init)
 
 
 # the constants of an adult task, read once per task
@@ -1107,7 +1300,8 @@ def adult_rules(w):
                       I[I_ADULT_REQUIRES_REPEAT] != 0, I[I_ADULT_TIMEOUT],
                       I[I_SELECTOR_POLICY],
                       I[I_ACTOR_CACHE] != 0,  # set only without motor noise (run.kernel_params)
-                      P[P_S_ACTOR_TRACE] > 0.0 and P[P_S_CRITIC_TRACE] > 0.0,
+                      P[P_S_ACTOR_TRACE] > 0.0 and P[P_S_CRITIC_TRACE] > 0.0
+                      and I[I_S_HIDDEN] == 0,
                       P[P_TARGET_R] * P[P_TARGET_R], P[P_S_GAMMA], P[P_S_LR_CRITIC],
                       P[P_S_LR_ACTOR], P[P_S_ACTOR_TRACE], P[P_S_CRITIC_TRACE], P[P_S_ENTROPY],
                       I[I_REGION_DYNAMIC] != 0)
@@ -1126,7 +1320,11 @@ def adult_begin(w, r, L, ti, fill, row, experts):
     ne = len(experts)
     work = L.work
     _clear_traces(work.EU, work.eu, work.ts)
-    reset_selector(L.SU, L.su, w.P[P_S_INIT], L.rng)
+    if L.SH.h.shape[0] > 1:
+        _clear_hidden_traces(L.SH)
+        reset_hidden_selector(L.SH, w.P[P_S_INIT], L.rng)
+    else:
+        reset_selector(L.SU, L.su, w.P[P_S_INIT], L.rng)
     if w.I[I_GIVEN_SELECTORS] != 0:  # the evolved actor of this task's selector
         S0 = L.S0[ti]
         for i in range(S0.shape[0]):
@@ -1160,7 +1358,7 @@ def adult_end(r, L, ti, state, experts):
         traces_end_packed(work.G, work.ts, ne)
         unpack_selector(work.G, L.SU, L.su, ne)
     else:
-        traces_end(L.SU, L.su, work.EU, work.eu, work.ts)
+        selector_traces_end(L)
     L.successes[ti] = state[6]
     return state[7], state[8]
 
@@ -1271,7 +1469,7 @@ def plain_step(w, r, L, ti, t, state, ne):
     work = L.work
     cur, nxt = work.bufs[p], work.bufs[1 - p]
     slot, fill = _commands(w, r, L, key_cur, cur, n_cur, fill, ne)
-    k = select(L.SU, work.EU, work.ts, cur, n_cur, r.policy, work.probs, L.rng, ne)
+    k = selector_choose(L, cur, n_cur, r.policy, work.probs, ne)
     if r.every > 0 and t % r.every == 0:
         row = _record(L.trace, row, ti, t, work.pose, k, np.nan, total)
     _act_and_move(w, L, slot, k, cur, n_cur)
@@ -1279,11 +1477,10 @@ def plain_step(w, r, L, ti, t, state, ne):
                                                           successes)
     n_nxt, key_nxt = _sense_next(w, r, L, nxt)
     if ((not r.requires_repeat) or k == k_prev) and not cut:
-        selector_learn(L.SU, L.su, work.EU, work.eu, work.ts, cur, n_cur, nxt, n_nxt,
-                       work.probs, k, reward, done, r.gamma, r.lr_critic, r.lr_actor, r.lam_a,
-                       r.lam_v, r.policy, r.entropy, work.grad, ne)
+        selector_update(L, cur, n_cur, nxt, n_nxt, work.probs, k, reward, done, r.gamma,
+                        r.lr_critic, r.lr_actor, r.lam_a, r.lam_v, r.policy, r.entropy, ne)
     if done or cut:
-        traces_end(L.SU, L.su, work.EU, work.eu, work.ts)
+        selector_traces_end(L)
         k_prev = -1
     else:
         k_prev = k
@@ -1303,7 +1500,7 @@ def _choose_or_keep(w, r, L, ti, state, cur, n_cur, ne, packed):
     if packed:
         k = choose(r.policy, ne, work.probs, L.rng)
     else:
-        k = select(L.SU, work.EU, work.ts, cur, n_cur, r.policy, work.probs, L.rng, ne)
+        k = selector_choose(L, cur, n_cur, r.policy, work.probs, ne)
     dec = work.bufs[3]
     for i in range(n_cur):
         dec[i] = cur[i]
@@ -1345,16 +1542,15 @@ def persist_step(w, r, L, ti, t, state, ne, packed):
                                     r.lam_a, r.lam_v, r.policy, r.entropy, work.grad,
                                     work.upd, ne)
         else:
-            selector_learn(L.SU, L.su, work.EU, work.eu, work.ts, dec, n_d, nxt, n_nxt,
-                           work.probs, k, g_ret, done, g_acc, r.lr_critic, r.lr_actor,
-                           r.lam_a, r.lam_v, r.policy, r.entropy, work.grad, ne)
+            selector_update(L, dec, n_d, nxt, n_nxt, work.probs, k, g_ret, done, g_acc,
+                            r.lr_critic, r.lr_actor, r.lam_a, r.lam_v, r.policy, r.entropy, ne)
     elif cut and packed:
         v_cur = scores(work.G, work.ts, nxt, n_nxt, work.probs, work.grad, ne)
     if done or cut:
         if packed:
             traces_end_packed(work.G, work.ts, ne)
         else:
-            traces_end(L.SU, L.su, work.EU, work.eu, work.ts)
+            selector_traces_end(L)
         k_prev = -1
     else:
         k_prev = k

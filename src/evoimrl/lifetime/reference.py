@@ -16,7 +16,13 @@ from evoimrl.config import Config
 from evoimrl.learners import intrinsic
 from evoimrl.learners.expert import actor_output, expert_update
 from evoimrl.learners.reinforcer import reinforcer_output
-from evoimrl.learners.selector import choose, selector_update
+from evoimrl.learners.selector import (
+    HiddenSelector,
+    choose,
+    hidden_choose,
+    hidden_update,
+    selector_update,
+)
 from evoimrl.world.floor import Floor
 from evoimrl.world.robot import (
     colour_context,
@@ -65,6 +71,7 @@ class ReferenceState:
     n_learned: int = 0
     decide: bool = True
     choices: int = 0  # the selector's choices so far
+    net: HiddenSelector | None = None  # selector.hidden > 0: the selector (SU, su unused)
 
     def __post_init__(self) -> None:
         if self.EU is None:
@@ -79,6 +86,29 @@ class ReferenceState:
                 setattr(self, name, np.zeros((n, intrinsic.N_CONTEXTS)))
         if self.beta is None:
             self.beta = np.ones(n)
+
+
+def _choose(cfg: Config, st: ReferenceState, x: np.ndarray, u: float) -> tuple[int, np.ndarray]:
+    """The selector's choice with the uniform u: the paper's 2-layer selector, or with a
+    hidden layer (``selector.hidden``)."""
+    if st.net is not None:
+        return hidden_choose(st.net, x, cfg.selector.policy, u)
+    return choose(st.SU, x, cfg.selector.policy, u)
+
+
+def _update(st: ReferenceState, *args: object) -> float:
+    """The selector's update (:func:`selector_update` or :func:`hidden_update`; the
+    arguments after the weights)."""
+    if st.net is not None:
+        return hidden_update(st.net, *args)  # type: ignore[arg-type]
+    return selector_update(st.SU, st.su, st.EU, st.eu, *args)  # type: ignore[arg-type]
+
+
+def _clear_traces(st: ReferenceState) -> None:
+    st.EU[:] = 0.0
+    st.eu[:] = 0.0
+    if st.net is not None:
+        st.net.clear_traces()
 
 
 def hands_back(st: ReferenceState, k: int, rng: np.random.Generator) -> bool:
@@ -174,7 +204,7 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
     # 1. choose an expert (persist: only when the one in control hands control back)
     decide = not persist or st.k_prev < 0 or hands_back(st, st.k_prev, rng)
     if decide:
-        k, out = choose(st.SU, x, sel.policy, rng.random())
+        k, out = _choose(cfg, st, x, rng.random())
         st.choices += 1
     else:
         k, out = st.k_prev, st.out_prev
@@ -190,14 +220,14 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
                 st.g_acc *= sel.discount
                 st.n_learned += 1
             else:
-                selector_update(st.SU, st.su, st.EU, st.eu, st.x_prev, x, st.out_prev, k,
+                _update(st, st.x_prev, x, st.out_prev, k,
                                 reward, False, sel.discount, sel.lr_critic, sel.lr_actor,
                                 lam_a, lam_v, sel.policy, sel.entropy)
     if persist and decide:  # the option of k_prev ends: the selector learns once, from the
         # choice's input to the input its last learning step ended on
         if st.n_learned > 0:
             x_end = x if k == st.k_prev else st.x_prev
-            selector_update(st.SU, st.su, st.EU, st.eu, st.x_d, x_end, st.out_d, st.k_prev,
+            _update(st, st.x_d, x_end, st.out_d, st.k_prev,
                             st.g_ret, False, st.g_acc, sel.lr_critic, sel.lr_actor, lam_a,
                             lam_v, sel.policy, sel.entropy)
         st.x_d, st.out_d, st.g_ret, st.g_acc, st.n_learned = x, out, 0.0, 1.0, 0
@@ -212,10 +242,14 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
 
 def reset_selector(cfg: Config, st: ReferenceState, rng: np.random.Generator) -> None:
     a = cfg.selector.init_weight
-    st.SU[:] = rng.uniform(-a, a, size=st.SU.shape)
-    st.su[:] = rng.uniform(-a, a, size=st.su.shape)
-    st.EU[:] = 0.0
-    st.eu[:] = 0.0
+    if st.net is not None:  # layer by layer, each in its (units, inputs) order
+        for name in ("Wa1", "Wa2", "Wv1", "wv2"):
+            w = getattr(st.net, name)
+            w[...] = rng.uniform(-a, a, size=w.shape)
+    else:
+        st.SU[:] = rng.uniform(-a, a, size=st.SU.shape)
+        st.su[:] = rng.uniform(-a, a, size=st.su.shape)
+    _clear_traces(st)
 
 
 def start_task(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
@@ -253,19 +287,18 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
     x = st.x_prev
     if sel.control == "persist":
         return _persist_adult_step(cfg, floor, task, st, rng)
-    k, out = choose(st.SU, x, sel.policy, rng.random())
+    k, out = _choose(cfg, st, x, rng.random())
     st.choices += 1
     y = actor_output(st.A[k], x)  # frozen expert, no noise
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done, cut = _arrive(cfg, task, st)
     x_next = _sense(cfg, floor, st.pose, rng)
     if (not cfg.lifetime.adult_requires_repeat or k == st.k_prev) and not cut:
-        selector_update(st.SU, st.su, st.EU, st.eu, x, x_next, out, k,
+        _update(st, x, x_next, out, k,
                         sel.adult_reward if done else 0.0, done, sel.discount, sel.lr_critic,
                         sel.lr_actor, sel.actor_trace, sel.critic_trace, sel.policy, sel.entropy)
     if done or cut:
-        st.EU[:] = 0.0
-        st.eu[:] = 0.0
+        _clear_traces(st)
     st.k_prev = -1 if done or cut else k
     st.x_prev = x_next
     return k, done
@@ -281,7 +314,7 @@ def _persist_adult_step(cfg: Config, floor: Floor, task: Task, st: ReferenceStat
     sel = cfg.selector
     x = st.x_prev
     if st.decide:
-        k, out = choose(st.SU, x, sel.policy, rng.random())
+        k, out = _choose(cfg, st, x, rng.random())
         st.x_d, st.out_d, st.g_ret, st.g_acc = x, out, 0.0, 1.0
         st.choices += 1
     else:
@@ -294,12 +327,11 @@ def _persist_adult_step(cfg: Config, floor: Floor, task: Task, st: ReferenceStat
     st.g_acc *= sel.discount
     st.decide = cut or done or hands_back(st, k, rng)
     if st.decide and not cut:
-        selector_update(st.SU, st.su, st.EU, st.eu, st.x_d, x_next, st.out_d, k, st.g_ret,
+        _update(st, st.x_d, x_next, st.out_d, k, st.g_ret,
                         done, st.g_acc, sel.lr_critic, sel.lr_actor, sel.actor_trace,
                         sel.critic_trace, sel.policy, sel.entropy)
     if done or cut:
-        st.EU[:] = 0.0
-        st.eu[:] = 0.0
+        _clear_traces(st)
     st.k_prev = -1 if done or cut else k
     st.x_prev = x_next
     return k, done
@@ -363,7 +395,9 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
     if actors is not None:
         init.A[:] = actors
     st = ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),
-                        SU=init.SU.copy(), su=init.su.copy(), beta=beta)
+                        SU=init.SU.copy(), su=init.su.copy(), beta=beta,
+                        net=None if init.hidden is None else HiddenSelector(
+                            **{k: v.copy() for k, v in init.hidden.items()}))
     rows = []
     for t in range(cfg.childhood_steps):
         pose = st.pose.copy()
@@ -399,5 +433,7 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
             "final_actors": st.A.copy(), "final_evaluators": st.V.copy(),
             "evaluators": child_V, "selector": st.SU.copy(),
             "selectors": np.array(selectors),  # (T, N + 1, D): actor rows, evaluator row
+            "selector_layers": None if st.net is None else {
+                k: getattr(st.net, k).copy() for k in ("Wa1", "Wa2", "Wv1", "wv2")},
             "decisions": decisions,
             "successes": np.array(successes, dtype=np.int64)}

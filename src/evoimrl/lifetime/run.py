@@ -73,6 +73,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     I[K.I_FLAT] = int(cfg.lifetime.controller == "flat")
     I[K.I_GIVEN_SELECTORS] = int(cfg.evolution.genome == "actors_and_selectors")
     I[K.I_CONTROL] = CONTROLS[cfg.selector.control]
+    I[K.I_S_HIDDEN] = cfg.selector.hidden
     P[K.P_E_INIT] = cfg.experts.init_weight
     P[K.P_E_SPEED_BIAS] = cfg.experts.init_speed_bias
     I[K.I_USELESS] = cfg.experts.useless_reinforcers
@@ -94,24 +95,35 @@ class InitialState:
     SU: np.ndarray  # (N, D) selector actor
     su: np.ndarray  # (D,) selector evaluator
     pose: np.ndarray  # childhood start pose x, y, heading (rad)
+    hidden: dict | None = None  # selector.hidden > 0: the selector's layers, drawn instead
+    # of SU and su (which are then 0): Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,)
 
 
 def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
     """Lifetime-learned weights U[-a, a] (model.md#controller assumption; the actors'
     translation bias shifted by ``experts.init_speed_bias``), drawn actors, evaluators,
     selector actor, selector evaluator; then the childhood start pose, uniform over the
-    arena clear of the walls (assumption: the paper does not say where childhood starts)."""
+    arena clear of the walls (assumption: the paper does not say where childhood starts).
+    With ``selector.hidden`` = H > 0 the selector's layers are drawn in the place of its two
+    weight arrays: Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,), each U[-a, a]."""
     n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
     ae, asel = cfg.experts.init_weight, cfg.selector.init_weight
     A = rng.uniform(-ae, ae, size=(n, 2, d))
     A[:, 1, -1] += cfg.experts.init_speed_bias  # translation unit's bias (assumption)
     V = rng.uniform(-ae, ae, size=(n, d))
-    SU = rng.uniform(-asel, asel, size=(n, d))
-    su = rng.uniform(-asel, asel, size=d)
+    h = cfg.selector.hidden
+    hidden = None
+    if h > 0:
+        hidden = {name: rng.uniform(-asel, asel, size=shape) for name, shape in (
+            ("Wa1", (h, d)), ("Wa2", (n, h + 1)), ("Wv1", (h, d)), ("wv2", (h + 1,)))}
+        SU, su = np.zeros((n, d)), np.zeros(d)
+    else:
+        SU = rng.uniform(-asel, asel, size=(n, d))
+        su = rng.uniform(-asel, asel, size=d)
     m, size = cfg.robot.wall_margin, cfg.world.arena_size
     pose = np.array([rng.uniform(m, size - m), rng.uniform(m, size - m),
                      rng.uniform(0.0, 2 * math.pi)])
-    return InitialState(A, V, SU, su, pose)
+    return InitialState(A, V, SU, su, pose, hidden)
 
 
 @dataclass(frozen=True)
@@ -131,6 +143,8 @@ class LifetimeResult:
     # rows of stats, actors, evaluators and selector are theirs, in this order
     decisions: np.ndarray | None = None  # (T + 1, 2): per task, then childhood, the
     # selector's choices and the returns to the start (selector.control)
+    selector_layers: dict | None = None  # selector.hidden > 0: the last task's selector,
+    # Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,) (initial_state's shapes)
 
     def decisions_per_trial(self) -> float:
         """The selector's adult choices per trial (start to success or timeout; the trial
@@ -151,6 +165,17 @@ class LifetimeResult:
             out["experts"] = list(self.experts)
             out["decisions_per_trial"] = self.decisions_per_trial()
         return out
+
+
+def lived_config(cfg: Config, result: LifetimeResult) -> Config:
+    """The configuration of the experts a life had: ``cfg``, or with ``experts.max_experts``
+    the one of the experts that lived (``n_experts`` = their number; :func:`realise`)."""
+    if cfg.experts.max_experts == 0:
+        return cfg
+    from dataclasses import replace
+
+    return replace(cfg, experts=replace(cfg.experts, n_experts=len(result.experts),
+                                        max_experts=0))
 
 
 def as_generator(seed: int | np.random.SeedSequence | np.random.Generator) -> np.random.Generator:
@@ -195,7 +220,20 @@ def _prepare(cfg: Config, world: World, genome: np.ndarray,
                   work=K.workspace(n, d),
                   child=K.childhood_space(n, d, cfg.childhood_steps, cfg.lifetime.curve_bin,
                                           SKILL_EVERY if measures else 0),
-                  S0=S0, B=termination(cfg, genome), decisions=np.zeros((n_tasks + 1, 2)))
+                  S0=S0, B=termination(cfg, genome), decisions=np.zeros((n_tasks + 1, 2)),
+                  SH=_hidden(cfg, st))
+
+
+def _hidden(cfg: Config, st: InitialState) -> K.Hidden:
+    """The kernel's hidden-layer selector (input-major) from the initial state's layers."""
+    n, d = st.A.shape[0], st.A.shape[2]
+    sh = K.hidden_selector(n, d, cfg.selector.hidden)
+    if st.hidden is not None:
+        sh.Wa1[:] = st.hidden["Wa1"].T
+        sh.Wa2[:] = st.hidden["Wa2"].T
+        sh.Wv1[:] = st.hidden["Wv1"].T
+        sh.wv2[:, 0] = st.hidden["wv2"]
+    return sh
 
 
 def _divergence(cfg: Config, world: World, d: np.ndarray) -> dict | None:
@@ -251,7 +289,10 @@ def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int
         trace=lane.trace[:used] if trace_every > 0 else None, stats=lane.stats,
         actors=lane.A.reshape(d, n, 2).transpose(1, 2, 0).copy(), evaluators=lane.V.T.copy(),
         selector=lane.SU.T.copy(), childhood=childhood, diverged=diverged,
-        experts=alive or tuple(range(n)), decisions=_decisions(cfg, lane))
+        experts=alive or tuple(range(n)), decisions=_decisions(cfg, lane),
+        selector_layers=None if cfg.selector.hidden == 0 else {
+            "Wa1": lane.SH.Wa1.T.copy(), "Wa2": lane.SH.Wa2.T.copy(),
+            "Wv1": lane.SH.Wv1.T.copy(), "wv2": lane.SH.wv2[:, 0].copy()})
 
 
 def _decisions(cfg: Config, lane: K.Lane) -> np.ndarray:

@@ -246,11 +246,11 @@ def flat_horizon(root: Path = ROOT) -> str:
     return "\n".join(lines) + "\n"
 
 
-def future_conditions(root: Path = ROOT) -> str:
-    """Beyond the paper (results/future): per condition its settings, fitness (held-out for
-    GA conditions) against its declared baseline, the experts that live, the adult choices
-    per trial and the steps in control per choice."""
-    results = root / "results" / "future"
+def future_conditions(root: Path = ROOT, study: str = "future") -> str:
+    """Beyond the paper (results/future, results/future_hidden): per condition its settings,
+    fitness (held-out for GA conditions) against its declared baseline, the experts that
+    live, the adult choices per trial and the steps in control per choice."""
+    results = root / "results" / study
     s = _summary(results)
     t = _tests(results)
     meta = json.loads((results / "study.json").read_text())
@@ -271,18 +271,19 @@ def future_conditions(root: Path = ROOT) -> str:
                      f"{_cell(s, name, 'n_experts_mean', '.1f')} | "
                      f"{_cell(s, name, 'decisions_per_trial', '.1f')} | "
                      f"{_cell(s, name, 'option_steps', '.1f')} |")
-    return "
-".join(lines) + "
-"
+    return "\n".join(lines) + "\n"
 
 
-def future_tests(root: Path = ROOT) -> str:
-    """Every comparison results/future declares, with its metric."""
-    return _tests_table(root / "results" / "future", metric=True)
+def future_tests(root: Path = ROOT, study: str = "future") -> str:
+    """Every comparison results/future (or another study's results) declares, with its
+    metric."""
+    return _tests_table(root / "results" / study, metric=True)
 
 
 TABLES: dict[str, Callable[[Path], str]] = {
     "future-conditions": future_conditions, "future-tests": future_tests,
+    "future-hidden-conditions": lambda root: future_conditions(root, "future_hidden"),
+    "future-hidden-tests": lambda root: future_tests(root, "future_hidden"),
     "childhood-rewards": childhood_rewards, "paper-claims": paper_claims_table,
     "paper-conditions": paper_conditions, "paper-tests": paper_tests, "ablation": ablation,
     "headline": headline, "flat-horizon": flat_horizon}
