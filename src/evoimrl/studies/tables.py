@@ -55,6 +55,8 @@ def _vs(test: dict[str, str] | None) -> str:
     """A declared comparison in a cell: difference of the means (Holm p, Cliff's delta)."""
     if test is None:
         return ""
+    if not test["mean_a"] or not test["mean_b"] or not test.get("p_holm"):
+        return "not measured yet"
     return (f"{float(test['mean_a']) - float(test['mean_b']):+.3f} "
             f"(p {float(test['p_holm']):.2g}, {float(test['cliffs_delta']):+.2f})")
 
@@ -249,7 +251,8 @@ def flat_horizon(root: Path = ROOT) -> str:
 def future_conditions(root: Path = ROOT, study: str = "future") -> str:
     """Beyond the paper (results/future, results/future_hidden): per condition its settings,
     fitness (held-out for GA conditions) against its declared baseline, the experts that
-    live, the adult choices per trial and the steps in control per choice."""
+    live, the adult choices per trial, the steps in control per choice and (fixed genomes:
+    measured in their lifetimes) the childhood measures."""
     results = root / "results" / study
     s = _summary(results)
     t = _tests(results)
@@ -257,7 +260,8 @@ def future_conditions(root: Path = ROOT, study: str = "future") -> str:
     lines = [_stamp_any(results, root), "",
              "| condition | settings | fitness | vs (Holm p, Cliff's delta) | experts living "
              "(best genome) | experts living (final population) | adult choices per trial | "
-             "steps per choice (best genome, 1 / beta) |", "|---|---|---|---|---|---|---|---|"]
+             "steps per choice (best genome, 1 / beta) | childhood specialisation | skilled "
+             "experts |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name, c in meta["conditions"].items():
         own = [x for x in c["set"] if not x.startswith(("evolution.population",
                                                         "evolution.generations",
@@ -270,7 +274,9 @@ def future_conditions(root: Path = ROOT, study: str = "future") -> str:
                      f"{_cell(s, name, 'n_experts', '.1f')} | "
                      f"{_cell(s, name, 'n_experts_mean', '.1f')} | "
                      f"{_cell(s, name, 'decisions_per_trial', '.1f')} | "
-                     f"{_cell(s, name, 'option_steps', '.1f')} |")
+                     f"{_cell(s, name, 'option_steps', '.1f')} | "
+                     f"{_cell(s, name, 'specialisation', '.2f')} | "
+                     f"{_cell(s, name, 'skilled', '.1f')} |")
     return "\n".join(lines) + "\n"
 
 
