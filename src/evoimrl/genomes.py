@@ -104,13 +104,18 @@ def realise(cfg: Config, genome: np.ndarray) -> tuple[Config, np.ndarray]:
     the number alive, ``max_experts`` = 0, and their rows without the ``exists`` gene."""
     if cfg.experts.max_experts == 0:
         return cfg, genome
-    from dataclasses import replace
-
     g = check_genome(cfg, genome)
     idx = existing_experts(cfg, g)
     col = cfg.robot.n_inputs + 1 + expert_genes(cfg).index("exists")
-    sub = np.delete(g[idx], col, axis=1)
-    return replace(cfg, experts=replace(cfg.experts, n_experts=len(idx), max_experts=0)), sub
+    return lived_experts_config(cfg, len(idx)), np.delete(g[idx], col, axis=1)
+
+
+def lived_experts_config(cfg: Config, n: int) -> Config:
+    """``cfg`` for a robot of the ``n`` experts that live: ``experts.n_experts`` = n,
+    ``max_experts`` = 0."""
+    from dataclasses import replace
+
+    return replace(cfg, experts=replace(cfg.experts, n_experts=n, max_experts=0))
 
 
 def living_reinforcers(cfg: Config, genome: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -20,18 +20,17 @@ def choice_probabilities(U: np.ndarray, x: np.ndarray, policy: str) -> tuple[np.
 
     ``literal``: outputs p = sigmoid(U x~) are pseudo-probabilities, expert k is chosen with
     p_k / sum p. ``softmax``: outputs are the softmax pi of U x~, used as they are."""
-    z = U @ with_bias(x)
-    if policy == "literal":
-        p = np.array([sigmoid(float(v)) for v in z])
-        return p, p / p.sum()
-    e = np.array([math.exp(float(v - z.max())) for v in z])
-    pi = e / e.sum()
-    return pi, pi
+    return policy_outputs(U @ with_bias(x), policy)
 
 
 def choose(U: np.ndarray, x: np.ndarray, policy: str, u: float) -> tuple[int, np.ndarray]:
     """Pick an expert with the uniform draw u (inverse CDF); returns (k, outputs)."""
-    out, _ = choice_probabilities(U, x, policy)
+    return choose_from(U @ with_bias(x), policy, u)
+
+
+def choose_from(z: np.ndarray, policy: str, u: float) -> tuple[int, np.ndarray]:
+    """:func:`choose` on the logits z (of any selector network)."""
+    out, _ = policy_outputs(z, policy)
     total = float(out.sum()) if policy == "literal" else 1.0
     k = int(np.searchsorted(np.cumsum(out), u * total, side="right"))
     return min(k, len(out) - 1), out
@@ -127,10 +126,7 @@ def policy_outputs(z: np.ndarray, policy: str) -> tuple[np.ndarray, np.ndarray]:
 def hidden_choose(net: HiddenSelector, x: np.ndarray, policy: str,
                   u: float) -> tuple[int, np.ndarray]:
     """:func:`choose` with the hidden-layer selector."""
-    out, _ = policy_outputs(net.logits(x), policy)
-    total = float(out.sum()) if policy == "literal" else 1.0
-    k = int(np.searchsorted(np.cumsum(out), u * total, side="right"))
-    return min(k, len(out) - 1), out
+    return choose_from(net.logits(x), policy, u)
 
 
 def _layer_gradients(W1: np.ndarray, W2: np.ndarray, xt: np.ndarray,

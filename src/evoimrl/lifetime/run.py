@@ -14,7 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from evoimrl.config import ACTOR_RULES, CHILD_REWARDS, CONTROLS, SELECTOR_POLICIES, Config
-from evoimrl.genomes import existing_experts, genome_parts, realise, termination
+from evoimrl.genomes import (
+    existing_experts,
+    genome_parts,
+    lived_experts_config,
+    realise,
+    termination,
+)
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.childhood import SKILL_EVERY, WINDOW
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
@@ -172,10 +178,7 @@ def lived_config(cfg: Config, result: LifetimeResult) -> Config:
     the one of the experts that lived (``n_experts`` = their number; :func:`realise`)."""
     if cfg.experts.max_experts == 0:
         return cfg
-    from dataclasses import replace
-
-    return replace(cfg, experts=replace(cfg.experts, n_experts=len(result.experts),
-                                        max_experts=0))
+    return lived_experts_config(cfg, len(result.experts))
 
 
 def as_generator(seed: int | np.random.SeedSequence | np.random.Generator) -> np.random.Generator:
