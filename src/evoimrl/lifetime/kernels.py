@@ -858,7 +858,7 @@ def _layer_out(W2, hid, j):
     return z
 
 
-@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
 def select_hidden(SH, active, n, policy, probs, rng, ne):
     """:func:`select` with the hidden-layer selector: logits z = Wa2 [tanh(Wa1 x~), 1]."""
     _hidden_layer(SH.Wa1, active, n, SH.h)
@@ -936,7 +936,7 @@ def _mlp_update(W1, W2, E1, E2, hid, fac, dh, extra, dh2, active, n, m, decay, s
                 W1[r, i] += dh2[i]
 
 
-@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
 def selector_learn_hidden(SH, prev, n_prev, cur, n_cur, probs_prev, k, reward, terminal,
                           gamma, lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy,
                           grad, ne):
@@ -975,7 +975,11 @@ def _clear_hidden_traces(SH):
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def selector_choose(L, active, n, policy, probs, ne):
-    """The choice of the lane's selector, plain (:func:`select`) or with a hidden layer."""
+    """The choice of the lane's selector, plain (:func:`select`) or with a hidden layer.
+
+    The hidden-layer functions are calls, not inlined: numba inlines a function by copying
+    its IR, at a cost that grows with the square of its size, so every selector call site
+    carrying both paths multiplied the kernel's compile time (docs/performance.md)."""
     if L.SH.h.shape[0] > 1:
         return select_hidden(L.SH, active, n, policy, probs, L.rng, ne)
     return select(L.SU, L.work.EU, L.work.ts, active, n, policy, probs, L.rng, ne)
@@ -1221,14 +1225,12 @@ def childhood(w, L, experts):
             L.stats[k, 2] += s
         if persist and decide:  # the option of k_prev ends: the selector learns, once
             if n_learned > 0:
-                if k == k_prev:  # its last learning step ended on this input
-                    selector_update(L, dec, n_dec, cur, n_cur, probs_prev, k_prev, g_ret,
-                                    False, g_acc, P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a,
-                                    lam_v, I[I_SELECTOR_POLICY], P[P_S_ENTROPY], ne)
-                else:  # ... on the previous one
-                    selector_update(L, dec, n_dec, prev, n_prev, probs_prev, k_prev, g_ret,
-                                    False, g_acc, P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a,
-                                    lam_v, I[I_SELECTOR_POLICY], P[P_S_ENTROPY], ne)
+                # its last learning step ended on this input, or (a switch) on the previous
+                end = cur if k == k_prev else prev
+                n_end = n_cur if k == k_prev else n_prev
+                selector_update(L, dec, n_dec, end, n_end, probs_prev, k_prev, g_ret, False,
+                                g_acc, P[P_S_LR_CRITIC], P[P_S_LR_ACTOR], lam_a, lam_v,
+                                I[I_SELECTOR_POLICY], P[P_S_ENTROPY], ne)
             for i in range(n_cur):
                 dec[i] = cur[i]
             n_dec, n_learned = n_cur, 0
@@ -1345,7 +1347,8 @@ def adult_begin(w, r, L, ti, fill, row, experts):
     if r.packed:
         pack_selector(L.SU, L.su, work.G, ne)
         v_cur = scores(work.G, work.ts, cur, n_cur, work.probs, work.grad, ne)
-    return n_cur, key_cur, v_cur, -1, 0, 0, 0, fill, row, 0
+    zero = np.int64(0)  # typed, not literal: see lifetime_kernel
+    return n_cur, key_cur, v_cur, np.int64(-1), zero, zero, zero, fill, row, zero
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
@@ -1563,17 +1566,15 @@ def adulthood_persist(w, r, L, ti, fill, row, experts):
     """:func:`adulthood_task` with prolonged control (:func:`persist_step`)."""
     ne = len(experts)
     b = adult_begin(w, r, L, ti, fill, row, experts)
-    s = (b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], 0, 0.0, 1.0, True)
-    if r.packed:
-        for t in range(r.steps):
-            s = persist_step(w, r, L, ti, t, s, ne, True)
-            if s[2] - s[2] != 0.0:
-                _diverged(L, ti, t, -1.0)
-    else:
-        for t in range(r.steps):
-            s = persist_step(w, r, L, ti, t, s, ne, False)
-            if L.work.probs[0] != L.work.probs[0]:
-                _diverged(L, ti, t, -1.0)
+    s = (b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7], b[8], b[9], np.int64(0), 0.0, 1.0,
+         np.bool_(True))
+    # one inlined copy of the step with the packed and the plain selector, chosen by a
+    # branch at each step (predicted): two copies would double this function's compile time
+    packed = r.packed
+    for t in range(r.steps):
+        s = persist_step(w, r, L, ti, t, s, ne, packed)
+        if (s[2] - s[2] != 0.0) if packed else (L.work.probs[0] != L.work.probs[0]):
+            _diverged(L, ti, t, -1.0)
     return adult_end(r, L, ti, s, experts)
 
 
@@ -1615,12 +1616,14 @@ def lifetime_kernel(w, L, experts):
     N is a constant, and the loops over experts inside every loop over the active inputs are
     unrolled."""
     if w.I[I_FLAT] != 0:
-        row = 0
+        row = np.int64(0)
         for ti in range(w.tasks.shape[0]):
             row = flat_task(w, L, ti, row)
         return row
     row = childhood(w, L, experts)
-    fill = 0
+    # np.int64, not a literal 0: typing the loop with a literal first would compile
+    # adulthood_task twice, once for each type of ``fill``
+    fill = np.int64(0)
     for ti in range(w.tasks.shape[0]):
         fill, row = adulthood_task(w, L, ti, fill, row, experts)
     return row
