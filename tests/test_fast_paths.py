@@ -51,6 +51,7 @@ def test_adult_commands_are_the_actors_commands_and_the_table_fills_safely(ne):
     P, _ = kernel_params(cfg)
     rng = np.random.default_rng(1)
     A = rng.normal(size=(D, 2 * ne))
+    EH = K.expert_layers(ne, D, 0)  # no hidden layer
     ckeys, cvals = K.actor_cache(ne)
     y, a = np.zeros(2), np.zeros(2)
     fill = 0
@@ -58,28 +59,28 @@ def test_adult_commands_are_the_actors_commands_and_the_table_fills_safely(ne):
     for _ in range(50):
         act, n = _active(rng, int(rng.integers(0, 9)))
         key = _key(act, n)
-        slot, fill = K.adult_commands(P, A, ckeys, cvals, fill, key, act, n, y, a, rng, ne)
+        slot, fill = K.adult_commands(P, A, EH, ckeys, cvals, fill, key, act, n, y, a, rng, ne)
         assert slot >= 0 and ckeys[slot] == key
         slots[key] = slot
         for k in range(ne):
-            K.expert_act(A, k, act, n, 0.0, y, a, rng)
+            K.expert_act(A, EH, k, act, n, 0.0, y, a, rng)
             turn, dist = K.motor(P, a, rng)
             np.testing.assert_array_equal(cvals[slot, 4 * k:4 * k + 4],
                                           [turn, dist, math.cos(turn), math.sin(turn)])
     assert fill == len(slots)
     # a second lookup finds the same slot and stores nothing new
     for key, slot in slots.items():
-        again, fill2 = K.adult_commands(P, A, ckeys, cvals, fill, key, act, 0, y, a, rng, ne)
+        again, fill2 = K.adult_commands(P, A, EH, ckeys, cvals, fill, key, act, 0, y, a, rng, ne)
         assert (again, fill2) == (slot, fill)
     # a small table stops storing at 3/4 and reports -1 for a new pattern
     ckeys, cvals = np.full(8, -1, dtype=np.int64), np.zeros((8, 4 * ne))
     fill = 0
     for key in range(1, 7):
-        slot, fill = K.adult_commands(P, A, ckeys, cvals, fill, key, act, 0, y, a, rng, ne)
+        slot, fill = K.adult_commands(P, A, EH, ckeys, cvals, fill, key, act, 0, y, a, rng, ne)
         assert slot >= 0
     assert fill == 6
-    assert K.adult_commands(P, A, ckeys, cvals, fill, 99, act, 0, y, a, rng, ne) == (-1, 6)
-    assert K.adult_commands(P, A, ckeys, cvals, fill, 3, act, 0, y, a, rng, ne)[0] >= 0
+    assert K.adult_commands(P, A, EH, ckeys, cvals, fill, 99, act, 0, y, a, rng, ne) == (-1, 6)
+    assert K.adult_commands(P, A, EH, ckeys, cvals, fill, 3, act, 0, y, a, rng, ne)[0] >= 0
 
 
 @pytest.mark.parametrize("x", [100.0, 224.0])  # free move, wall hit

@@ -1,7 +1,7 @@
 """Beyond the paper (docs/model.md#beyond-the-paper): prolonged control (``selector.control =
-persist``), an evolved number of experts (``experts.max_experts``) and a selector with a
-hidden layer (``selector.hidden``), kernel against the readable reference, and each reduced to
-the paper's rule where it should be."""
+persist``), an evolved number of experts (``experts.max_experts``), a selector with a hidden
+layer (``selector.hidden``) and experts with one (``experts.hidden``), kernel against the
+readable reference, and each reduced to the paper's rule where it should be."""
 
 import numpy as np
 import pytest
@@ -184,6 +184,12 @@ def test_an_evolved_number_of_experts_lives_the_experts_that_exist():
      "selector.hidden"),
     (["selector.hidden=4", "evolution.genome=actors_and_selectors",
       "lifetime.childhood_steps_per_expert=0"], "selector.hidden"),
+    (["experts.hidden=300"], "experts.hidden"),
+    (["experts.hidden=-1"], "experts.hidden"),
+    (["experts.hidden=4", "lifetime.controller=flat", "lifetime.childhood_steps_per_expert=0"],
+     "experts.hidden"),
+    (["experts.hidden=4", "evolution.genome=actors", "lifetime.childhood_steps_per_expert=0"],
+     "experts.hidden"),
 ])
 def test_bad_values_name_the_field(overrides, field):
     with pytest.raises(ConfigError, match=field):
@@ -322,3 +328,92 @@ def test_the_measures_of_a_life_read_the_experts_that_lived():
     assert skill_table(cfg, res).shape == (4, 3, 2)
     assert selector_match(cfg, res)["chance"] == 0.25
     assert junction_switching(cfg, res)["chance"] == 0.25
+
+
+EXPERTS_HIDDEN = {  # overrides with experts.hidden = 4
+    "paper": ("paper", []),
+    "literal": ("literal", []),
+    "paper-persist": ("paper", PERSIST),
+    "paper-hidden-selector": ("paper", ["selector.hidden=3"]),
+}
+
+
+@pytest.mark.parametrize("variant", list(EXPERTS_HIDDEN))
+def test_hidden_experts_kernel_matches_reference_step_by_step(variant):
+    from evoimrl.lifetime.run import as_generator, initial_state
+
+    preset, overrides = EXPERTS_HIDDEN[variant]
+    cfg = load_config(preset, overrides=SHORT + ["experts.hidden=4"] + overrides)
+    genome = random_genome(cfg, np.random.default_rng(7))
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1)
+    ref = reference_lifetime(cfg, genome, seed=11)
+    ft, rt = fast.trace, ref["trace"]
+    np.testing.assert_array_equal(ft[:, K.T_EXPERT], rt[:, K.T_EXPERT])
+    np.testing.assert_allclose(ft[:, [K.T_X, K.T_Y, K.T_HEADING]],
+                               rt[:, [K.T_X, K.T_Y, K.T_HEADING]], atol=1e-9)
+    np.testing.assert_allclose(ft[:, K.T_SURPRISE], rt[:, K.T_SURPRISE], atol=1e-9,
+                               equal_nan=True)
+    np.testing.assert_array_equal(fast.successes, ref["successes"])
+    d = cfg.robot.n_inputs + 1
+    start = initial_state(cfg, as_generator(11)).expert_layers
+    shapes = {"Wa1": (3, 4, d), "Wa2": (3, 2, 5), "Wv1": (3, 4, d), "wv2": (3, 5)}
+    for name, w in ref["expert_layers"].items():
+        assert fast.expert_layers[name].shape == shapes[name]
+        np.testing.assert_allclose(fast.expert_layers[name], w, atol=1e-9, err_msg=name)
+        assert not np.allclose(w, start[name]), name  # not vacuous: every layer learned
+    assert not fast.actors.any()  # the 2-layer actors are unused
+    assert np.isfinite(ft[:, K.T_SURPRISE]).sum() > 100
+
+
+def test_the_hidden_experts_update_follows_the_gradient():
+    """hidden_expert_update: the paper's surprise with the weights before the update, the
+    evaluator moved by lr_critic s grad V(x_prev), the actor by lr_actor s grad sum_o g_o z_o
+    (z the pre-sigmoid outputs, g_o = a_o - y_o for the gaussian rule), central differences."""
+    from evoimrl.learners.expert import HiddenExpert, hidden_expert_update
+
+    rng = np.random.default_rng(0)
+    old = HiddenExpert(rng.normal(size=(4, 3)), rng.normal(size=(2, 5)), rng.normal(size=(4, 3)),
+                       rng.normal(size=5))
+    net = HiddenExpert(*(w.copy() for w in (old.Wa1, old.Wa2, old.Wv1, old.wv2)))
+    x_prev, x = np.array([1.0, 0.0]), np.array([0.0, 1.0])
+    y, a = old.actor_output(x_prev), np.array([0.9, 0.2])
+    s = hidden_expert_update(net, x_prev, x, a, y, 0.9, 0.1, 0.2, "gaussian", 0.5)
+    assert s == pytest.approx(0.5 + 0.9 * old.value(x) - old.value(x_prev))
+    xt = np.append(x_prev, 1.0)
+
+    def value(w1, w2):
+        return w2 @ np.append(np.tanh(w1 @ xt), 1.0)
+
+    def push(w1, w2):
+        return (a - y) @ (w2 @ np.append(np.tanh(w1 @ xt), 1.0))
+
+    eps = 1e-6
+    for f, (w1, w2), (m1, m2), lr in ((value, (old.Wv1, old.wv2), (net.Wv1, net.wv2), 0.1),
+                                      (push, (old.Wa1, old.Wa2), (net.Wa1, net.Wa2), 0.2)):
+        for which, w, moved in ((0, w1, m1), (1, w2, m2)):
+            num = np.zeros_like(w)
+            for idx in np.ndindex(w.shape):
+                dw = np.zeros_like(w)
+                dw[idx] = eps
+                up = (w1 + dw, w2) if which == 0 else (w1, w2 + dw)
+                down = (w1 - dw, w2) if which == 0 else (w1, w2 - dw)
+                num[idx] = (f(*up) - f(*down)) / (2 * eps)
+            np.testing.assert_allclose(moved - w, lr * s * num, atol=1e-8)
+
+
+def test_hidden_experts_skills_need_their_layers():
+    """The skill measures drive a hidden-layer expert from a life's result; a bare actor
+    array (2-layer actors) or given actors are refused, naming the argument."""
+    from evoimrl.lifetime.diagnostics import skill_table
+
+    cfg = load_config("smoke", overrides=["experts.hidden=3"])
+    result = run_lifetime(cfg, handcoded_genome(cfg), seed=1)
+    table = skill_table(cfg, result, steps=40)
+    assert table.shape == (3, 3, 2) and np.isfinite(table).all()
+    with pytest.raises(ValueError, match="actors"):
+        skill_table(cfg, result.actors, steps=40)
+    with pytest.raises(ValueError, match="actors"):
+        run_lifetime(cfg, handcoded_genome(cfg), seed=1, actors=result.actors)
+    measured = run_lifetime(cfg, handcoded_genome(cfg), seed=1, measures=True)
+    assert "time_to_skill" not in measured.childhood
+    assert measured.fitness == result.fitness

@@ -58,7 +58,7 @@ def test_kernel_expert_learn_matches_hand_values(rule, code):
     A = np.zeros((3, 2))
     r = K.reinforcement(R, 0, ACT, 1, 1, 0, False, np.random.default_rng(0))  # 2 sigmoid(0) - 1
     assert r == 0.0
-    s = K.expert_learn(A, V, 0, ACT_PREV, 1, ACT, 1, np.array([0.7, 0.5]),
+    s = K.expert_learn(A, V, K.expert_layers(1, 3, 0), 0, ACT_PREV, 1, ACT, 1, np.array([0.7, 0.5]),
                        np.array([0.5, 0.5]), r, 0.9, 0.009, 0.009, code)
     assert math.isclose(s, 0.4)
     np.testing.assert_allclose(V[:, 0], [0.5036, 1.0, 0.0036])

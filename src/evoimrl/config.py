@@ -57,6 +57,9 @@ class ExpertConfig:
     # n_experts (the paper); M > 0: the genome holds M experts and an "exists" gene for each,
     # so evolution decides how many of them live (evoimrl.genomes); n_experts is then the
     # number that exist in a hand-coded genome
+    hidden: int = 0  # beyond the paper (its future work): 0 = the paper's 2-layer actor and
+    # evaluator per expert; H > 0: each has one hidden layer of H tanh units, trained by
+    # back-propagating the same surprise (docs/model.md#deeper-networks)
 
     def validate(self) -> None:
         _require(1 <= self.n_experts <= 32, "experts.n_experts", "must be in [1, 32]",
@@ -80,6 +83,7 @@ class ExpertConfig:
                  self.max_experts)
         _require(self.max_experts == 0 or self.useless_reinforcers == 0, "experts.max_experts",
                  "must be 0 with experts.useless_reinforcers > 0", self.max_experts)
+        _require(0 <= self.hidden <= 256, "experts.hidden", "must be in [0, 256]", self.hidden)
 
 
 ACTOR_RULES = {"literal": 0, "gaussian": 1}
@@ -272,6 +276,11 @@ class Config:
                  "selector.hidden", "must be 0 with lifetime.controller = flat or "
                  "evolution.genome = actors_and_selectors (evolved 2-layer selectors)",
                  self.selector.hidden)
+        _require(self.experts.hidden == 0 or (self.lifetime.controller == "hierarchy" and
+                                              self.evolution.genome == "reinforcers"),
+                 "experts.hidden", "must be 0 with lifetime.controller = flat or evolved "
+                 f"2-layer actors (evolution.genome = {self.evolution.genome})",
+                 self.experts.hidden)
         _require(self.selector.control == "step" or not self.lifetime.adult_requires_repeat,
                  "selector.control", "must be step with lifetime.adult_requires_repeat = true",
                  self.selector.control)

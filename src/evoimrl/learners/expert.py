@@ -8,6 +8,7 @@ Plain, dense reference of the rules the compiled kernel implements
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -61,6 +62,55 @@ def expert_update(R_k: np.ndarray, A_k: np.ndarray, v_k: np.ndarray, x_prev: np.
     A_k += lr_actor * s * np.outer(g, xt)
     return s
 
+
+def layer_gradients(W1: np.ndarray, W2: np.ndarray, xt: np.ndarray,
+                    fac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gradients (of W1, of W2) of sum_j fac_j z_j, z = W2 [tanh(W1 x~), 1]: one hidden
+    layer of tanh units, the bias' input last in both layers."""
+    h = np.tanh(W1 @ xt)
+    d_h = (1.0 - h * h) * (W2[:, :-1].T @ fac)
+    return np.outer(d_h, xt), np.outer(fac, np.append(h, 1.0))
+
+
+@dataclass
+class HiddenExpert:
+    """An expert with one hidden layer of H tanh units in its actor and in its evaluator
+    (beyond the paper, ``experts.hidden`` = H > 0): y = sigmoid(Wa2 [tanh(Wa1 x~), 1]),
+    V = wv2 . [tanh(Wv1 x~), 1]. Plain, dense reference of
+    :func:`evoimrl.lifetime.kernels.expert_learn_hidden`."""
+
+    Wa1: np.ndarray  # (H, D)
+    Wa2: np.ndarray  # (2, H + 1): turn, translation
+    Wv1: np.ndarray  # (H, D)
+    wv2: np.ndarray  # (H + 1,)
+
+    def actor_output(self, x: np.ndarray) -> np.ndarray:
+        z = self.Wa2 @ np.append(np.tanh(self.Wa1 @ with_bias(x)), 1.0)
+        return np.array([sigmoid(float(v)) for v in z])
+
+    def value(self, x: np.ndarray) -> float:
+        return float(self.wv2 @ np.append(np.tanh(self.Wv1 @ with_bias(x)), 1.0))
+
+
+def hidden_expert_update(net: HiddenExpert, x_prev: np.ndarray, x: np.ndarray,
+                         a_prev: np.ndarray, y_prev: np.ndarray, gamma: float, lr_critic: float,
+                         lr_actor: float, actor_rule: str, r: float) -> float:
+    """:func:`expert_update` for a :class:`HiddenExpert`: the same surprise s and the same
+    factors (s for the evaluator, s g_o for the actor's outputs, g as in
+    :func:`expert_update`), back-propagated through the hidden layer at x_prev with the
+    weights before the update. In place; returns s."""
+    s = r + gamma * net.value(x) - net.value(x_prev)
+    xt = with_bias(x_prev)
+    gv1, gv2 = layer_gradients(net.Wv1, net.wv2[None, :], xt, np.ones(1))
+    g = a_prev - y_prev
+    if actor_rule == "literal":
+        g = g * y_prev * (1.0 - y_prev)
+    ga1, ga2 = layer_gradients(net.Wa1, net.Wa2, xt, g)
+    net.Wv1 += lr_critic * s * gv1
+    net.wv2 += lr_critic * s * gv2[0]
+    net.Wa1 += lr_actor * s * ga1
+    net.Wa2 += lr_actor * s * ga2
+    return s
 
 
 def linear_follower(cfg: Config, colour: int, gain: float = 3.0, search: float = 0.0,

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from evoimrl.learners.expert import sigmoid, with_bias
+from evoimrl.learners.expert import layer_gradients, sigmoid, with_bias
 
 
 def choice_probabilities(U: np.ndarray, x: np.ndarray, policy: str) -> tuple[np.ndarray,
@@ -129,14 +129,6 @@ def hidden_choose(net: HiddenSelector, x: np.ndarray, policy: str,
     return choose_from(net.logits(x), policy, u)
 
 
-def _layer_gradients(W1: np.ndarray, W2: np.ndarray, xt: np.ndarray,
-                     fac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Gradients (of W1, of W2) of sum_j fac_j y_j, y = W2 [tanh(W1 x~), 1]."""
-    h = np.tanh(W1 @ xt)
-    d_h = (1.0 - h * h) * (W2[:, :-1].T @ fac)
-    return np.outer(d_h, xt), np.outer(fac, np.append(h, 1.0))
-
-
 def hidden_update(net: HiddenSelector, x_prev: np.ndarray, x: np.ndarray, out_prev: np.ndarray,
                   k: int, reward: float, terminal: bool, gamma: float, lr_critic: float,
                   lr_actor: float, lam_actor: float, lam_critic: float, policy: str,
@@ -149,12 +141,12 @@ def hidden_update(net: HiddenSelector, x_prev: np.ndarray, x: np.ndarray, out_pr
     xt = with_bias(x_prev)
     v_next = 0.0 if terminal else net.value(x)
     delta = reward + gamma * v_next - net.value(x_prev)
-    gv1, gv2 = _layer_gradients(net.Wv1, net.wv2[None, :], xt, np.ones(1))
+    gv1, gv2 = layer_gradients(net.Wv1, net.wv2[None, :], xt, np.ones(1))
     fac = actor_factor(out_prev, k, policy)
-    ga1, ga2 = _layer_gradients(net.Wa1, net.Wa2, xt, fac)
+    ga1, ga2 = layer_gradients(net.Wa1, net.Wa2, xt, fac)
     extra = None
     if policy == "softmax" and entropy > 0:
-        extra = _layer_gradients(net.Wa1, net.Wa2, xt,
+        extra = layer_gradients(net.Wa1, net.Wa2, xt,
                                  lr_actor * entropy * entropy_gradient(out_prev))
     for names, grads, lam, lr in ((("Wv1", "wv2"), (gv1, gv2[0]), lam_critic, lr_critic),
                                   (("Wa1", "Wa2"), (ga1, ga2), lam_actor, lr_actor)):

@@ -46,7 +46,7 @@ import numpy as np
 
 from evoimrl.config import Config
 from evoimrl.lifetime import kernels as K  # noqa: N812
-from evoimrl.lifetime.run import LifetimeResult, kernel_params, lived_config
+from evoimrl.lifetime.run import LifetimeResult, kernel_expert_layers, kernel_params, lived_config
 from evoimrl.world.world import build_world
 
 FOLLOWER_ON_COLOUR = 0.8  # assumption: the follower targets (module docstring)
@@ -106,6 +106,16 @@ def _actor_array(cfg: Config, actors: LifetimeResult | np.ndarray) -> np.ndarray
     return np.ascontiguousarray(A.transpose(2, 0, 1).reshape(d, 2 * n))
 
 
+def _layers(cfg: Config, actors: LifetimeResult | np.ndarray) -> K.ExpertLayers:
+    """The experts' hidden layers of a life (experts.hidden > 0), else empty ones."""
+    if cfg.experts.hidden == 0:
+        return kernel_expert_layers(cfg, None)
+    if not isinstance(actors, LifetimeResult) or actors.expert_layers is None:
+        raise ValueError("actors: with experts.hidden > 0 the skills need a LifetimeResult "
+                         "(its expert_layers), not an actor array")
+    return kernel_expert_layers(cfg, actors.expert_layers)
+
+
 def expert_skill(cfg: Config, actors: LifetimeResult | np.ndarray, expert: int, colour: int,
                  steps: int = 200, seed: int = 0) -> dict[str, float]:
     """Expert ``expert`` driving alone on the trails of ``colour`` (0 red, 1 green, 2 blue).
@@ -120,8 +130,9 @@ def expert_skill(cfg: Config, actors: LifetimeResult | np.ndarray, expert: int, 
     starts = trial_starts(cfg, colour)
     work = K.workspace(cfg.experts.n_experts, cfg.robot.n_inputs + 1)
     out = np.zeros((starts.shape[0], 5))
-    K.drive_alone(P, world.raster, world.ahead, world.lateral, starts, _actor_array(cfg, actors),
-                  expert, colour, steps, np.random.default_rng(seed), work.bufs[0], work, out)
+    K.drive_alone(P, world.raster, world.ahead, world.lateral, starts,
+                  _actor_array(cfg, actors), _layers(cfg, actors), expert, colour, steps,
+                  np.random.default_rng(seed), work.bufs[0], work, out)
     trav = max(1.0, float(out[:, 0].sum()))
     total = steps * max(1, starts.shape[0])
     return {"on_colour": float(out[:, 1].sum() / trav), "speed": float(out[:, 2].sum() / trav),

@@ -138,7 +138,8 @@ Setting = namedtuple("Setting", "P I raster ahead lateral tasks")
 # selector's choices (column 0) and of returns to the start (column 1) in each task, then
 # (row T) in childhood: decisions (T + 1, 2), the choices counted with I_CONTROL = persist only
 Lane = namedtuple("Lane", "R A V SU su rng start_pose successes curves trace stats work "
-                          "child S0 B decisions SH")
+                          "child S0 B decisions SH EH")
+# (SH: the selector's hidden layer, :class:`Hidden`; EH: the experts', :class:`ExpertLayers`)
 # the selector with one hidden layer of H tanh units (selector.hidden = H > 0; H = 0: arrays
 # with no hidden column, unused): the actor's first layer Wa1 (D, H), input-major, and its
 # output layer Wa2 (H + 1, N), the evaluator's Wv1 (D, H) and wv2 (H + 1, 1), the bias of a
@@ -153,6 +154,24 @@ def hidden_selector(n_experts, n_weights, hidden):
     d, h, n = n_weights, hidden, n_experts
     return Hidden(*(np.zeros(shape) for shape in ((d, h), (h + 1, n), (d, h), (h + 1, 1)) * 2),
                   h=np.zeros(h + 1), g=np.zeros(h + 1), dh=np.zeros(h), dh2=np.zeros(h))
+# the experts with one hidden layer of H tanh units each (experts.hidden = H > 0; H = 0:
+# arrays with no hidden column, unused): the actors' first layers Wa1 (D, N H), input-major,
+# expert k's units in columns k H .. k H + H - 1, and their output layers Wa2 (H + 1, 2 N),
+# column 2 k + o, the bias' input last; the evaluators' Wv1 (D, N H) and wv2 (H + 1, N);
+# scratch: the hidden activations h (H + 1: the last is the bias' 1) and back-propagated
+# factors dh (H,)
+ExpertLayers = namedtuple("ExpertLayers", "Wa1 Wa2 Wv1 wv2 h dh")
+
+
+def expert_layers(n_experts, n_weights, hidden):
+    """An all-zero :class:`ExpertLayers` for N experts, D weights per unit and H hidden units
+    per expert."""
+    d, h, n = n_weights, hidden, n_experts
+    return ExpertLayers(Wa1=np.zeros((d, n * h)), Wa2=np.zeros((h + 1, 2 * n)),
+                        Wv1=np.zeros((d, n * h)), wv2=np.zeros((h + 1, n)),
+                        h=np.zeros(h + 1), dh=np.zeros(h))
+
+
 # one lifetime's childhood outputs and childhood-reward state (:func:`childhood_space`):
 # counts (N, N_CONTEXTS) of (chosen expert, colour under the retina) in the measures' window,
 # choices per curve bin (N, bins), the actors every I_SNAP_EVERY steps (S, D, 2 N), steps
@@ -408,7 +427,7 @@ def actor_cache(n_experts):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def adult_commands(P, A, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
+def adult_commands(P, A, EH, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
     """The slot of ``cvals`` holding every expert's motor command for input pattern ``key``:
     (turn, distance, cos turn, sin turn) of expert k in columns 4 k .. 4 k + 3.
 
@@ -428,7 +447,7 @@ def adult_commands(P, A, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
                 return -1, fill
             ckeys[i] = key
             for k in range(ne):
-                expert_act(A, k, active, n, 0.0, y, a, rng)
+                expert_act(A, EH, k, active, n, 0.0, y, a, rng)
                 turn, dist = motor(P, a, rng)
                 cvals[i, 4 * k] = turn
                 cvals[i, 4 * k + 1] = dist
@@ -834,19 +853,33 @@ def selector_learn(SU, su, EU, eu, ts, prev, n_prev, cur, n_cur, probs_prev, k, 
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _hidden_layer(W1, active, n, out):
-    """out[:H] = tanh(W1 x~) over the active inputs and the bias, out[H] = 1."""
-    H = W1.shape[1]
+def _hidden_layer(W1, c0, active, n, out):
+    """out[:H] = tanh of the H units of W1 in columns c0 .. c0 + H - 1 (H = len(out) - 1)
+    over the active inputs and the bias, out[H] = 1."""
+    H = out.shape[0] - 1
     b = W1.shape[0] - 1
     for i in range(H):
-        out[i] = W1[b, i]
+        out[i] = W1[b, c0 + i]
     for a in range(n):
         r = active[a]
         for i in range(H):
-            out[i] += W1[r, i]
+            out[i] += W1[r, c0 + i]
     for i in range(H):
         out[i] = math.tanh(out[i])
     out[H] = 1.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _add_rows(W1, c0, active, n, f, step):
+    """W1[r, c0 + i] += step f_i for the bias row and the active inputs' rows r: a first
+    layer's step along the gradient of its units (factors f) at a sparse binary input."""
+    b = W1.shape[0] - 1
+    for i in range(f.shape[0]):
+        W1[b, c0 + i] += step * f[i]
+    for a in range(n):
+        r = active[a]
+        for i in range(f.shape[0]):
+            W1[r, c0 + i] += step * f[i]
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -861,7 +894,7 @@ def _layer_out(W2, hid, j):
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
 def select_hidden(SH, active, n, policy, probs, rng, ne):
     """:func:`select` with the hidden-layer selector: logits z = Wa2 [tanh(Wa1 x~), 1]."""
-    _hidden_layer(SH.Wa1, active, n, SH.h)
+    _hidden_layer(SH.Wa1, 0, active, n, SH.h)
     for j in range(ne):
         probs[j] = _layer_out(SH.Wa2, SH.h, j)
     return choose(policy, ne, probs, rng)
@@ -870,7 +903,7 @@ def select_hidden(SH, active, n, policy, probs, rng, ne):
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _hidden_value(SH, active, n):
     """V(x) of the hidden-layer evaluator (its activations left in ``SH.g``)."""
-    _hidden_layer(SH.Wv1, active, n, SH.g)
+    _hidden_layer(SH.Wv1, 0, active, n, SH.g)
     return _layer_out(SH.wv2, SH.g, 0)
 
 
@@ -894,7 +927,6 @@ def _mlp_update(W1, W2, E1, E2, hid, fac, dh, extra, dh2, active, n, m, decay, s
     sum_j extra_j y_j, without traces. ``dh``, ``dh2``: the back-propagated factors of fac and
     extra, computed by the caller with the weights before any update."""
     H = dh.shape[0]
-    b = W1.shape[0] - 1
     if decay > 0.0:
         for r in range(W1.shape[0]):
             for i in range(H):
@@ -902,12 +934,7 @@ def _mlp_update(W1, W2, E1, E2, hid, fac, dh, extra, dh2, active, n, m, decay, s
         for i in range(H + 1):
             for j in range(m):
                 E2[i, j] = decay * E2[i, j] + hid[i] * fac[j]
-        for i in range(H):
-            E1[b, i] += dh[i]
-        for a in range(n):
-            r = active[a]
-            for i in range(H):
-                E1[r, i] += dh[i]
+        _add_rows(E1, 0, active, n, dh, 1.0)
         for r in range(W1.shape[0]):
             for i in range(H):
                 W1[r, i] += step * E1[r, i]
@@ -918,22 +945,12 @@ def _mlp_update(W1, W2, E1, E2, hid, fac, dh, extra, dh2, active, n, m, decay, s
         for i in range(H + 1):
             for j in range(m):
                 W2[i, j] += step * hid[i] * fac[j]
-        for i in range(H):
-            W1[b, i] += step * dh[i]
-        for a in range(n):
-            r = active[a]
-            for i in range(H):
-                W1[r, i] += step * dh[i]
+        _add_rows(W1, 0, active, n, dh, step)
     if extra.shape[0] > 0:
         for i in range(H + 1):
             for j in range(m):
                 W2[i, j] += hid[i] * extra[j]
-        for i in range(H):
-            W1[b, i] += dh2[i]
-        for a in range(n):
-            r = active[a]
-            for i in range(H):
-                W1[r, i] += dh2[i]
+        _add_rows(W1, 0, active, n, dh2, 1.0)
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
@@ -953,7 +970,7 @@ def selector_learn_hidden(SH, prev, n_prev, cur, n_cur, probs_prev, k, reward, t
     _mlp_update(SH.Wv1, SH.wv2, SH.Ev1, SH.ev2, SH.g, one, SH.dh, grad[:0], SH.dh2, prev,
                 n_prev, 1, gamma * lam_critic, lr_critic * delta)
     selector_actor_grad(probs_prev, k, ne, policy, grad)
-    _hidden_layer(SH.Wa1, prev, n_prev, SH.h)
+    _hidden_layer(SH.Wa1, 0, prev, n_prev, SH.h)
     _backprop(SH.Wa2, SH.h, grad, ne, SH.dh)
     extra = grad[ne:ne]
     if policy == 1 and entropy > 0.0:
@@ -1037,12 +1054,62 @@ def reinforcement(R, k, cur, n_cur, ne, useless, useless_random, rng):
     return 2.0 * _sigmoid(_net1(R, k, cur, n_cur)) - 1.0
 
 
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
+def expert_out_hidden(EH, k, active, n, y):
+    """y = the two pre-sigmoid outputs of expert k's actor with a hidden layer (experts.hidden
+    > 0): Wa2[:, 2 k + o] . [tanh(Wa1 x~), 1] over expert k's units."""
+    _hidden_layer(EH.Wa1, k * EH.dh.shape[0], active, n, EH.h)
+    for o in range(2):
+        y[o] = _layer_out(EH.Wa2, EH.h, 2 * k + o)
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
+def expert_learn_hidden(EH, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r, gamma, lr_critic,
+                        lr_actor, actor_rule):
+    """:func:`expert_learn` for experts with a hidden layer: the same surprise s, and the same
+    factors (lr s for the evaluator, lr s g_o for the actor's outputs) back-propagated through
+    expert k's hidden units at prev, with the weights before this step's update; no traces,
+    so only the first layers' bias and active rows move. Returns s."""
+    H = EH.dh.shape[0]
+    c0, h, dh = k * H, EH.h, EH.dh
+    _hidden_layer(EH.Wv1, c0, cur, n_cur, h)
+    v_cur = _layer_out(EH.wv2, h, k)
+    _hidden_layer(EH.Wv1, c0, prev, n_prev, h)
+    s = r + gamma * v_cur - _layer_out(EH.wv2, h, k)
+    step = lr_critic * s
+    for i in range(H):
+        dh[i] = (1.0 - h[i] * h[i]) * EH.wv2[i, k]
+    for i in range(H + 1):
+        EH.wv2[i, k] += step * h[i]
+    _add_rows(EH.Wv1, c0, prev, n_prev, dh, step)
+    _hidden_layer(EH.Wa1, c0, prev, n_prev, h)
+    f0 = a_prev[0] - y_prev[0]
+    f1 = a_prev[1] - y_prev[1]
+    if actor_rule == 0:
+        f0 *= y_prev[0] * (1.0 - y_prev[0])
+        f1 *= y_prev[1] * (1.0 - y_prev[1])
+    f0 *= lr_actor * s
+    f1 *= lr_actor * s
+    for i in range(H):
+        dh[i] = (1.0 - h[i] * h[i]) * (f0 * EH.Wa2[i, 2 * k] + f1 * EH.Wa2[i, 2 * k + 1])
+    for i in range(H + 1):
+        EH.Wa2[i, 2 * k] += f0 * h[i]
+        EH.Wa2[i, 2 * k + 1] += f1 * h[i]
+    _add_rows(EH.Wa1, c0, prev, n_prev, dh, 1.0)
+    return s
+
+
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def expert_learn(A, V, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r, gamma, lr_critic,
+def expert_learn(A, V, EH, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r, gamma, lr_critic,
                  lr_actor, actor_rule):
     """Expert k learns from prev -> cur with reinforcement ``r`` = r_k(cur) (Sec. III-C).
     Returns its surprise s = r + gamma V_k(cur) - V_k(prev).
-    ``V`` is (D, N), ``A`` is (D, 2 N) with columns 2k (turn) and 2k + 1 (speed)."""
+    ``V`` is (D, N), ``A`` is (D, 2 N) with columns 2k (turn) and 2k + 1 (speed); with a
+    hidden layer (``EH``, :class:`ExpertLayers`, experts.hidden > 0)
+    :func:`expert_learn_hidden`."""
+    if EH.h.shape[0] > 1:
+        return expert_learn_hidden(EH, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r, gamma,
+                                   lr_critic, lr_actor, actor_rule)
     s = r + gamma * _net1(V, k, cur, n_cur) - _net1(V, k, prev, n_prev)
     _add1(V, k, prev, n_prev, lr_critic * s)
     for o in range(2):
@@ -1054,9 +1121,13 @@ def expert_learn(A, V, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r, gamma, lr
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def expert_act(A, k, active, n, sigma, y, a, rng):
-    """y = sigmoid(A_k x~); a = clip(y + N(0, sigma^2), 0, 1) (two normals drawn if sigma > 0)."""
-    _nets(A, 2 * k, 2, active, n, y)
+def expert_act(A, EH, k, active, n, sigma, y, a, rng):
+    """y = sigmoid(A_k x~) (with a hidden layer: :func:`expert_out_hidden`);
+    a = clip(y + N(0, sigma^2), 0, 1) (two normals drawn if sigma > 0)."""
+    if EH.h.shape[0] > 1:
+        expert_out_hidden(EH, k, active, n, y)
+    else:
+        _nets(A, 2 * k, 2, active, n, y)
     for o in range(2):
         y[o] = _sigmoid(y[o])
         v = y[o]
@@ -1206,7 +1277,7 @@ def childhood(w, L, experts):
         s = np.nan
         if k == k_prev:
             r = reinforcement(R, k, cur, n_cur, ne, useless, useless_random, rng)
-            s = expert_learn(A, V, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
+            s = expert_learn(A, V, L.EH, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
                              P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR], I[I_ACTOR_RULE])
             if s - s != 0.0:  # nan or inf: expert k's evaluator is no longer finite
                 _diverged(L, -1.0, t, k)
@@ -1243,7 +1314,7 @@ def childhood(w, L, experts):
         if has_region and centre_in_region(P, pose):
             ch.noise[0] += 1.0
         sigma = sigma0 + (sigma1 - sigma0) * t / steps  # linear schedule: assumption
-        expert_act(A, k, cur, n_cur, sigma, y, a, rng)
+        expert_act(A, L.EH, k, cur, n_cur, sigma, y, a, rng)
         if every > 0 and t % every == 0:
             row = _record(L.trace, row, -1.0, t, pose, k, s, 0.0)
         turn, dist = motor(P, a, rng)
@@ -1376,7 +1447,7 @@ def _act_and_move(w, L, slot, k, cur, n_cur):
         move_turned(work.pose, cv[slot, 4 * k], cv[slot, 4 * k + 2], cv[slot, 4 * k + 3],
                     cv[slot, 4 * k + 1], P[P_ARENA], P[P_MARGIN], L.rng)
     else:
-        expert_act(L.A, k, cur, n_cur, 0.0, work.y, work.a, L.rng)
+        expert_act(L.A, L.EH, k, cur, n_cur, 0.0, work.y, work.a, L.rng)
         turn, dist = motor(P, work.a, L.rng)
         move(work.pose, turn, dist, P[P_ARENA], P[P_MARGIN], L.rng)
 
@@ -1427,7 +1498,7 @@ def _commands(w, r, L, key, cur, n_cur, fill, ne):
     patterns cached; independent of the choice, so the processor overlaps the two."""
     if r.cached:
         work = L.work
-        return adult_commands(w.P, L.A, work.ckeys, work.cvals, fill, key, cur, n_cur, work.y,
+        return adult_commands(w.P, L.A, L.EH, work.ckeys, work.cvals, fill, key, cur, n_cur, work.y,
                               work.a, L.rng, ne)
     return -1, fill
 
@@ -1660,7 +1731,7 @@ def flat_task(w, L, ti, row):
     since = total = successes = 0
     for t in range(r.steps):
         sigma = sigma0 + (sigma1 - sigma0) * t / r.steps
-        expert_act(A, 0, cur, n_cur, sigma, y, a, rng)
+        expert_act(A, L.EH, 0, cur, n_cur, sigma, y, a, rng)
         if r.every > 0 and t % r.every == 0:
             row = _record(L.trace, row, ti, t, pose, 0, np.nan, total)
         turn, dist = motor(P, a, rng)
@@ -1669,7 +1740,7 @@ def flat_task(w, L, ti, row):
                                                               successes)
         n_nxt, _ = _sense_next(w, r, L, nxt)
         if not cut:
-            s = expert_learn(A, V, 0, cur, n_cur, nxt, n_nxt, a, y, reward,
+            s = expert_learn(A, V, L.EH, 0, cur, n_cur, nxt, n_nxt, a, y, reward,
                              0.0 if done else gamma, lr_c, lr_a, rule)
             if s - s != 0.0:
                 _diverged(L, ti, t, 0.0)
@@ -1686,7 +1757,7 @@ def flat_task(w, L, ti, row):
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
-def drive_alone(P, raster, ahead, lateral, starts, A, k, colour, steps, rng, active, work,
+def drive_alone(P, raster, ahead, lateral, starts, A, EH, k, colour, steps, rng, active, work,
                 out):
     """For each start (x, y, heading, segment direction, exit progress) let expert k drive
     ``steps`` steps; out[i] = (traversal steps, of which with ``colour`` in view, traversal
@@ -1716,7 +1787,7 @@ def drive_alone(P, raster, ahead, lateral, starts, A, k, colour, steps, rng, act
                 if active[j] % 3 == colour:
                     seen += 1.0
                     break
-            expert_act(A, k, active, n, 0.0, y, a, rng)
+            expert_act(A, EH, k, active, n, 0.0, y, a, rng)
             turn = (2.0 * a[0] - 1.0) * P[P_MAX_TURN]
             d = a[1] * P[P_MAX_SPEED]
             x0 = pose[0]

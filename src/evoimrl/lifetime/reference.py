@@ -14,7 +14,7 @@ import numpy as np
 
 from evoimrl.config import Config
 from evoimrl.learners import intrinsic
-from evoimrl.learners.expert import actor_output, expert_update
+from evoimrl.learners.expert import HiddenExpert, actor_output, expert_update, hidden_expert_update
 from evoimrl.learners.reinforcer import reinforcer_output
 from evoimrl.learners.selector import (
     HiddenSelector,
@@ -68,6 +68,7 @@ class ReferenceState:
     out_d: np.ndarray | None = None
     g_ret: float = 0.0
     g_acc: float = 1.0
+    experts: list[HiddenExpert] | None = None  # experts.hidden > 0: the experts (A, V unused)
     n_learned: int = 0
     decide: bool = True
     choices: int = 0  # the selector's choices so far
@@ -191,6 +192,11 @@ def _act_and_move(cfg: Config, floor: Floor, st: ReferenceState, y: np.ndarray,
     return a
 
 
+def _actor(st: ReferenceState, k: int, x: np.ndarray) -> np.ndarray:
+    """Expert k's actor outputs y at x (with its hidden layer when experts.hidden > 0)."""
+    return actor_output(st.A[k], x) if st.experts is None else st.experts[k].actor_output(x)
+
+
 def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState, t: int,
                    rng: np.random.Generator) -> tuple[int, float]:
     """One childhood step (model.md#childhood). Returns (chosen expert, surprise or nan)."""
@@ -211,8 +217,12 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
     s = math.nan
     if k == st.k_prev:  # 2. learn only when the same expert acts twice in a row
         r = reinforcement(cfg, R, k, x, rng)
-        s = expert_update(R[k], st.A[k], st.V[k], st.x_prev, x, st.a_prev, st.y_prev,
-                          ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule, r)
+        if st.experts is None:
+            s = expert_update(R[k], st.A[k], st.V[k], st.x_prev, x, st.a_prev, st.y_prev,
+                              ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule, r)
+        else:
+            s = hidden_expert_update(st.experts[k], st.x_prev, x, st.a_prev, st.y_prev,
+                                     ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule, r)
         if sel.child_reward != "none":
             reward = sel.child_reward_scale * child_reward(cfg, st, k, c, x, r, s)
             if persist:  # the option's discounted reward
@@ -233,7 +243,7 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
         st.x_d, st.out_d, st.g_ret, st.g_acc, st.n_learned = x, out, 0.0, 1.0, 0
     steps = cfg.childhood_steps
     sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps
-    y = actor_output(st.A[k], x)  # 3. act with noise and move
+    y = _actor(st, k, x)  # 3. act with noise and move
     a = _act_and_move(cfg, floor, st, y, sigma, rng)
     st.x_prev, st.k_prev, st.out_prev, st.a_prev, st.y_prev = x, k, out, a, y
     st.c_prev = c
@@ -289,7 +299,7 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
         return _persist_adult_step(cfg, floor, task, st, rng)
     k, out = _choose(cfg, st, x, rng.random())
     st.choices += 1
-    y = actor_output(st.A[k], x)  # frozen expert, no noise
+    y = _actor(st, k, x)  # frozen expert, no noise
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done, cut = _arrive(cfg, task, st)
     x_next = _sense(cfg, floor, st.pose, rng)
@@ -319,7 +329,7 @@ def _persist_adult_step(cfg: Config, floor: Floor, task: Task, st: ReferenceStat
         st.choices += 1
     else:
         k = st.k_prev
-    y = actor_output(st.A[k], x)
+    y = _actor(st, k, x)
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done, cut = _arrive(cfg, task, st)
     x_next = _sense(cfg, floor, st.pose, rng)
@@ -397,13 +407,19 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
     st = ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),
                         SU=init.SU.copy(), su=init.su.copy(), beta=beta,
                         net=None if init.hidden is None else HiddenSelector(
-                            **{k: v.copy() for k, v in init.hidden.items()}))
+                            **{k: v.copy() for k, v in init.hidden.items()}),
+                        experts=None if init.expert_layers is None else [
+                            HiddenExpert(**{k: v[j].copy() for k, v in
+                                            init.expert_layers.items()})
+                            for j in range(cfg.experts.n_experts)])
     rows = []
     for t in range(cfg.childhood_steps):
         pose = st.pose.copy()
         k, s = childhood_step(cfg, world.floor, genome, st, t, rng)
         rows.append((-1, t, pose[0], pose[1], pose[2], k, s, 0))
     child_A, child_V = st.A.copy(), st.V.copy()
+    child_layers = None if st.experts is None else {
+        k: np.array([getattr(e, k) for e in st.experts]) for k in ("Wa1", "Wa2", "Wv1", "wv2")}
     decisions = np.zeros((len(world.tasks) + 1, 2))  # per task, then childhood: (choices,
     # returns to the start), as the kernel's Lane.decisions
     decisions[-1, 0] = st.choices
@@ -435,5 +451,5 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
             "selectors": np.array(selectors),  # (T, N + 1, D): actor rows, evaluator row
             "selector_layers": None if st.net is None else {
                 k: getattr(st.net, k).copy() for k in ("Wa1", "Wa2", "Wv1", "wv2")},
-            "decisions": decisions,
+            "decisions": decisions, "expert_layers": child_layers,
             "successes": np.array(successes, dtype=np.int64)}

@@ -103,6 +103,9 @@ class InitialState:
     pose: np.ndarray  # childhood start pose x, y, heading (rad)
     hidden: dict | None = None  # selector.hidden > 0: the selector's layers, drawn instead
     # of SU and su (which are then 0): Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,)
+    expert_layers: dict | None = None  # experts.hidden > 0: the experts' layers, drawn
+    # instead of A and V (then 0): Wa1 (N, H, D), Wa2 (N, 2, H + 1), Wv1 (N, H, D),
+    # wv2 (N, H + 1)
 
 
 def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
@@ -111,12 +114,24 @@ def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
     selector actor, selector evaluator; then the childhood start pose, uniform over the
     arena clear of the walls (assumption: the paper does not say where childhood starts).
     With ``selector.hidden`` = H > 0 the selector's layers are drawn in the place of its two
-    weight arrays: Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,), each U[-a, a]."""
+    weight arrays: Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,), each U[-a, a];
+    with ``experts.hidden`` = H > 0 the experts' layers in the place of A and V: Wa1
+    (N, H, D), Wa2 (N, 2, H + 1) (the translation output's bias shifted), Wv1 (N, H, D),
+    wv2 (N, H + 1), each U[-a, a]."""
     n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
     ae, asel = cfg.experts.init_weight, cfg.selector.init_weight
-    A = rng.uniform(-ae, ae, size=(n, 2, d))
-    A[:, 1, -1] += cfg.experts.init_speed_bias  # translation unit's bias (assumption)
-    V = rng.uniform(-ae, ae, size=(n, d))
+    he = cfg.experts.hidden
+    layers = None
+    if he > 0:
+        layers = {name: rng.uniform(-ae, ae, size=shape) for name, shape in (
+            ("Wa1", (n, he, d)), ("Wa2", (n, 2, he + 1)), ("Wv1", (n, he, d)),
+            ("wv2", (n, he + 1)))}
+        layers["Wa2"][:, 1, -1] += cfg.experts.init_speed_bias
+        A, V = np.zeros((n, 2, d)), np.zeros((n, d))
+    else:
+        A = rng.uniform(-ae, ae, size=(n, 2, d))
+        A[:, 1, -1] += cfg.experts.init_speed_bias  # translation unit's bias (assumption)
+        V = rng.uniform(-ae, ae, size=(n, d))
     h = cfg.selector.hidden
     hidden = None
     if h > 0:
@@ -129,7 +144,7 @@ def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
     m, size = cfg.robot.wall_margin, cfg.world.arena_size
     pose = np.array([rng.uniform(m, size - m), rng.uniform(m, size - m),
                      rng.uniform(0.0, 2 * math.pi)])
-    return InitialState(A, V, SU, su, pose, hidden)
+    return InitialState(A, V, SU, su, pose, hidden, layers)
 
 
 @dataclass(frozen=True)
@@ -151,6 +166,8 @@ class LifetimeResult:
     # selector's choices and the returns to the start (selector.control)
     selector_layers: dict | None = None  # selector.hidden > 0: the last task's selector,
     # Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,) (initial_state's shapes)
+    expert_layers: dict | None = None  # experts.hidden > 0: the experts after childhood,
+    # Wa1 (N, H, D), Wa2 (N, 2, H + 1), Wv1 (N, H, D), wv2 (N, H + 1) (``actors`` is then 0)
 
     def decisions_per_trial(self) -> float:
         """The selector's adult choices per trial (start to success or timeout; the trial
@@ -198,6 +215,8 @@ def _prepare(cfg: Config, world: World, genome: np.ndarray,
     if evolved_actors is not None:
         st.A[:] = evolved_actors
     if actors is not None:
+        if cfg.experts.hidden > 0:
+            raise ValueError("actors: given 2-layer actors need experts.hidden = 0")
         given = np.asarray(actors, dtype=np.float64)
         if given.shape != st.A.shape:
             raise ValueError(f"actors: shape must be {st.A.shape}, got {given.shape}")
@@ -222,9 +241,34 @@ def _prepare(cfg: Config, world: World, genome: np.ndarray,
                   trace=np.zeros((rows, K.N_T)), stats=np.zeros((n, 3)),
                   work=K.workspace(n, d),
                   child=K.childhood_space(n, d, cfg.childhood_steps, cfg.lifetime.curve_bin,
-                                          SKILL_EVERY if measures else 0),
+                                          snap_every(cfg, measures)),
                   S0=S0, B=termination(cfg, genome), decisions=np.zeros((n_tasks + 1, 2)),
-                  SH=_hidden(cfg, st))
+                  SH=_hidden(cfg, st), EH=kernel_expert_layers(cfg, st.expert_layers))
+
+
+def kernel_expert_layers(cfg: Config, layers: dict | None) -> K.ExpertLayers:
+    """The kernel's :class:`~evoimrl.lifetime.kernels.ExpertLayers` (input-major) from the
+    experts' layers in :class:`InitialState`'s shapes (None: experts.hidden = 0, empty)."""
+    n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
+    h = cfg.experts.hidden
+    eh = K.expert_layers(n, d, h)
+    if layers is not None:
+        eh.Wa1[:] = layers["Wa1"].transpose(2, 0, 1).reshape(d, n * h)
+        eh.Wa2[:] = layers["Wa2"].transpose(2, 0, 1).reshape(h + 1, 2 * n)
+        eh.Wv1[:] = layers["Wv1"].transpose(2, 0, 1).reshape(d, n * h)
+        eh.wv2[:] = layers["wv2"].T
+    return eh
+
+
+def _expert_layers_out(cfg: Config, eh: K.ExpertLayers) -> dict | None:
+    """:func:`kernel_expert_layers` reversed (None with experts.hidden = 0)."""
+    h = cfg.experts.hidden
+    if h == 0:
+        return None
+    d, n = eh.Wa1.shape[0], eh.wv2.shape[1]
+    return {"Wa1": eh.Wa1.reshape(d, n, h).transpose(1, 2, 0).copy(),
+            "Wa2": eh.Wa2.reshape(h + 1, n, 2).transpose(1, 2, 0).copy(),
+            "Wv1": eh.Wv1.reshape(d, n, h).transpose(1, 2, 0).copy(), "wv2": eh.wv2.T.copy()}
 
 
 def _hidden(cfg: Config, st: InitialState) -> K.Hidden:
@@ -246,6 +290,13 @@ def _divergence(cfg: Config, world: World, d: np.ndarray) -> dict | None:
     phase = "childhood" if d[0] == -1.0 else world.tasks[int(d[0])].name
     network = "selector" if d[2] == -1.0 else f"expert {int(d[2])}"
     return {"phase": phase, "step": int(d[1]), "network": network}
+
+
+def snap_every(cfg: Config, measures: bool) -> int:
+    """Childhood steps between two snapshots of the actors for the time to skill (0: none):
+    only for ``measures``, and not with experts.hidden > 0 (the snapshots hold the 2-layer
+    actors only, so the time to skill is not measured there)."""
+    return SKILL_EVERY if measures and cfg.experts.hidden == 0 else 0
 
 
 def _time_to_skill(cfg: Config, lane: K.Lane) -> list[int | None]:
@@ -284,7 +335,7 @@ def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int
     ch = lane.child
     childhood = childhood_measures(ch.counts, ch.bins, int(ch.noise[0]), cfg.childhood_steps,
                                    bool(cfg.world.noise_region))
-    if measures:
+    if snap_every(cfg, measures) > 0:
         childhood["time_to_skill"] = _time_to_skill(cfg, lane)
     return LifetimeResult(
         fitness=0.0 if diverged else fitness_from_successes(lane.successes, mx),
@@ -295,7 +346,8 @@ def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int
         experts=alive or tuple(range(n)), decisions=_decisions(cfg, lane),
         selector_layers=None if cfg.selector.hidden == 0 else {
             "Wa1": lane.SH.Wa1.T.copy(), "Wa2": lane.SH.Wa2.T.copy(),
-            "Wv1": lane.SH.Wv1.T.copy(), "wv2": lane.SH.wv2[:, 0].copy()})
+            "Wv1": lane.SH.Wv1.T.copy(), "wv2": lane.SH.wv2[:, 0].copy()},
+        expert_layers=_expert_layers_out(cfg, lane.EH))
 
 
 def _decisions(cfg: Config, lane: K.Lane) -> np.ndarray:
@@ -312,7 +364,7 @@ def _setting(cfg: Config, world: World, trace_every: int, measures: bool = False
              ) -> K.Setting:
     P, I = kernel_params(cfg)
     I[K.I_TRACE_EVERY] = trace_every
-    I[K.I_SNAP_EVERY] = SKILL_EVERY if measures else 0
+    I[K.I_SNAP_EVERY] = snap_every(cfg, measures)
     return K.Setting(P, I, world.raster, world.ahead, world.lateral, world.task_array)
 
 
