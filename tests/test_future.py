@@ -228,6 +228,7 @@ HIDDEN = {  # overrides with selector.hidden = 5
 
 
 def _assert_same_hidden_life(fast, ref):
+    """The same trace, post-childhood actors, successes and (if any) selector layers."""
     ft, rt = fast.trace, ref["trace"]
     np.testing.assert_array_equal(ft[:, K.T_EXPERT], rt[:, K.T_EXPERT])
     np.testing.assert_allclose(ft[:, [K.T_X, K.T_Y, K.T_HEADING]],
@@ -236,7 +237,7 @@ def _assert_same_hidden_life(fast, ref):
                                equal_nan=True)
     np.testing.assert_allclose(fast.actors, ref["actors"], atol=1e-9)
     np.testing.assert_array_equal(fast.successes, ref["successes"])
-    for name, w in ref["selector_layers"].items():
+    for name, w in (ref["selector_layers"] or {}).items():
         np.testing.assert_allclose(fast.selector_layers[name], w, atol=1e-9, err_msg=name)
 
 
@@ -347,13 +348,7 @@ def test_hidden_experts_kernel_matches_reference_step_by_step(variant):
     genome = random_genome(cfg, np.random.default_rng(7))
     fast = run_lifetime(cfg, genome, seed=11, trace_every=1)
     ref = reference_lifetime(cfg, genome, seed=11)
-    ft, rt = fast.trace, ref["trace"]
-    np.testing.assert_array_equal(ft[:, K.T_EXPERT], rt[:, K.T_EXPERT])
-    np.testing.assert_allclose(ft[:, [K.T_X, K.T_Y, K.T_HEADING]],
-                               rt[:, [K.T_X, K.T_Y, K.T_HEADING]], atol=1e-9)
-    np.testing.assert_allclose(ft[:, K.T_SURPRISE], rt[:, K.T_SURPRISE], atol=1e-9,
-                               equal_nan=True)
-    np.testing.assert_array_equal(fast.successes, ref["successes"])
+    _assert_same_hidden_life(fast, ref)
     d = cfg.robot.n_inputs + 1
     start = initial_state(cfg, as_generator(11)).expert_layers
     shapes = {"Wa1": (3, 4, d), "Wa2": (3, 2, 5), "Wv1": (3, 4, d), "wv2": (3, 5)}
@@ -362,7 +357,7 @@ def test_hidden_experts_kernel_matches_reference_step_by_step(variant):
         np.testing.assert_allclose(fast.expert_layers[name], w, atol=1e-9, err_msg=name)
         assert not np.allclose(w, start[name]), name  # not vacuous: every layer learned
     assert not fast.actors.any()  # the 2-layer actors are unused
-    assert np.isfinite(ft[:, K.T_SURPRISE]).sum() > 100
+    assert np.isfinite(fast.trace[:, K.T_SURPRISE]).sum() > 100
 
 
 def test_the_hidden_experts_update_follows_the_gradient():
