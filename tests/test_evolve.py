@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evoimrl.config import load_config
+from evoimrl.config import ConfigError, load_config
 from evoimrl.evolution.evaluate import InlineExecutor
 from evoimrl.evolution.executors import local_executor
 from evoimrl.evolution.rundir import RunDir
@@ -101,6 +101,30 @@ def test_resume_after_an_interruption_gives_the_uninterrupted_run(reference_run,
     assert run.read_checkpoint()["completed_generations"] == 1  # the 2nd generation was lost
     evolve(cfg, run, 7, InlineExecutor(), resume=True, quiet=True)
     same_results(reference_run, tmp_path / "run")
+
+
+def test_a_run_begun_before_a_new_config_field_resumes(reference_run, tmp_path):
+    """A run whose config.toml lacks a field added since (here experts.hidden, as written
+    before the field existed) resumes and gives the uninterrupted run; its config.toml is
+    rewritten with the field. A field that truly differs is still refused."""
+    from evoimrl.evolution.rundir import config_digest
+
+    cfg, run = load_config("smoke"), RunDir(tmp_path / "run")
+    with pytest.raises(KeyboardInterrupt):
+        evolve(cfg, run, 7, CrashAfter(cfg.evolution.population + 2), quiet=True)
+    text = (run.path / "config.toml").read_text()
+    older = text.replace("hidden = 0\n", "", 1)  # the [experts] section comes first
+    assert older != text and "hidden = 0" in older  # selector.hidden is still there
+    (run.path / "config.toml").write_text(older)
+    run.write_checkpoint(1, older, 7)
+    evolve(cfg, run, 7, InlineExecutor(), resume=True, quiet=True)
+    same_results(reference_run, tmp_path / "run")
+    other = older.replace("mutation_rate = ", "mutation_rate = 0.25 # ", 1)
+    (run.path / "config.toml").write_text(other)
+    run.write_checkpoint(1, other, 7)
+    with pytest.raises(ConfigError, match="differs"):
+        evolve(cfg, run, 7, InlineExecutor(), resume=True, quiet=True)
+    assert run.read_checkpoint()["config_sha256"] == config_digest(other, 7)
 
 
 def test_sigkill_loses_at_most_the_generation_in_flight(tmp_path):

@@ -121,13 +121,36 @@ class RunDir:
                               f"--resume {self.path} to continue it, or another --out")
 
     def check_resumable(self, config_toml: str, seed: int) -> int:
-        """The number of completed generations, if this run can go on with this config."""
+        """The number of completed generations, if this run can go on with this config.
+
+        The same configuration is the same text, or the run's own ``config.toml`` (the one
+        its checkpoint was written with) read as the same :class:`~evoimrl.config.Config`:
+        a field added to evoimrl since the run began reads as its default, so a run begun
+        before it goes on (its ``config.toml`` is then rewritten in today's form)."""
         ck = self.read_checkpoint()
-        if ck["config_sha256"] != config_digest(config_toml, seed):
+        if ck["config_sha256"] != config_digest(config_toml, seed) and not self._reads_as(
+                config_toml, seed, ck["config_sha256"]):
             raise ConfigError(f"{self._where()}: the configuration or seed differs from "
                               "the run's (config.toml, run.json); drop --set/--preset/--seed or "
                               "use another --out")
         return int(ck["completed_generations"])
+
+    def _reads_as(self, config_toml: str, seed: int, digest: str) -> bool:
+        """Whether the run's own config.toml (``digest``) and ``config_toml`` read as the
+        same configuration; if so, config.toml and the checkpoint take ``config_toml``."""
+        from evoimrl.config import config_from_dict
+
+        try:
+            saved = (self.path / "config.toml").read_text()
+            if config_digest(saved, seed) != digest or config_from_dict(
+                    tomllib.loads(saved)) != config_from_dict(tomllib.loads(config_toml)):
+                return False
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, ConfigError):
+            return False
+        atomic_write(self.path / "config.toml", config_toml)
+        self.write_checkpoint(int(self.read_checkpoint()["completed_generations"]),
+                              config_toml, seed)
+        return True
 
     def create(self, config_toml: str, seed: int, meta: dict[str, Any]) -> None:
         self.check_new()
