@@ -249,10 +249,10 @@ def flat_horizon(root: Path = ROOT) -> str:
 
 
 def future_conditions(root: Path = ROOT, study: str = "future") -> str:
-    """Beyond the paper (results/future, results/future_hidden): per condition its settings,
-    fitness (held-out for GA conditions) against its declared baseline, the experts that
-    live, the adult choices per trial, the steps in control per choice and (fixed genomes:
-    measured in their lifetimes) the childhood measures."""
+    """Beyond the paper (results/future and the other results/future_* studies): per
+    condition its settings, fitness (held-out for GA conditions) against its declared
+    baseline, the experts that live, the adult choices per trial, the steps in control per
+    choice and (fixed genomes: measured in their lifetimes) the childhood measures."""
     results = root / "results" / study
     s = _summary(results)
     t = _tests(results)
@@ -290,6 +290,10 @@ TABLES: dict[str, Callable[[Path], str]] = {
     "future-conditions": future_conditions, "future-tests": future_tests,
     "future-hidden-conditions": lambda root: future_conditions(root, "future_hidden"),
     "future-hidden-tests": lambda root: future_tests(root, "future_hidden"),
+    "future-experts-conditions": lambda root: future_conditions(root, "future_experts"),
+    "future-experts-tests": lambda root: future_tests(root, "future_experts"),
+    "future-options-conditions": lambda root: future_conditions(root, "future_options"),
+    "future-options-tests": lambda root: future_tests(root, "future_options"),
     "childhood-rewards": childhood_rewards, "paper-claims": paper_claims_table,
     "paper-conditions": paper_conditions, "paper-tests": paper_tests, "ablation": ablation,
     "headline": headline, "flat-horizon": flat_horizon}
