@@ -412,3 +412,9 @@ def test_hidden_experts_skills_need_their_layers():
     measured = run_lifetime(cfg, handcoded_genome(cfg), seed=1, measures=True)
     assert "time_to_skill" not in measured.childhood
     assert measured.fitness == result.fitness
+    from evoimrl.studies.run import childhood_row
+
+    assert childhood_row(measured)["skilled"] == ""  # a study's column: not measured, not 0
+    plain = load_config("smoke")
+    assert isinstance(childhood_row(run_lifetime(plain, handcoded_genome(plain), seed=1,
+                                                 measures=True))["skilled"], int)

@@ -131,10 +131,12 @@ def childhood_row(res: Any) -> dict[str, Any]:
     ch = getattr(res, "childhood", None)
     if not ch:
         return {}
+    measured = "time_to_skill" in ch  # not with experts.hidden > 0
     tts = [t for t in ch.get("time_to_skill", []) if t is not None]
     return {"specialisation": ch["specialisation"],
             "noise_share": ch["noise_share"] if ch["noise_share"] is not None else "",
-            "skilled": len(tts),  # experts that met the follower targets in childhood
+            # experts that met the follower targets in childhood ("": not measured)
+            "skilled": len(tts) if measured else "",
             "time_to_skill": float(np.mean(tts)) if tts else ""}  # mean over those
 
 
