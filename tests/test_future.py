@@ -145,11 +145,12 @@ def test_genome_genes_and_shapes():
 
 
 def test_an_evolved_number_of_experts_lives_the_experts_that_exist():
-    """A genome of 4 experts of which 0, 2, 3 exist lives exactly as the 3-expert genome of
-    those rows, bit for bit, alone or in a batch; the result names them."""
-    cfg = load_config("paper", overrides=SHORT + ["experts.max_experts=4"])
+    """A genome of 6 experts of which 0, 2, 3 exist lives exactly as the 3-expert genome of
+    those rows, bit for bit, alone or in a batch; the result names them. (3 and 6 experts:
+    numbers the other tests compile for too.)"""
+    cfg = load_config("paper", overrides=SHORT + ["experts.max_experts=6"])
     g = random_genome(cfg, np.random.default_rng(2))
-    g[:, -1] = [0.5, -0.5, 0.1, 0.9]
+    g[:, -1] = [0.5, -0.5, 0.1, 0.9, -1.0, -0.2]
     three = load_config("paper", overrides=SHORT)
     a = run_lifetime(cfg, g, seed=9, trace_every=1)
     b = run_lifetime(three, g[[0, 2, 3], :-1], seed=9, trace_every=1)
@@ -159,12 +160,12 @@ def test_an_evolved_number_of_experts_lives_the_experts_that_exist():
     assert a.fitness == b.fitness
     ref = reference_lifetime(cfg, g, seed=9)
     np.testing.assert_array_equal(ref["trace"][:, K.T_EXPERT], a.trace[:, K.T_EXPERT])
-    g4 = g.copy()
-    g4[:, -1] = 1.0  # all four exist
-    batch = run_lifetimes(cfg, [g4, g, g4], [1, 9, 1])
+    g6 = g.copy()
+    g6[:, -1] = 1.0  # all six exist
+    batch = run_lifetimes(cfg, [g6, g, g6], [1, 9, 1])
     assert batch[1].fitness == a.fitness and batch[1].experts == (0, 2, 3)
-    assert batch[0].experts == (0, 1, 2, 3)
-    assert batch[0].actors.shape[0] == 4 and batch[1].actors.shape[0] == 3
+    assert batch[0].experts == (0, 1, 2, 3, 4, 5)
+    assert batch[0].actors.shape[0] == 6 and batch[1].actors.shape[0] == 3
     np.testing.assert_array_equal(batch[0].actors, batch[2].actors)
 
 
@@ -317,18 +318,18 @@ def test_the_hidden_layer_back_propagates_and_learns_what_two_layers_cannot():
 
 def test_the_measures_of_a_life_read_the_experts_that_lived():
     """selector_match, the skill table and the junction measure of a life of an evolved
-    number of experts use the experts that lived (here 4 of max 5)."""
+    number of experts use the experts that lived (here 3 of max 5)."""
     from evoimrl.lifetime.diagnostics import selector_match, skill_table
     from evoimrl.lifetime.junctions import junction_switching
 
     cfg = load_config("paper", overrides=SHORT + ["experts.max_experts=5"])
     g = handcoded_genome(cfg)
-    g[:, -1] = [1, 1, -1, 1, 1]
+    g[:, -1] = [1, -1, -1, 1, 1]
     res = run_lifetime(cfg, g, seed=4, trace_every=1)
-    assert res.experts == (0, 1, 3, 4)
-    assert skill_table(cfg, res).shape == (4, 3, 2)
-    assert selector_match(cfg, res)["chance"] == 0.25
-    assert junction_switching(cfg, res)["chance"] == 0.25
+    assert res.experts == (0, 3, 4)
+    assert skill_table(cfg, res).shape == (3, 3, 2)
+    assert selector_match(cfg, res)["chance"] == pytest.approx(1 / 3)  # 1 / 5: all of them
+    assert junction_switching(cfg, res)["chance"] == pytest.approx(1 / 3)
 
 
 EXPERTS_HIDDEN = {  # overrides with experts.hidden = 4
@@ -418,3 +419,21 @@ def test_hidden_experts_skills_need_their_layers():
     plain = load_config("smoke")
     assert isinstance(childhood_row(run_lifetime(plain, handcoded_genome(plain), seed=1,
                                                  measures=True))["skilled"], int)
+
+
+def test_diagnose_and_figures_of_hidden_layers(tmp_path):
+    """The diagnosis (whose time to skill is not measured) and every figure (the selector's
+    probabilities from its layers) of a life with hidden layers in experts and selector."""
+    import subprocess
+    import sys
+
+    cli = [sys.executable, "-m", "evoimrl.cli"]
+    sets = ["--reinforcers", "handcoded", "--preset", "smoke", "--set", "experts.hidden=3",
+            "--set", "selector.hidden=3"]
+    r = subprocess.run([*cli, "diagnose", *sets], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "expert 2" in r.stdout
+    r = subprocess.run([*cli, "figures", *sets, "--out", str(tmp_path), "--format", "png",
+                        "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert len(list(tmp_path.glob("*.png"))) == 6

@@ -561,7 +561,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     print("  " + " " * 48 + "".join(f"{c:>7}" for c in COLOUR_NAMES))
     for k in range(n):
         ls = res.stats[k, 1]
-        tts = ch["time_to_skill"][k]
+        tts = ch["time_to_skill"][k] if "time_to_skill" in ch else "-"  # experts.hidden
         cells = "".join("      -" if v is None else f"{v:7.2f}" for v in ch["assignment"][k])
         print(f"  expert {k}  {int(res.stats[k, 0]):9,d} {int(ls):9,d} "
               f"{res.stats[k, 2] / max(1.0, ls):+9.4f} {'never' if tts is None else tts:>9}"

@@ -276,11 +276,12 @@ class Config:
                  "selector.hidden", "must be 0 with lifetime.controller = flat or "
                  "evolution.genome = actors_and_selectors (evolved 2-layer selectors)",
                  self.selector.hidden)
-        _require(self.experts.hidden == 0 or (self.lifetime.controller == "hierarchy" and
-                                              self.evolution.genome == "reinforcers"),
-                 "experts.hidden", "must be 0 with lifetime.controller = flat or evolved "
-                 f"2-layer actors (evolution.genome = {self.evolution.genome})",
+        _require(self.experts.hidden == 0 or self.lifetime.controller == "hierarchy",
+                 "experts.hidden", "must be 0 with lifetime.controller = flat",
                  self.experts.hidden)
+        _require(self.experts.hidden == 0 or self.evolution.genome == "reinforcers",
+                 "experts.hidden", "needs evolution.genome = reinforcers (evolved actors are "
+                 f"2-layer), got {self.evolution.genome}", self.experts.hidden)
         _require(self.selector.control == "step" or not self.lifetime.adult_requires_repeat,
                  "selector.control", "must be step with lifetime.adult_requires_repeat = true",
                  self.selector.control)

@@ -126,7 +126,9 @@ class RunDir:
         The same configuration is the same text, or the run's own ``config.toml`` (the one
         its checkpoint was written with) read as the same :class:`~evoimrl.config.Config`:
         a field added to evoimrl since the run began reads as its default, so a run begun
-        before it goes on (its ``config.toml`` is then rewritten in today's form)."""
+        before it goes on (its ``config.toml`` is then rewritten in today's form). This
+        relies on the project's rule that a new field's default is the behaviour before it
+        (docs/model.md: every deviation or extension is a field, off by default)."""
         ck = self.read_checkpoint()
         if ck["config_sha256"] != config_digest(config_toml, seed) and not self._reads_as(
                 config_toml, seed, ck["config_sha256"]):
@@ -147,9 +149,14 @@ class RunDir:
                 return False
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, ConfigError):
             return False
-        atomic_write(self.path / "config.toml", config_toml)
-        self.write_checkpoint(int(self.read_checkpoint()["completed_generations"]),
-                              config_toml, seed)
+        try:  # the checkpoint first: after a crash between the two, the old config.toml
+            # still reads as the checkpoint's configuration, so the run still resumes
+            self.write_checkpoint(int(self.read_checkpoint()["completed_generations"]),
+                                  config_toml, seed)
+            atomic_write(self.path / "config.toml", config_toml)
+        except OSError as e:
+            raise ConfigError(f"{self._where()}: cannot bring config.toml up to date "
+                              f"({e.strerror})") from None
         return True
 
     def create(self, config_toml: str, seed: int, meta: dict[str, Any]) -> None:

@@ -403,6 +403,8 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
     if evolved_actors is not None:
         init.A[:] = evolved_actors
     if actors is not None:
+        if cfg.experts.hidden > 0:
+            raise ValueError("actors: given 2-layer actors need experts.hidden = 0")
         init.A[:] = actors
     st = ReferenceState(pose=init.pose.copy(), A=init.A.copy(), V=init.V.copy(),
                         SU=init.SU.copy(), su=init.su.copy(), beta=beta,

@@ -377,10 +377,12 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
 
     ``actors`` (N, 2, D), if given, replace the drawn initial actor weights (the draws are
     still made, so the rest of the run sees the same random stream); with
-    ``lifetime.childhood_steps_per_expert = 0`` this runs adulthood with given experts.
-    ``measures``: also each expert's time to skill (``result.childhood["time_to_skill"]``;
-    the rest of the childhood measures are always there). A life whose weights become
-    non-finite has fitness 0 and says where (``result.diverged``)."""
+    ``lifetime.childhood_steps_per_expert = 0`` this runs adulthood with given experts
+    (refused with ``experts.hidden`` > 0: they are 2-layer actors).
+    ``measures``: also each expert's time to skill (``result.childhood["time_to_skill"]``,
+    not with ``experts.hidden`` > 0; the rest of the childhood measures are always there).
+    A life whose weights become non-finite has fitness 0 and says where
+    (``result.diverged``)."""
     world = build_world(cfg.world, cfg.robot)
     alive = tuple(int(i) for i in existing_experts(cfg, genome))
     cfg, genome = realise(cfg, genome)

@@ -297,16 +297,23 @@ def fig_selector(cfg: Config, result: LifetimeResult):
     """The selector's choice probabilities along the last trial of the last task: the
     probabilities of the final selector (the weights at the end of adulthood), recomputed on
     the retina at each sampled pose, with the expert chosen at that step."""
-    from evoimrl.learners.selector import choice_probabilities
+    from evoimrl.learners.selector import HiddenSelector, choice_probabilities, policy_outputs
     from evoimrl.world.robot import read_retina
 
     world = build_world(cfg.world, cfg.robot)
     ti = len(world.tasks) - 1
     trial = last_trial(result, ti, cfg.robot.max_speed)
-    probs = np.array([choice_probabilities(result.selector,
-                                           read_retina(world.floor, cfg.robot, r[K.T_X],
-                                                       r[K.T_Y], r[K.T_HEADING]),
-                                           cfg.selector.policy)[1] for r in trial])
+    policy = cfg.selector.policy
+    if result.selector_layers is not None:  # selector.hidden > 0
+        net = HiddenSelector(**result.selector_layers)
+
+        def probabilities(x):
+            return policy_outputs(net.logits(x), policy)[1]
+    else:
+        def probabilities(x):
+            return choice_probabilities(result.selector, x, policy)[1]
+    probs = np.array([probabilities(read_retina(world.floor, cfg.robot, r[K.T_X], r[K.T_Y],
+                                                r[K.T_HEADING])) for r in trial])
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5),
                                   gridspec_kw={"width_ratios": [1.6, 1]})
     steps = trial[:, K.T_STEP] - (trial[0, K.T_STEP] if len(trial) else 0)
