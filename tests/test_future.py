@@ -228,6 +228,15 @@ HIDDEN = {  # overrides with selector.hidden = 5
 }
 
 
+def _both_lives(preset, overrides):
+    """The configuration, and the kernel's and the reference's life in it of a random genome
+    (generator 7), lifetime seed 11, every step traced."""
+    cfg = load_config(preset, overrides=SHORT + overrides)
+    genome = random_genome(cfg, np.random.default_rng(7))
+    return (cfg, run_lifetime(cfg, genome, seed=11, trace_every=1),
+            reference_lifetime(cfg, genome, seed=11))
+
+
 def _assert_same_hidden_life(fast, ref):
     """The same trace, post-childhood actors, successes and (if any) selector layers."""
     ft, rt = fast.trace, ref["trace"]
@@ -245,10 +254,8 @@ def _assert_same_hidden_life(fast, ref):
 @pytest.mark.parametrize("variant", list(HIDDEN))
 def test_hidden_selector_kernel_matches_reference_step_by_step(variant):
     preset, overrides = HIDDEN[variant]
-    cfg = load_config(preset, overrides=SHORT + ["selector.hidden=5"] + overrides)
-    genome = random_genome(cfg, np.random.default_rng(7))
-    fast = run_lifetime(cfg, genome, seed=11, trace_every=1)
-    _assert_same_hidden_life(fast, reference_lifetime(cfg, genome, seed=11))
+    cfg, fast, ref = _both_lives(preset, ["selector.hidden=5"] + overrides)
+    _assert_same_hidden_life(fast, ref)
     layers = fast.selector_layers
     assert layers["Wa1"].shape == (5, cfg.robot.n_inputs + 1)
     assert layers["Wa2"].shape == (3, 6) and layers["wv2"].shape == (6,)
@@ -345,10 +352,7 @@ def test_hidden_experts_kernel_matches_reference_step_by_step(variant):
     from evoimrl.lifetime.run import as_generator, initial_state
 
     preset, overrides = EXPERTS_HIDDEN[variant]
-    cfg = load_config(preset, overrides=SHORT + ["experts.hidden=4"] + overrides)
-    genome = random_genome(cfg, np.random.default_rng(7))
-    fast = run_lifetime(cfg, genome, seed=11, trace_every=1)
-    ref = reference_lifetime(cfg, genome, seed=11)
+    cfg, fast, ref = _both_lives(preset, ["experts.hidden=4"] + overrides)
     _assert_same_hidden_life(fast, ref)
     d = cfg.robot.n_inputs + 1
     start = initial_state(cfg, as_generator(11)).expert_layers

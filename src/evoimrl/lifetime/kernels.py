@@ -158,9 +158,9 @@ def hidden_selector(n_experts, n_weights, hidden):
 # arrays with no hidden column, unused): the actors' first layers Wa1 (D, N H), input-major,
 # expert k's units in columns k H .. k H + H - 1, and their output layers Wa2 (H + 1, 2 N),
 # column 2 k + o, the bias' input last; the evaluators' Wv1 (D, N H) and wv2 (H + 1, N);
-# scratch: the hidden activations h (H + 1: the last is the bias' 1) and back-propagated
-# factors dh (H,)
-ExpertLayers = namedtuple("ExpertLayers", "Wa1 Wa2 Wv1 wv2 h dh")
+# scratch: the hidden activations h (H + 1: the last is the bias' 1), the output factors f
+# (2,) and the back-propagated factors dh (H,)
+ExpertLayers = namedtuple("ExpertLayers", "Wa1 Wa2 Wv1 wv2 h f dh")
 
 
 def expert_layers(n_experts, n_weights, hidden):
@@ -169,7 +169,7 @@ def expert_layers(n_experts, n_weights, hidden):
     d, h, n = n_weights, hidden, n_experts
     return ExpertLayers(Wa1=np.zeros((d, n * h)), Wa2=np.zeros((h + 1, 2 * n)),
                         Wv1=np.zeros((d, n * h)), wv2=np.zeros((h + 1, n)),
-                        h=np.zeros(h + 1), dh=np.zeros(h))
+                        h=np.zeros(h + 1), f=np.zeros(2), dh=np.zeros(h))
 
 
 # one lifetime's childhood outputs and childhood-reward state (:func:`childhood_space`):
@@ -908,13 +908,14 @@ def _hidden_value(SH, active, n):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _backprop(W2, hid, fac, m, dh):
-    """dh_i = (1 - h_i^2) sum_j fac_j W2[i, j]: the factor of the first layer's column i in
-    the gradient of sum_j fac_j y_j, y = W2 [h, 1] (W2 before this step's update)."""
+def _backprop(W2, hid, fac, c0, m, dh):
+    """dh_i = (1 - h_i^2) sum_j fac_j W2[i, c0 + j]: the factor of the first layer's column i
+    in the gradient of sum_j fac_j y_j, y_j = W2[:, c0 + j] . [h, 1] (W2 before this step's
+    update)."""
     for i in range(dh.shape[0]):
         acc = 0.0
         for j in range(m):
-            acc += fac[j] * W2[i, j]
+            acc += fac[j] * W2[i, c0 + j]
         dh[i] = (1.0 - hid[i] * hid[i]) * acc
 
 
@@ -966,17 +967,17 @@ def selector_learn_hidden(SH, prev, n_prev, cur, n_cur, probs_prev, k, reward, t
     delta = reward + gamma * v_next - v_prev
     one = grad[2 * ne:2 * ne + 1]  # the evaluator's factor
     one[0] = 1.0
-    _backprop(SH.wv2, SH.g, one, 1, SH.dh)
+    _backprop(SH.wv2, SH.g, one, 0, 1, SH.dh)
     _mlp_update(SH.Wv1, SH.wv2, SH.Ev1, SH.ev2, SH.g, one, SH.dh, grad[:0], SH.dh2, prev,
                 n_prev, 1, gamma * lam_critic, lr_critic * delta)
     selector_actor_grad(probs_prev, k, ne, policy, grad)
     _hidden_layer(SH.Wa1, 0, prev, n_prev, SH.h)
-    _backprop(SH.Wa2, SH.h, grad, ne, SH.dh)
+    _backprop(SH.Wa2, SH.h, grad, 0, ne, SH.dh)
     extra = grad[ne:ne]
     if policy == 1 and entropy > 0.0:
         extra = grad[ne:2 * ne]
         _entropy_factors(probs_prev, ne, lr_actor * entropy, extra)
-        _backprop(SH.Wa2, SH.h, extra, ne, SH.dh2)
+        _backprop(SH.Wa2, SH.h, extra, 0, ne, SH.dh2)
     _mlp_update(SH.Wa1, SH.Wa2, SH.Ea1, SH.Ea2, SH.h, grad, SH.dh, extra, SH.dh2, prev,
                 n_prev, ne, gamma * lam_actor, lr_actor * delta)
     return delta
@@ -1071,30 +1072,27 @@ def expert_learn_hidden(EH, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r, gamm
     expert k's hidden units at prev, with the weights before this step's update; no traces,
     so only the first layers' bias and active rows move. Returns s."""
     H = EH.dh.shape[0]
-    c0, h, dh = k * H, EH.h, EH.dh
+    c0, h, f, dh = k * H, EH.h, EH.f, EH.dh
     _hidden_layer(EH.Wv1, c0, cur, n_cur, h)
     v_cur = _layer_out(EH.wv2, h, k)
     _hidden_layer(EH.Wv1, c0, prev, n_prev, h)
     s = r + gamma * v_cur - _layer_out(EH.wv2, h, k)
     step = lr_critic * s
-    for i in range(H):
-        dh[i] = (1.0 - h[i] * h[i]) * EH.wv2[i, k]
+    f[0] = 1.0  # the evaluator's output
+    _backprop(EH.wv2, h, f, k, 1, dh)
     for i in range(H + 1):
         EH.wv2[i, k] += step * h[i]
     _add_rows(EH.Wv1, c0, prev, n_prev, dh, step)
     _hidden_layer(EH.Wa1, c0, prev, n_prev, h)
-    f0 = a_prev[0] - y_prev[0]
-    f1 = a_prev[1] - y_prev[1]
-    if actor_rule == 0:
-        f0 *= y_prev[0] * (1.0 - y_prev[0])
-        f1 *= y_prev[1] * (1.0 - y_prev[1])
-    f0 *= lr_actor * s
-    f1 *= lr_actor * s
-    for i in range(H):
-        dh[i] = (1.0 - h[i] * h[i]) * (f0 * EH.Wa2[i, 2 * k] + f1 * EH.Wa2[i, 2 * k + 1])
+    for o in range(2):  # the actor's outputs: lr s g_o, g as in expert_learn
+        g = a_prev[o] - y_prev[o]
+        if actor_rule == 0:
+            g *= y_prev[o] * (1.0 - y_prev[o])
+        f[o] = g * (lr_actor * s)
+    _backprop(EH.Wa2, h, f, 2 * k, 2, dh)
     for i in range(H + 1):
-        EH.Wa2[i, 2 * k] += f0 * h[i]
-        EH.Wa2[i, 2 * k + 1] += f1 * h[i]
+        for o in range(2):
+            EH.Wa2[i, 2 * k + o] += f[o] * h[i]
     _add_rows(EH.Wa1, c0, prev, n_prev, dh, 1.0)
     return s
 
