@@ -164,6 +164,9 @@ CASES = [
     (["lifetime", *H, "--set", "selector.control=options"], "selector.control"),
     (["lifetime", *H, "--set", "experts.max_experts=2"], "experts.max_experts"),
     (["lifetime", *H, "--set", "selector.hidden=-1"], "selector.hidden"),
+    (["lifetime", *H, "--set", "experts.hidden=300"], "experts.hidden"),
+    (["lifetime", *H, "--set", "experts.hidden=4", "--set", "lifetime.controller=flat",
+      "--set", "lifetime.childhood_steps_per_expert=0"], "experts.hidden"),
     (["evolve", *S, "--set", "selector.control=persist", "--set",
       "lifetime.adult_requires_repeat=true", "--out", "{d}/never"], "selector.control"),
     # a persist genome needs its termination gene: the stored 3 x 37 genome has none
