@@ -127,6 +127,10 @@ class SelectorConfig:
     control: str = "step"  # "step": a choice every step (Sec. III-C); "persist" (beyond the
     # paper, its future work): the chosen expert keeps control until it terminates, with an
     # evolved termination probability per expert (docs/model.md#prolonged-control)
+    sub_selectors: int = 0  # beyond the paper (its future work): 0 = one selector over the
+    # experts; G > 0: a two-level hierarchy, the selector chooses among the experts and G
+    # sub-selectors, each a softmax selector over the experts that learns in childhood from
+    # its own evolved reinforcer (docs/model.md#recursive-hierarchy)
 
     def validate(self) -> None:
         _require(0 <= self.discount < 1, "selector.discount", "must be in [0, 1)", self.discount)
@@ -157,6 +161,8 @@ class SelectorConfig:
                  self.hidden)
         _require(self.control in CONTROLS, "selector.control",
                  f"must be one of {list(CONTROLS)}", self.control)
+        _require(0 <= self.sub_selectors <= 8, "selector.sub_selectors", "must be in [0, 8]",
+                 self.sub_selectors)
 
 
 @dataclass(frozen=True)
@@ -285,11 +291,25 @@ class Config:
         _require(self.selector.control == "step" or not self.lifetime.adult_requires_repeat,
                  "selector.control", "must be step with lifetime.adult_requires_repeat = true",
                  self.selector.control)
+        g = self.selector.sub_selectors
+        for other, clash in (("lifetime.controller = flat", self.lifetime.controller == "flat"),
+                             (f"evolution.genome = {self.evolution.genome}",
+                              self.evolution.genome != "reinforcers"),
+                             ("experts.max_experts > 0", self.experts.max_experts > 0),
+                             ("experts.hidden > 0", self.experts.hidden > 0),
+                             ("selector.hidden > 0", self.selector.hidden > 0),
+                             ("experts.useless_reinforcers > 0",
+                              self.experts.useless_reinforcers > 0)):
+            _require(g == 0 or not clash, "selector.sub_selectors",
+                     f"must be 0 with {other} (docs/model.md#recursive-hierarchy)", g)
 
     @property
     def childhood_steps(self) -> int:
-        """Sec. III-D: 100,000 steps times the number of experts."""
-        return self.lifetime.childhood_steps_per_expert * self.experts.n_experts
+        """Sec. III-D: 100,000 steps times the number of experts (with
+        ``selector.sub_selectors``: times the experts and sub-selectors, the modules that
+        learn in childhood)."""
+        return self.lifetime.childhood_steps_per_expert * (self.experts.n_experts
+                                                           + self.selector.sub_selectors)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -14,6 +14,11 @@ Beyond the paper, two options add genes to each expert's row, after the bias, in
 - ``termination`` (with ``selector.control = persist``): expert k hands control back to the
   selector after a step with probability beta_k = sigmoid(gene) (:func:`termination`).
 
+With ``selector.sub_selectors`` = G > 0 (a two-level hierarchy,
+docs/model.md#recursive-hierarchy) the genome has N + G rows: the experts' reinforcers, then
+those of the G sub-selectors (each row with the same genes: a sub-selector is a child of the
+selector, as an expert is).
+
 The ECAL 2007 baselines evolve other weights (``evolution.genome``), always as rows of
 ``inputs + 1`` weights, bias last (:func:`genome_parts` splits them):
 
@@ -55,7 +60,8 @@ def genome_shape(cfg: Config) -> tuple[int, int]:
     n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
     kind = cfg.evolution.genome
     if kind == "reinforcers":
-        return cfg.experts.max_experts or n, d + len(expert_genes(cfg))
+        rows = (cfg.experts.max_experts or n) + cfg.selector.sub_selectors
+        return rows, d + len(expert_genes(cfg))
     if kind == "actors":
         return 2 * n, d
     if kind == "actors_and_selectors":
@@ -91,8 +97,8 @@ def gene(cfg: Config, genome: np.ndarray, name: str) -> np.ndarray:
 def existing_experts(cfg: Config, genome: np.ndarray) -> np.ndarray:
     """The indices of the experts that live: all, or with ``experts.max_experts`` those whose
     ``exists`` gene is > 0 (at least the one with the largest gene)."""
-    if cfg.experts.max_experts == 0:
-        return np.arange(np.asarray(genome).shape[0])
+    if cfg.experts.max_experts == 0:  # (the rows after them are sub-selectors')
+        return np.arange(np.asarray(genome).shape[0] - cfg.selector.sub_selectors)
     g = gene(cfg, genome, "exists")
     idx = np.flatnonzero(g > 0)
     return idx if len(idx) else np.array([int(np.argmax(g))])
@@ -140,7 +146,8 @@ def check_genome(cfg: Config, genome: np.ndarray) -> np.ndarray:
     want = genome_shape(cfg)
     if g.shape != want:
         rows = {"reinforcers": "experts.max_experts" if cfg.experts.max_experts
-                else "experts.n_experts", "actors": "2 x experts.n_experts",
+                else "experts.n_experts + selector.sub_selectors"
+                if cfg.selector.sub_selectors else "experts.n_experts", "actors": "2 x experts.n_experts",
                 "actors_and_selectors": "(2 + tasks) x experts.n_experts"}
         genes = "".join(f" + {name}" for name in expert_genes(cfg))
         raise ConfigError(f"genome: shape must be {want} ({rows[cfg.evolution.genome]} x "
@@ -160,15 +167,19 @@ def random_genome(cfg: Config, rng: np.random.Generator) -> np.ndarray:
 def handcoded_genome(cfg: Config, weight: float = 4.0, bias: float = -2.0) -> np.ndarray:
     """Assumption (model.md#hand-coded-reinforcers): expert k rewards colour c = k mod 3:
     +weight on every sampling point's c receptor, bias ``bias``, others 0 (r ~ +0.76 with one
-    point of colour c in view, ~ -0.76 with none)."""
+    point of colour c in view, ~ -0.76 with none). Sub-selector g (``selector.sub_selectors``,
+    the rows after the experts') rewards the pair of colours g mod 3 and (g + 1) mod 3 alike
+    (docs/model.md#recursive-hierarchy)."""
     if cfg.evolution.genome != "reinforcers":
         raise ConfigError(f"genome handcoded: hand-coded genomes are reinforcers; "
                           f"evolution.genome is {cfg.evolution.genome}")
     n, cols = genome_shape(cfg)
     d = cfg.robot.n_inputs + 1
     g = np.zeros((n, cols))
+    n_exp = n - cfg.selector.sub_selectors
     for k in range(n):
-        g[k, k % 3: d - 1: 3] = weight
+        for c in ((k % 3,) if k < n_exp else ((k - n_exp) % 3, (k - n_exp + 1) % 3)):
+            g[k, c: d - 1: 3] = weight
         g[k, d - 1] = bias
     genes = expert_genes(cfg)
     if "exists" in genes:  # the first experts.n_experts live

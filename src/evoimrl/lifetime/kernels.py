@@ -138,8 +138,9 @@ Setting = namedtuple("Setting", "P I raster ahead lateral tasks")
 # selector's choices (column 0) and of returns to the start (column 1) in each task, then
 # (row T) in childhood: decisions (T + 1, 2), the choices counted with I_CONTROL = persist only
 Lane = namedtuple("Lane", "R A V SU su rng start_pose successes curves trace stats work "
-                          "child S0 B decisions SH EH")
-# (SH: the selector's hidden layer, :class:`Hidden`; EH: the experts', :class:`ExpertLayers`)
+                          "child S0 B decisions SH EH Q")
+# (SH: the selector's hidden layer, :class:`Hidden`; EH: the experts', :class:`ExpertLayers`;
+# Q: the sub-selectors, :class:`SubSelectors`)
 # the selector with one hidden layer of H tanh units (selector.hidden = H > 0; H = 0: arrays
 # with no hidden column, unused): the actor's first layer Wa1 (D, H), input-major, and its
 # output layer Wa2 (H + 1, N), the evaluator's Wv1 (D, H) and wv2 (H + 1, 1), the bias of a
@@ -170,6 +171,23 @@ def expert_layers(n_experts, n_weights, hidden):
     return ExpertLayers(Wa1=np.zeros((d, n * h)), Wa2=np.zeros((h + 1, 2 * n)),
                         Wv1=np.zeros((d, n * h)), wv2=np.zeros((h + 1, n)),
                         h=np.zeros(h + 1), f=np.zeros(2), dh=np.zeros(h))
+
+
+# the sub-selectors of a two-level hierarchy (selector.sub_selectors = G > 0,
+# docs/model.md#recursive-hierarchy; G = 0: arrays with no column, unused): the selector's
+# children are the N experts, then the G sub-selectors (child N + g), so with G > 0 the arrays
+# per child (R, V, SU, B, stats, ...) have N + G columns and A has 2 (N + G) (the last 2 G
+# zero, unused). Sub-selector g is a softmax actor over the N experts, W (D, G N) with its
+# expert j in column g N + j, and an evaluator v (D, G); scratch: the probabilities of the
+# sub-selector in control now p (N,) and at the previous step p_prev (N,)
+SubSelectors = namedtuple("SubSelectors", "W v p p_prev")
+
+
+def sub_selectors(n_experts, n_weights, g):
+    """An all-zero :class:`SubSelectors` for N experts, D weights per unit and G
+    sub-selectors."""
+    return SubSelectors(W=np.zeros((n_weights, g * n_experts)), v=np.zeros((n_weights, g)),
+                        p=np.zeros(n_experts), p_prev=np.zeros(n_experts))
 
 
 # one lifetime's childhood outputs and childhood-reward state (:func:`childhood_space`):
@@ -1134,6 +1152,49 @@ def expert_act(A, EH, k, active, n, sigma, y, a, rng):
         a[o] = min(1.0, max(0.0, v))
 
 
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
+def sub_choose(Q, g, active, n, rng):
+    """Sub-selector g (:class:`SubSelectors`) chooses an expert on the input: softmax over
+    its logits W_g x~, one uniform (inverse CDF); ``Q.p`` receives the probabilities."""
+    m = Q.p.shape[0]
+    p = Q.p
+    _nets(Q.W, g * m, m, active, n, p)
+    zmax = p[0]
+    for j in range(1, m):
+        zmax = max(zmax, p[j])
+    total = 0.0
+    for j in range(m):
+        p[j] = math.exp(p[j] - zmax)
+        total += p[j]
+    for j in range(m):
+        p[j] /= total
+    u = rng.random()
+    acc = 0.0
+    for j in range(m):
+        acc += p[j]
+        if u < acc:
+            return j
+    return m - 1
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
+def sub_learn(Q, g, prev, n_prev, cur, n_cur, j, r, gamma, lr_critic, lr_actor):
+    """Sub-selector g learns from prev -> cur with its reinforcement ``r`` = r_{N+g}(cur),
+    its choice at prev having been expert j with probabilities ``Q.p_prev``: delta = r +
+    gamma v_g(cur) - v_g(prev); v_g += lr_critic delta x~_prev; W_gi += lr_actor delta
+    ([i == j] - pi_i) x~_prev (no traces). Returns delta, its surprise."""
+    m = Q.p.shape[0]
+    d = r + gamma * _net1(Q.v, g, cur, n_cur) - _net1(Q.v, g, prev, n_prev)
+    _add1(Q.v, g, prev, n_prev, lr_critic * d)
+    step = lr_actor * d
+    for i in range(m):
+        f = -Q.p_prev[i]
+        if i == j:
+            f += 1.0
+        _add1(Q.W, g * m + i, prev, n_prev, step * f)
+    return d
+
+
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def motor(P, a, rng):
     """Actor outputs -> (turn, distance), plus optional Gaussian motor noise."""
@@ -1225,7 +1286,14 @@ def childhood(w, L, experts):
     from the input of the choice x_d to the input after the option's last learning step x_e,
     with delta = G + gamma^n V(x_e) - V(x_d), G the discounted sum of the n childhood rewards
     of the option (its traces decay by gamma^n lambda). With every B = 1 this is the step rule.
-    ``experts``: see :func:`lifetime_kernel`. Returns the next free trace row."""
+
+    With sub-selectors (``L.Q``, docs/model.md#recursive-hierarchy) a child k_t >= N is
+    sub-selector g = k_t - N: after step 1 it chooses the expert e_t that acts
+    (:func:`sub_choose`, one uniform; e_t = k_t for an expert); in step 2 expert e learns
+    when e_t == e_{t-1} (whoever chose it), and when k_t == k_{t-1} >= N the sub-selector
+    learns from its own reinforcement r_{k_t}(x_t) (:func:`sub_learn`, drawn after the
+    expert's): its TD error is the selector's surprise. ``experts``: see
+    :func:`lifetime_kernel`. Returns the next free trace row."""
     ne = len(experts)
     P, I, rng, work = w.P, w.I, L.rng, L.work
     ch = L.child
@@ -1248,7 +1316,8 @@ def childhood(w, L, experts):
     _clear_traces(EU, eu, ts)
     _clear_hidden_traces(L.SH)
     n_prev = 0
-    k_prev = -1
+    k_prev = e_prev = -1
+    nr = L.Q.p.shape[0]  # the experts: children nr.. of the selector are sub-selectors
     row = 0
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
@@ -1272,13 +1341,26 @@ def childhood(w, L, experts):
         k = selector_choose(L, cur, n_cur, I[I_SELECTOR_POLICY], probs, ne) if decide else k_prev
         if probs[k] != probs[k]:  # nan: the selector's weights are no longer finite
             _diverged(L, -1.0, t, -1.0)
+        e = k  # the expert that acts: k, or sub-selector k - nr's choice
+        if k >= nr:
+            e = sub_choose(L.Q, k - nr, cur, n_cur, rng)
         s = np.nan
-        if k == k_prev:
-            r = reinforcement(R, k, cur, n_cur, ne, useless, useless_random, rng)
-            s = expert_learn(A, V, L.EH, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
+        r = 0.0
+        if e == e_prev:  # (with no sub-selectors: when k == k_prev)
+            r = reinforcement(R, e, cur, n_cur, ne, useless, useless_random, rng)
+            s = expert_learn(A, V, L.EH, e, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
                              P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR], I[I_ACTOR_RULE])
-            if s - s != 0.0:  # nan or inf: expert k's evaluator is no longer finite
-                _diverged(L, -1.0, t, k)
+            if s - s != 0.0:  # nan or inf: expert e's evaluator is no longer finite
+                _diverged(L, -1.0, t, e)
+        if k != k_prev:
+            s = np.nan  # (an expert that a sub-selector chose twice in a row learned)
+        else:
+            if k >= nr:  # sub-selector k - nr learns from its reinforcer; its surprise
+                r = reinforcement(R, k, cur, n_cur, ne, useless, useless_random, rng)
+                s = sub_learn(L.Q, k - nr, prev, n_prev, cur, n_cur, e_prev, r, P[P_S_GAMMA],
+                              P[P_S_LR_CRITIC], P[P_S_LR_ACTOR])
+                if s - s != 0.0:
+                    _diverged(L, -1.0, t, k)
             if mode != CR_NONE:
                 reward = P[P_CHILD_REWARD_SCALE] * child_signal(P, mode, ch, k, c_prev, c,
                                                                 prev, n_prev, r, s)
@@ -1312,7 +1394,7 @@ def childhood(w, L, experts):
         if has_region and centre_in_region(P, pose):
             ch.noise[0] += 1.0
         sigma = sigma0 + (sigma1 - sigma0) * t / steps  # linear schedule: assumption
-        expert_act(A, L.EH, k, cur, n_cur, sigma, y, a, rng)
+        expert_act(A, L.EH, e, cur, n_cur, sigma, y, a, rng)
         if every > 0 and t % every == 0:
             row = _record(L.trace, row, -1.0, t, pose, k, s, 0.0)
         turn, dist = motor(P, a, rng)
@@ -1327,6 +1409,10 @@ def childhood(w, L, experts):
         for j in range(2 * ne):
             probs_prev[j] = probs[j]
         k_prev = k
+        e_prev = e
+        if k >= nr:
+            for j in range(nr):
+                L.Q.p_prev[j] = L.Q.p[j]
         c_prev = c
     selector_traces_end(L)
     work.ckeys[:] = -1  # the experts are frozen from here on: an empty pattern cache
@@ -1438,8 +1524,12 @@ def adult_end(r, L, ti, state, experts):
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _act_and_move(w, L, slot, k, cur, n_cur):
     """Expert k's command, from the pattern cache (``slot`` >= 0, the heading turned by
-    rotation: :func:`move_turned`) or computed; then the move."""
+    rotation: :func:`move_turned`) or computed; then the move. A child k >= N of the
+    selector is a sub-selector: the expert it chooses acts (:func:`sub_choose`, one uniform,
+    before the move's draws)."""
     P, work = w.P, L.work
+    if k >= L.Q.p.shape[0]:
+        k = sub_choose(L.Q, k - L.Q.p.shape[0], cur, n_cur, L.rng)
     if slot >= 0:
         cv = work.cvals
         move_turned(work.pose, cv[slot, 4 * k], cv[slot, 4 * k + 2], cv[slot, 4 * k + 3],

@@ -73,6 +73,15 @@ class ReferenceState:
     decide: bool = True
     choices: int = 0  # the selector's choices so far
     net: HiddenSelector | None = None  # selector.hidden > 0: the selector (SU, su unused)
+    # selector.sub_selectors = G > 0 (docs/model.md#recursive-hierarchy): the selector's
+    # children are the N experts, then G sub-selectors (SU has N + G rows); sub-selector g's
+    # softmax actor QW[g] (N, D) and evaluator Qv[g] (D,), its outputs at the current and the
+    # previous step, and the expert that acted at the previous step
+    QW: np.ndarray | None = None
+    Qv: np.ndarray | None = None
+    q_out: np.ndarray | None = None
+    q_out_prev: np.ndarray | None = None
+    e_prev: int = -1
 
     def __post_init__(self) -> None:
         if self.EU is None:
@@ -80,8 +89,8 @@ class ReferenceState:
         if self.eu is None:
             self.eu = np.zeros_like(self.su)
         n = self.SU.shape[0]
-        if self.Wp is None:
-            self.Wp = np.zeros_like(self.V)
+        if self.Wp is None:  # one predictor per child of the selector
+            self.Wp = np.zeros((n, self.V.shape[1]))
         for name in ("Cf", "Cs", "B"):
             if getattr(self, name) is None:
                 setattr(self, name, np.zeros((n, intrinsic.N_CONTEXTS)))
@@ -123,7 +132,7 @@ def reinforcement(cfg: Config, R: np.ndarray, k: int, x: np.ndarray,
     """r_k(x): the genome's reinforcer, or, for the last ``experts.useless_reinforcers``
     experts, 0 (``constant``) or a uniform on (-1, 1) drawn now (``random``)."""
     ex = cfg.experts
-    if k >= ex.n_experts - ex.useless_reinforcers:
+    if ex.n_experts - ex.useless_reinforcers <= k < ex.n_experts:  # (k >= N: a sub-selector)
         return 0.0 if ex.useless_kind == "constant" else 2.0 * rng.random() - 1.0
     return reinforcer_output(R[k], x)
 
@@ -197,9 +206,22 @@ def _actor(st: ReferenceState, k: int, x: np.ndarray) -> np.ndarray:
     return actor_output(st.A[k], x) if st.experts is None else st.experts[k].actor_output(x)
 
 
+def _acting_expert(st: ReferenceState, k: int, x: np.ndarray, rng: np.random.Generator) -> int:
+    """The expert that acts for the selector's child k: k itself, or, for a sub-selector
+    (k >= N), its softmax choice on x (one uniform; its outputs kept in ``st.q_out``)."""
+    n = st.A.shape[0]
+    if k < n:
+        return k
+    e, st.q_out = choose(st.QW[k - n], x, "softmax", rng.random())
+    return e
+
+
 def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState, t: int,
                    rng: np.random.Generator) -> tuple[int, float]:
-    """One childhood step (model.md#childhood). Returns (chosen expert, surprise or nan)."""
+    """One childhood step (model.md#childhood). Returns (the selector's choice, its surprise
+    or nan). With sub-selectors (model.md#recursive-hierarchy) the expert that acts is the
+    chosen sub-selector's choice; it learns when it acts twice in a row, and the
+    sub-selector learns from its own reinforcer when the selector chose it twice in a row."""
     sel, ex = cfg.selector, cfg.experts
     persist = sel.control == "persist"
     lam_a = sel.actor_trace if sel.childhood_traces else 0.0
@@ -214,15 +236,26 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
         st.choices += 1
     else:
         k, out = st.k_prev, st.out_prev
-    s = math.nan
-    if k == st.k_prev:  # 2. learn only when the same expert acts twice in a row
-        r = reinforcement(cfg, R, k, x, rng)
+    e = _acting_expert(st, k, x, rng)
+    s, r = math.nan, 0.0
+    if e == st.e_prev:  # 2. an expert learns only when it acts twice in a row
+        r = reinforcement(cfg, R, e, x, rng)
         if st.experts is None:
-            s = expert_update(R[k], st.A[k], st.V[k], st.x_prev, x, st.a_prev, st.y_prev,
+            s = expert_update(R[e], st.A[e], st.V[e], st.x_prev, x, st.a_prev, st.y_prev,
                               ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule, r)
         else:
-            s = hidden_expert_update(st.experts[k], st.x_prev, x, st.a_prev, st.y_prev,
+            s = hidden_expert_update(st.experts[e], st.x_prev, x, st.a_prev, st.y_prev,
                                      ex.discount, ex.lr_critic, ex.lr_actor, ex.actor_rule, r)
+    if k != st.k_prev:
+        s = math.nan
+    else:  # the selector's child k learned: the selector's reward
+        n = st.A.shape[0]
+        if k >= n:  # a sub-selector, from its own reinforcer (no traces)
+            r = reinforcement(cfg, R, k, x, rng)
+            s = selector_update(st.QW[k - n], st.Qv[k - n], np.zeros_like(st.QW[k - n]),
+                                np.zeros_like(st.Qv[k - n]), st.x_prev, x, st.q_out_prev,
+                                st.e_prev, r, False, sel.discount, sel.lr_critic,
+                                sel.lr_actor, 0.0, 0.0, "softmax")
         if sel.child_reward != "none":
             reward = sel.child_reward_scale * child_reward(cfg, st, k, c, x, r, s)
             if persist:  # the option's discounted reward
@@ -243,9 +276,10 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
         st.x_d, st.out_d, st.g_ret, st.g_acc, st.n_learned = x, out, 0.0, 1.0, 0
     steps = cfg.childhood_steps
     sigma = ex.noise_start + (ex.noise_end - ex.noise_start) * t / steps
-    y = _actor(st, k, x)  # 3. act with noise and move
+    y = _actor(st, e, x)  # 3. act with noise and move
     a = _act_and_move(cfg, floor, st, y, sigma, rng)
     st.x_prev, st.k_prev, st.out_prev, st.a_prev, st.y_prev = x, k, out, a, y
+    st.e_prev, st.q_out_prev = e, st.q_out
     st.c_prev = c
     return k, s
 
@@ -299,7 +333,7 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
         return _persist_adult_step(cfg, floor, task, st, rng)
     k, out = _choose(cfg, st, x, rng.random())
     st.choices += 1
-    y = _actor(st, k, x)  # frozen expert, no noise
+    y = _actor(st, _acting_expert(st, k, x, rng), x)  # frozen expert, no noise
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done, cut = _arrive(cfg, task, st)
     x_next = _sense(cfg, floor, st.pose, rng)
@@ -329,7 +363,7 @@ def _persist_adult_step(cfg: Config, floor: Floor, task: Task, st: ReferenceStat
         st.choices += 1
     else:
         k = st.k_prev
-    y = _actor(st, k, x)
+    y = _actor(st, _acting_expert(st, k, x, rng), x)
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done, cut = _arrive(cfg, task, st)
     x_next = _sense(cfg, floor, st.pose, rng)
@@ -414,6 +448,8 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
                             HiddenExpert(**{k: v[j].copy() for k, v in
                                             init.expert_layers.items()})
                             for j in range(cfg.experts.n_experts)])
+    g, n, d = cfg.selector.sub_selectors, cfg.experts.n_experts, cfg.robot.n_inputs + 1
+    st.QW, st.Qv = np.zeros((g, n, d)), np.zeros((g, d))
     rows = []
     for t in range(cfg.childhood_steps):
         pose = st.pose.copy()
@@ -454,4 +490,5 @@ def reference_lifetime(cfg: Config, genome: np.ndarray, seed: int,
             "selector_layers": None if st.net is None else {
                 k: getattr(st.net, k).copy() for k in ("Wa1", "Wa2", "Wv1", "wv2")},
             "decisions": decisions, "expert_layers": child_layers,
+            "sub_selectors": None if g == 0 else {"W": st.QW.copy(), "v": st.Qv.copy()},
             "successes": np.array(successes, dtype=np.int64)}

@@ -98,7 +98,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
 class InitialState:
     A: np.ndarray  # (N, 2, D) actors
     V: np.ndarray  # (N, D) evaluators
-    SU: np.ndarray  # (N, D) selector actor
+    SU: np.ndarray  # (N + G, D) selector actor (G = selector.sub_selectors)
     su: np.ndarray  # (D,) selector evaluator
     pose: np.ndarray  # childhood start pose x, y, heading (rad)
     hidden: dict | None = None  # selector.hidden > 0: the selector's layers, drawn instead
@@ -117,7 +117,8 @@ def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
     weight arrays: Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,), each U[-a, a];
     with ``experts.hidden`` = H > 0 the experts' layers in the place of A and V: Wa1
     (N, H, D), Wa2 (N, 2, H + 1) (the translation output's bias shifted), Wv1 (N, H, D),
-    wv2 (N, H + 1), each U[-a, a]."""
+    wv2 (N, H + 1), each U[-a, a]. With ``selector.sub_selectors`` = G the selector's actor
+    SU has N + G rows (its children); the sub-selectors start at 0 (kernels.SubSelectors)."""
     n, d = cfg.experts.n_experts, cfg.robot.n_inputs + 1
     ae, asel = cfg.experts.init_weight, cfg.selector.init_weight
     he = cfg.experts.hidden
@@ -133,6 +134,7 @@ def initial_state(cfg: Config, rng: np.random.Generator) -> InitialState:
         A[:, 1, -1] += cfg.experts.init_speed_bias  # translation unit's bias (assumption)
         V = rng.uniform(-ae, ae, size=(n, d))
     h = cfg.selector.hidden
+    n += cfg.selector.sub_selectors  # the selector's children: experts, then sub-selectors
     hidden = None
     if h > 0:
         hidden = {name: rng.uniform(-asel, asel, size=shape) for name, shape in (
@@ -168,6 +170,9 @@ class LifetimeResult:
     # Wa1 (H, D), Wa2 (N, H + 1), Wv1 (H, D), wv2 (H + 1,) (initial_state's shapes)
     expert_layers: dict | None = None  # experts.hidden > 0: the experts after childhood,
     # Wa1 (N, H, D), Wa2 (N, 2, H + 1), Wv1 (N, H, D), wv2 (N, H + 1) (``actors`` is then 0)
+    sub_selectors: dict | None = None  # selector.sub_selectors = G > 0: the sub-selectors
+    # after the life (frozen in adulthood), actors W (G, N, D) and evaluators v (G, D); then
+    # stats and selector have a row per child of the selector (N experts, then G)
 
     def decisions_per_trial(self) -> float:
         """The selector's adult choices per trial (start to success or timeout; the trial
@@ -231,19 +236,22 @@ def _prepare(cfg: Config, world: World, genome: np.ndarray,
     # the kernel keeps weights input-major (D, units): one pass over the active inputs
     # computes every unit of a network
     n, d = st.A.shape[0], st.A.shape[2]
+    nc = n + cfg.selector.sub_selectors  # the selector's children (kernels.SubSelectors)
     S0 = np.zeros((0, d, n)) if selectors is None else np.ascontiguousarray(
         selectors.transpose(0, 2, 1))
-    return K.Lane(R=np.ascontiguousarray(R.T),
-                  A=np.ascontiguousarray(st.A.transpose(2, 0, 1).reshape(d, 2 * n)),
-                  V=np.ascontiguousarray(st.V.T), SU=np.ascontiguousarray(st.SU.T),
+    A, V = np.zeros((d, 2 * nc)), np.zeros((d, nc))  # (a sub-selector's columns: unused)
+    A[:, :2 * n] = st.A.transpose(2, 0, 1).reshape(d, 2 * n)
+    V[:, :n] = st.V.T
+    return K.Lane(R=np.ascontiguousarray(R.T), A=A, V=V, SU=np.ascontiguousarray(st.SU.T),
                   su=np.ascontiguousarray(st.su.reshape(d, 1)), rng=rng, start_pose=st.pose,
                   successes=np.zeros(n_tasks, dtype=np.int64), curves=np.zeros((n_tasks, bins)),
-                  trace=np.zeros((rows, K.N_T)), stats=np.zeros((n, 3)),
-                  work=K.workspace(n, d),
-                  child=K.childhood_space(n, d, cfg.childhood_steps, cfg.lifetime.curve_bin,
+                  trace=np.zeros((rows, K.N_T)), stats=np.zeros((nc, 3)),
+                  work=K.workspace(nc, d),
+                  child=K.childhood_space(nc, d, cfg.childhood_steps, cfg.lifetime.curve_bin,
                                           snap_every(cfg, measures)),
                   S0=S0, B=termination(cfg, genome), decisions=np.zeros((n_tasks + 1, 2)),
-                  SH=_hidden(cfg, st), EH=kernel_expert_layers(cfg, st.expert_layers))
+                  SH=_hidden(cfg, st), EH=kernel_expert_layers(cfg, st.expert_layers),
+                  Q=K.sub_selectors(n, d, cfg.selector.sub_selectors))
 
 
 def kernel_expert_layers(cfg: Config, layers: dict | None) -> K.ExpertLayers:
@@ -273,7 +281,7 @@ def _expert_layers_out(cfg: Config, eh: K.ExpertLayers) -> dict | None:
 
 def _hidden(cfg: Config, st: InitialState) -> K.Hidden:
     """The kernel's hidden-layer selector (input-major) from the initial state's layers."""
-    n, d = st.A.shape[0], st.A.shape[2]
+    n, d = st.SU.shape
     sh = K.hidden_selector(n, d, cfg.selector.hidden)
     if st.hidden is not None:
         sh.Wa1[:] = st.hidden["Wa1"].T
@@ -295,8 +303,9 @@ def _divergence(cfg: Config, world: World, d: np.ndarray) -> dict | None:
 def snap_every(cfg: Config, measures: bool) -> int:
     """Childhood steps between two snapshots of the actors for the time to skill (0: none):
     only for ``measures``, and not with experts.hidden > 0 (the snapshots hold the 2-layer
-    actors only, so the time to skill is not measured there)."""
-    return SKILL_EVERY if measures and cfg.experts.hidden == 0 else 0
+    actors only, so the time to skill is not measured there) nor with sub-selectors."""
+    plain = cfg.experts.hidden == 0 and cfg.selector.sub_selectors == 0
+    return SKILL_EVERY if measures and plain else 0
 
 
 def _time_to_skill(cfg: Config, lane: K.Lane) -> list[int | None]:
@@ -329,7 +338,7 @@ def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int
             measures: bool = False, alive: tuple[int, ...] = ()) -> LifetimeResult:
     from evoimrl.lifetime.childhood import measures as childhood_measures
 
-    d, n = lane.V.shape
+    d, n = lane.V.shape[0], lane.Q.p.shape[0]  # (N experts; V has a column per child)
     mx = max_successes_per_task(cfg, world.tasks)
     diverged = _divergence(cfg, world, lane.child.diverged)
     ch = lane.child
@@ -341,13 +350,17 @@ def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int
         fitness=0.0 if diverged else fitness_from_successes(lane.successes, mx),
         successes=lane.successes, max_successes=mx, curves=lane.curves,
         trace=lane.trace[:used] if trace_every > 0 else None, stats=lane.stats,
-        actors=lane.A.reshape(d, n, 2).transpose(1, 2, 0).copy(), evaluators=lane.V.T.copy(),
+        actors=lane.A[:, :2 * n].reshape(d, n, 2).transpose(1, 2, 0).copy(),
+        evaluators=lane.V[:, :n].T.copy(),
         selector=lane.SU.T.copy(), childhood=childhood, diverged=diverged,
         experts=alive or tuple(range(n)), decisions=_decisions(cfg, lane),
         selector_layers=None if cfg.selector.hidden == 0 else {
             "Wa1": lane.SH.Wa1.T.copy(), "Wa2": lane.SH.Wa2.T.copy(),
             "Wv1": lane.SH.Wv1.T.copy(), "wv2": lane.SH.wv2[:, 0].copy()},
-        expert_layers=_expert_layers_out(cfg, lane.EH))
+        expert_layers=_expert_layers_out(cfg, lane.EH),
+        sub_selectors=None if cfg.selector.sub_selectors == 0 else {
+            "W": lane.Q.W.reshape(d, -1, n).transpose(1, 2, 0).copy(),
+            "v": lane.Q.v.T.copy()})
 
 
 def _decisions(cfg: Config, lane: K.Lane) -> np.ndarray:
@@ -387,9 +400,9 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     alive = tuple(int(i) for i in existing_experts(cfg, genome))
     cfg, genome = realise(cfg, genome)
     lane = _prepare(cfg, world, genome, seed, trace_every, actors, measures)
-    args = (_setting(cfg, world, trace_every, measures), lane,
-            K.experts_tag(cfg.experts.n_experts))
-    ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", cfg.experts.n_experts)
+    nc = cfg.experts.n_experts + cfg.selector.sub_selectors  # the selector's children
+    args = (_setting(cfg, world, trace_every, measures), lane, K.experts_tag(nc))
+    ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", nc)
     used = K.lifetime_kernel(*args)
     return _result(cfg, world, lane, used, trace_every, measures, alive)
 
@@ -409,7 +422,7 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
     for g, s in zip(genomes, seeds, strict=True):
         alive = tuple(int(i) for i in existing_experts(cfg, g))
         cfg_g, g = realise(cfg, g)
-        n = cfg_g.experts.n_experts
+        n = cfg_g.experts.n_experts + cfg_g.selector.sub_selectors  # the selector's children
         if n not in settings:
             settings[n] = _setting(cfg_g, world, trace_every)
         lane = _prepare(cfg_g, world, g, s, trace_every, None)

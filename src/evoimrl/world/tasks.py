@@ -64,13 +64,14 @@ def max_successes(task: Task, window: int, target_radius: float, max_speed: floa
 
 
 def _through_centre(world: WorldConfig, routes: list[tuple[float, ...]],
-                    prefix: str = "T") -> tuple[Task, ...]:
-    """Tasks whose route passes through the arena centre after its first half."""
+                    prefix: str = "T", before: int | None = None) -> tuple[Task, ...]:
+    """Tasks whose route passes through the arena centre after its first half (or after its
+    first ``before`` edges)."""
     c = world.arena_size / 2.0
     s = world.cell_side
     tasks = []
     for i, route in enumerate(routes):
-        half = route[: len(route) // 2]
+        half = route[: len(route) // 2 if before is None else before]
         dx = sum(s * math.cos(math.radians(h)) for h in half)
         dy = sum(s * math.sin(math.radians(h)) for h in half)
         tasks.append(Task(f"{prefix}{i}", (c - dx, c - dy), tuple(route), s))
@@ -89,6 +90,15 @@ def _star6(world: WorldConfig) -> tuple[Task, ...]:
     ])
 
 
+def _zigzag5(world: WorldConfig) -> tuple[Task, ...]:
+    """docs/model.md#recursive-hierarchy: star6's six zigzags made longer, each its two-edge
+    sub-route (one pair of colours) repeated: 5 edges, through the centre after the first
+    two (the longest such zigzags that fit the paper's arena)."""
+    return _through_centre(world, [(pair * 3)[:5] for pair in (
+        (60, 0), (60, 120), (180, 120), (180, 240), (300, 240), (300, 0))], prefix="Z",
+                           before=2)
+
+
 def _squares4(world: WorldConfig) -> tuple[Task, ...]:
     """Four 4-edge staircases through the centre of the square floor."""
     return _through_centre(world, [(0, 90, 0, 90), (90, 180, 90, 180), (180, 270, 180, 270),
@@ -97,6 +107,7 @@ def _squares4(world: WorldConfig) -> tuple[Task, ...]:
 
 TASK_SETS: dict[str, Callable[[WorldConfig], tuple[Task, ...]]] = {
     "star6": _star6,
+    "zigzag5": _zigzag5,
     "squares4": _squares4,
 }
 
