@@ -441,3 +441,124 @@ def test_diagnose_and_figures_of_hidden_layers(tmp_path):
                         "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert len(list(tmp_path.glob("*.png"))) == 6
+
+
+SUB = ["selector.sub_selectors=3"]
+SUB_VARIANTS = {  # overrides with three sub-selectors over the three experts
+    "paper": ("paper", []),
+    "literal": ("literal", []),
+    "paper-persist": ("paper", PERSIST),
+    "paper-competence-progress": ("paper", ["selector.child_reward=competence_progress"]),
+}
+
+
+def _assert_same_sub_life(fast, ref):
+    _assert_same_hidden_life(fast, ref)
+    np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
+    for name in ("W", "v"):
+        np.testing.assert_allclose(fast.sub_selectors[name], ref["sub_selectors"][name],
+                                   atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize("variant", list(SUB_VARIANTS))
+def test_sub_selectors_kernel_matches_reference_step_by_step(variant):
+    preset, overrides = SUB_VARIANTS[variant]
+    cfg, fast, ref = _both_lives(preset, SUB + overrides)
+    _assert_same_sub_life(fast, ref)
+    assert fast.selector.shape == (6, cfg.robot.n_inputs + 1)  # a row per child
+    assert fast.sub_selectors["W"].shape == (3, 3, cfg.robot.n_inputs + 1)
+    assert fast.stats.shape == (6, 3) and cfg.childhood_steps == 6 * 700
+    # not vacuous: the sub-selectors were chosen, learned, and their surprise rewarded
+    child = fast.trace[fast.trace[:, K.T_PHASE] == -1]
+    assert (child[:, K.T_EXPERT] >= 3).mean() > 0.2
+    assert np.abs(fast.sub_selectors["W"]).max() > 0.01
+    subs = child[:, K.T_EXPERT] >= 3
+    assert np.isfinite(child[subs, K.T_SURPRISE]).sum() > 100
+
+
+def test_sub_selectors_reaching_targets_matches_reference():
+    """Followers reach targets through the sub-selectors' choices in adulthood, where the
+    sub-selectors are frozen."""
+    cfg = load_config("paper", overrides=[
+        "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1500",
+        "lifetime.fitness_window=750", "lifetime.curve_bin=100", *SUB])
+    followers = np.stack([linear_follower(cfg, k % 3) for k in range(3)])
+    genome = handcoded_genome(cfg)
+    fast = run_lifetime(cfg, genome, seed=11, trace_every=1, actors=followers)
+    ref = reference_lifetime(cfg, genome, seed=11, actors=followers)
+    _assert_same_sub_life(fast, ref)
+    assert fast.trace[:, K.T_SUCCESS].max() >= 2
+    adult = fast.trace[fast.trace[:, K.T_PHASE] >= 0]
+    assert (adult[:, K.T_EXPERT] >= 3).any()
+    # frozen in adulthood: the same sub-selectors as after a life with one adult step
+    short = load_config("paper", overrides=[
+        "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1",
+        "lifetime.fitness_window=1", "lifetime.curve_bin=1", *SUB])
+    before = run_lifetime(short, genome, seed=11, actors=followers)
+    np.testing.assert_array_equal(before.sub_selectors["W"], fast.sub_selectors["W"])
+
+
+def test_sub_selector_genomes():
+    """A genome row per child; a hand-coded sub-selector rewards a pair of colours, so on a
+    trail of either colour of its pair its reinforcement is positive, on the third negative."""
+    from evoimrl.learners.reinforcer import reinforcer_output
+
+    cfg = load_config("smoke", overrides=SUB)
+    d = cfg.robot.n_inputs + 1
+    assert genome_shape(cfg) == (6, d)
+    g = handcoded_genome(cfg)
+    assert list(existing_experts(cfg, g)) == [0, 1, 2]
+    for j, pair in enumerate(((0, 1), (1, 2), (2, 0))):
+        for c in range(3):
+            x = np.zeros(d - 1)
+            x[c::3] = 1.0
+            assert (reinforcer_output(g[3 + j], x) > 0) == (c in pair)
+    with pytest.raises(ConfigError, match="sub_selectors"):
+        run_lifetime(cfg, g[:3])
+    persist = load_config("smoke", overrides=SUB + PERSIST)
+    assert termination(persist, handcoded_genome(persist)).shape == (6,)
+
+
+@pytest.mark.parametrize("overrides", [
+    ["selector.sub_selectors=9"], ["selector.sub_selectors=-1"],
+    ["selector.sub_selectors=2", "experts.max_experts=4"],
+    ["selector.sub_selectors=2", "experts.hidden=4"],
+    ["selector.sub_selectors=2", "selector.hidden=4"],
+    ["selector.sub_selectors=2", "experts.useless_reinforcers=1"],
+    ["selector.sub_selectors=2", "lifetime.controller=flat",
+     "lifetime.childhood_steps_per_expert=0"],
+    ["selector.sub_selectors=2", "evolution.genome=actors",
+     "lifetime.childhood_steps_per_expert=0"],
+])
+def test_bad_sub_selectors_name_the_field(overrides):
+    with pytest.raises(ConfigError, match="selector.sub_selectors"):
+        load_config("smoke", overrides=overrides)
+
+
+def test_the_zigzag5_tasks_repeat_a_pair_of_colours():
+    from evoimrl.world.tasks import route_colours
+    from evoimrl.world.world import build_world
+
+    cfg = load_config("paper", overrides=["world.tasks=zigzag5"])
+    world = build_world(cfg.world, cfg.robot)
+    assert len(world.tasks) == 6
+    for t in world.tasks:
+        names = route_colours(world.floor, t)
+        assert len(names) == 5 and names[0::2] == [names[0]] * 3
+        assert names[1::2] == [names[1]] * 2 and names[0] != names[1]
+
+
+def test_diagnose_and_figures_of_sub_selectors(tmp_path):
+    import subprocess
+    import sys
+
+    cli = [sys.executable, "-m", "evoimrl.cli"]
+    sets = ["--reinforcers", "handcoded", "--preset", "smoke", "--set",
+            "selector.sub_selectors=3"]
+    r = subprocess.run([*cli, "diagnose", *sets], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "expert 2" in r.stdout
+    r = subprocess.run([*cli, "figures", *sets, "--out", str(tmp_path), "--format", "png",
+                        "--quiet"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert len(list(tmp_path.glob("*.png"))) == 6

@@ -1178,6 +1178,20 @@ def sub_choose(Q, g, active, n, rng):
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
+def sub_best(Q, g, active, n):
+    """Sub-selector g's choice in adulthood, frozen and without exploration (as the experts
+    act without noise): the expert of its largest logit (the first of equals); no draw."""
+    m = Q.p.shape[0]
+    p = Q.p
+    _nets(Q.W, g * m, m, active, n, p)
+    best = 0
+    for j in range(1, m):
+        if p[j] > p[best]:
+            best = j
+    return best
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
 def sub_learn(Q, g, prev, n_prev, cur, n_cur, j, r, gamma, lr_critic, lr_actor):
     """Sub-selector g learns from prev -> cur with its reinforcement ``r`` = r_{N+g}(cur),
     its choice at prev having been expert j with probabilities ``Q.p_prev``: delta = r +
@@ -1357,8 +1371,8 @@ def childhood(w, L, experts):
         else:
             if k >= nr:  # sub-selector k - nr learns from its reinforcer; its surprise
                 r = reinforcement(R, k, cur, n_cur, ne, useless, useless_random, rng)
-                s = sub_learn(L.Q, k - nr, prev, n_prev, cur, n_cur, e_prev, r, P[P_S_GAMMA],
-                              P[P_S_LR_CRITIC], P[P_S_LR_ACTOR])
+                s = sub_learn(L.Q, k - nr, prev, n_prev, cur, n_cur, e_prev, r, P[P_E_GAMMA],
+                              P[P_E_LR_CRITIC], P[P_E_LR_ACTOR])
                 if s - s != 0.0:
                     _diverged(L, -1.0, t, k)
             if mode != CR_NONE:
@@ -1525,11 +1539,10 @@ def adult_end(r, L, ti, state, experts):
 def _act_and_move(w, L, slot, k, cur, n_cur):
     """Expert k's command, from the pattern cache (``slot`` >= 0, the heading turned by
     rotation: :func:`move_turned`) or computed; then the move. A child k >= N of the
-    selector is a sub-selector: the expert it chooses acts (:func:`sub_choose`, one uniform,
-    before the move's draws)."""
+    selector is a sub-selector: the expert it chooses acts (:func:`sub_best`, no draw)."""
     P, work = w.P, L.work
     if k >= L.Q.p.shape[0]:
-        k = sub_choose(L.Q, k - L.Q.p.shape[0], cur, n_cur, L.rng)
+        k = sub_best(L.Q, k - L.Q.p.shape[0], cur, n_cur)
     if slot >= 0:
         cv = work.cvals
         move_turned(work.pose, cv[slot, 4 * k], cv[slot, 4 * k + 2], cv[slot, 4 * k + 3],

@@ -206,12 +206,16 @@ def _actor(st: ReferenceState, k: int, x: np.ndarray) -> np.ndarray:
     return actor_output(st.A[k], x) if st.experts is None else st.experts[k].actor_output(x)
 
 
-def _acting_expert(st: ReferenceState, k: int, x: np.ndarray, rng: np.random.Generator) -> int:
+def _acting_expert(st: ReferenceState, k: int, x: np.ndarray,
+                   rng: np.random.Generator | None) -> int:
     """The expert that acts for the selector's child k: k itself, or, for a sub-selector
-    (k >= N), its softmax choice on x (one uniform; its outputs kept in ``st.q_out``)."""
+    (k >= N), its softmax choice on x (one uniform; its outputs kept in ``st.q_out``), or in
+    adulthood (``rng`` None: frozen, without exploration) the expert of its largest logit."""
     n = st.A.shape[0]
     if k < n:
         return k
+    if rng is None:
+        return int(np.argmax(st.QW[k - n] @ np.append(x, 1.0)))
     e, st.q_out = choose(st.QW[k - n], x, "softmax", rng.random())
     return e
 
@@ -254,8 +258,8 @@ def childhood_step(cfg: Config, floor: Floor, R: np.ndarray, st: ReferenceState,
             r = reinforcement(cfg, R, k, x, rng)
             s = selector_update(st.QW[k - n], st.Qv[k - n], np.zeros_like(st.QW[k - n]),
                                 np.zeros_like(st.Qv[k - n]), st.x_prev, x, st.q_out_prev,
-                                st.e_prev, r, False, sel.discount, sel.lr_critic,
-                                sel.lr_actor, 0.0, 0.0, "softmax")
+                                st.e_prev, r, False, ex.discount, ex.lr_critic,
+                                ex.lr_actor, 0.0, 0.0, "softmax")
         if sel.child_reward != "none":
             reward = sel.child_reward_scale * child_reward(cfg, st, k, c, x, r, s)
             if persist:  # the option's discounted reward
@@ -333,7 +337,7 @@ def adulthood_step(cfg: Config, floor: Floor, task: Task, st: ReferenceState,
         return _persist_adult_step(cfg, floor, task, st, rng)
     k, out = _choose(cfg, st, x, rng.random())
     st.choices += 1
-    y = _actor(st, _acting_expert(st, k, x, rng), x)  # frozen expert, no noise
+    y = _actor(st, _acting_expert(st, k, x, None), x)  # frozen expert, no noise
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done, cut = _arrive(cfg, task, st)
     x_next = _sense(cfg, floor, st.pose, rng)
@@ -363,7 +367,7 @@ def _persist_adult_step(cfg: Config, floor: Floor, task: Task, st: ReferenceStat
         st.choices += 1
     else:
         k = st.k_prev
-    y = _actor(st, _acting_expert(st, k, x, rng), x)
+    y = _actor(st, _acting_expert(st, k, x, None), x)
     _act_and_move(cfg, floor, st, y, 0.0, rng)
     done, cut = _arrive(cfg, task, st)
     x_next = _sense(cfg, floor, st.pose, rng)
