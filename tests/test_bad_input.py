@@ -167,6 +167,10 @@ CASES = [
     (["lifetime", *H, "--set", "experts.hidden=300"], "experts.hidden"),
     (["lifetime", *H, "--set", "experts.hidden=4", "--set", "lifetime.controller=flat",
       "--set", "lifetime.childhood_steps_per_expert=0"], "experts.hidden"),
+    (["lifetime", *H, "--set", "selector.sub_selectors=9"], "selector.sub_selectors"),
+    (["lifetime", *H, "--set", "selector.sub_selectors=2", "--set", "selector.hidden=3"],
+     "selector.sub_selectors"),
+    (["lifetime", *H, "--set", "world.tasks=zigzag9"], "world.tasks"),
     (["evolve", *S, "--set", "selector.control=persist", "--set",
       "lifetime.adult_requires_repeat=true", "--out", "{d}/never"], "selector.control"),
     # a persist genome needs its termination gene: the stored 3 x 37 genome has none

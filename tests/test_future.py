@@ -562,3 +562,61 @@ def test_diagnose_and_figures_of_sub_selectors(tmp_path):
                         "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert len(list(tmp_path.glob("*.png"))) == 6
+
+
+def test_routes_alone_drives_each_child_of_the_selector():
+    """A sub-selector that always chooses expert j drives every route as expert j does; a
+    hand-built follower of green drives the green-and-blue zigzags of zigzag5 it starts on
+    (Z1 starts on green) and not the red-and-blue ones."""
+    from dataclasses import replace
+
+    from evoimrl.lifetime.diagnostics import routes_alone
+
+    cfg = load_config("paper", overrides=["world.tasks=zigzag5", *SUB,
+                                          "lifetime.childhood_steps_per_expert=0",
+                                          "lifetime.adulthood_steps_per_task=10",
+                                          "lifetime.fitness_window=10", "lifetime.curve_bin=10"])
+    followers = np.stack([linear_follower(cfg, k % 3) for k in range(3)])
+    res = run_lifetime(cfg, handcoded_genome(cfg), seed=1, actors=followers)
+    W = np.zeros_like(res.sub_selectors["W"])
+    for g, j in enumerate((2, 0, 1)):
+        W[g, j, -1] = 5.0  # its bias: expert j, whatever it sees
+    res = replace(res, sub_selectors={"W": W, "v": res.sub_selectors["v"]})
+    table = routes_alone(cfg, res)
+    assert table.shape == (6, 6)
+    for g, j in enumerate((2, 0, 1)):
+        np.testing.assert_array_equal(table[3 + g], table[j])
+    assert (table > 0).sum() > 0
+
+
+def test_hierarchy_csv_of_a_study(tmp_path):
+    """python -m evoimrl.studies.hierarchy replays a study's lives: the same fitness as its
+    runs.csv, the sub-selectors' share of adult choices, the routes driven alone."""
+    import csv
+
+    from evoimrl.evolution.evaluate import InlineExecutor
+    from evoimrl.studies.hierarchy import main as hierarchy_main
+    from evoimrl.studies.run import run_study
+    from evoimrl.studies.spec import load_study
+
+    spec = tmp_path / "h.toml"
+    spec.write_text('name = "h"\npreset = "smoke"\nseeds = [1, 2]\n'
+                    'heldout_seeds = {first = 1000001, count = 1}\n'
+                    '[conditions.handcoded]\ngenome = "handcoded"\n'
+                    '[conditions.handcoded_sub]\ngenome = "handcoded"\n'
+                    'set = ["selector.sub_selectors=3"]\n')
+    out = tmp_path / "out"
+    run_study(load_study(spec), out, InlineExecutor(), quiet=True)
+    assert hierarchy_main([str(spec), str(out), "--quiet"]) == 0
+    with open(out / "hierarchy.csv") as f:
+        h = list(csv.DictReader(f))
+    with open(out / "runs.csv") as f:
+        study = {(r["condition"], r["seed"]): float(r["fitness"]) for r in csv.DictReader(f)}
+    assert len(h) == 4
+    for r in h:
+        assert float(r["fitness"]) == pytest.approx(study[(r["condition"], r["seed"])])
+        if r["condition"] == "handcoded_sub":
+            assert 0 <= float(r["sub_share"]) <= 1 and 0 <= int(r["routes_sub"]) <= 6
+        else:
+            assert r["sub_share"] == "" and r["routes_sub"] == ""
+    assert hierarchy_main([str(spec), str(out), "--condition", "nope", "--quiet"]) == 2

@@ -197,3 +197,40 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
             "chance": 1.0 / cfg.experts.n_experts,
             "colours_followed": sum(b is not None for b in best),
             "specific_experts": int(specific)}
+
+
+def routes_alone(cfg: Config, result: LifetimeResult, steps: int | None = None,
+                 seed: int = 0) -> np.ndarray:
+    """Which selector child drives which task alone (docs/model.md#recursive-hierarchy):
+    (children, tasks) steps from the task's start to its target when child k (an expert,
+    or with ``selector.sub_selectors`` a sub-selector choosing greedily among the experts,
+    as in adulthood) alone drives the frozen robot without noise, or 0 when it does not
+    arrive within ``steps`` (default: ``lifetime.adult_timeout``, else 300). The readable
+    reference's rules (draws, if any: sensor noise, walls, from a generator of its own per
+    task, ``(seed, task)``, the same for every child)."""
+    from evoimrl.learners.expert import actor_output
+    from evoimrl.lifetime.reference import ReferenceState, _act_and_move, _acting_expert, _sense
+
+    cfg = lived_config(cfg, result)
+    if cfg.experts.hidden > 0:
+        raise ValueError("routes_alone: drives 2-layer experts (experts.hidden = 0)")
+    world = build_world(cfg.world, cfg.robot)
+    steps = steps or cfg.lifetime.adult_timeout or 300
+    A = result.actors
+    st = ReferenceState(pose=np.zeros(3), A=A, V=result.evaluators, SU=result.selector,
+                        su=np.zeros(A.shape[2]))
+    if result.sub_selectors is not None:
+        st.QW = result.sub_selectors["W"]
+    out = np.zeros((result.selector.shape[0], len(world.tasks)), dtype=np.int64)
+    for k in range(out.shape[0]):
+        for ti, task in enumerate(world.tasks):
+            rng = np.random.default_rng((seed, ti))
+            st.pose[:] = (task.start[0], task.start[1], math.radians(task.heading) % (2 * math.pi))
+            for t in range(steps):
+                x = _sense(cfg, world.floor, st.pose, rng)
+                e = _acting_expert(st, k, x, None)
+                _act_and_move(cfg, world.floor, st, actor_output(A[e], x), 0.0, rng)
+                if math.dist(st.pose[:2], task.target) <= cfg.world.target_radius:
+                    out[k, ti] = t + 1
+                    break
+    return out
