@@ -296,7 +296,9 @@ def _divergence(cfg: Config, world: World, d: np.ndarray) -> dict | None:
     if d[0] == -2.0:
         return None
     phase = "childhood" if d[0] == -1.0 else world.tasks[int(d[0])].name
-    network = "selector" if d[2] == -1.0 else f"expert {int(d[2])}"
+    n = cfg.experts.n_experts
+    network = ("selector" if d[2] == -1.0 else f"expert {int(d[2])}" if d[2] < n
+               else f"sub-selector {int(d[2]) - n}")
     return {"phase": phase, "step": int(d[1]), "network": network}
 
 

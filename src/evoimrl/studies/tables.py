@@ -280,6 +280,38 @@ def future_conditions(root: Path = ROOT, study: str = "future") -> str:
     return "\n".join(lines) + "\n"
 
 
+def hierarchy_use(root: Path = ROOT, study: str = "future_hierarchy") -> str:
+    """How the lives of results/future_hierarchy use their children (hierarchy.csv of
+    ``python -m evoimrl.studies.hierarchy``): per condition the mean [95 % bootstrap CI] of
+    the sub-selectors' share of adult choices and of the routes some expert, and some
+    sub-selector, drives alone."""
+    from evoimrl.studies.stats import summary
+
+    path = root / "results" / study / "hierarchy.csv"
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    lines = [f"{len(rows)} lives, `python -m evoimrl.studies.hierarchy "
+             f"studies/{study}.toml results/{study}`. Files: `results/{study}/hierarchy.csv`.",
+             "", "| condition | lives | fitness | sub-selectors' share of adult choices | "
+             "routes an expert drives alone (of 6) | routes a sub-selector drives alone |",
+             "|---|---|---|---|---|---|"]
+
+    def cell(vals: list[str], fmt: str) -> str:
+        xs = [float(v) for v in vals if v != ""]
+        if not xs:
+            return "-"
+        m = summary(xs)
+        return f"{m['mean']:{fmt}} [{m['ci_low']:{fmt}}, {m['ci_high']:{fmt}}]"
+
+    for name in dict.fromkeys(r["condition"] for r in rows):
+        rs = [r for r in rows if r["condition"] == name]
+        lines.append(f"| {name} | {len(rs)} | {cell([r['fitness'] for r in rs], '.3f')} | "
+                     f"{cell([r['sub_share'] for r in rs], '.2f')} | "
+                     f"{cell([r['routes_expert'] for r in rs], '.1f')} | "
+                     f"{cell([r['routes_sub'] for r in rs], '.1f')} |")
+    return "\n".join(lines) + "\n"
+
+
 def future_tests(root: Path = ROOT, study: str = "future") -> str:
     """Every comparison results/future (or another study's results) declares, with its
     metric."""
@@ -294,6 +326,9 @@ TABLES: dict[str, Callable[[Path], str]] = {
     "future-experts-tests": lambda root: future_tests(root, "future_experts"),
     "future-options-conditions": lambda root: future_conditions(root, "future_options"),
     "future-options-tests": lambda root: future_tests(root, "future_options"),
+    "future-hierarchy-conditions": lambda root: future_conditions(root, "future_hierarchy"),
+    "future-hierarchy-tests": lambda root: future_tests(root, "future_hierarchy"),
+    "future-hierarchy-use": hierarchy_use,
     "childhood-rewards": childhood_rewards, "paper-claims": paper_claims_table,
     "paper-conditions": paper_conditions, "paper-tests": paper_tests, "ablation": ablation,
     "headline": headline, "flat-horizon": flat_horizon}
