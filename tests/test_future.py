@@ -449,12 +449,17 @@ SUB_VARIANTS = {  # overrides with three sub-selectors over the three experts
     "literal": ("literal", []),
     "paper-persist": ("paper", PERSIST),
     "paper-competence-progress": ("paper", ["selector.child_reward=competence_progress"]),
+    "literal-noisy-repeat": ("literal", ["robot.sensor_noise=0.02",
+                                         "lifetime.adult_requires_repeat=true",
+                                         "selector.child_reward=prediction_error"]),
 }
 
 
 def _assert_same_sub_life(fast, ref):
     _assert_same_hidden_life(fast, ref)
     np.testing.assert_allclose(fast.selector, ref["selector"], atol=1e-9)
+    np.testing.assert_allclose(fast.evaluators, ref["evaluators"], atol=1e-9)
+    np.testing.assert_array_equal(fast.decisions, ref["decisions"])
     for name in ("W", "v"):
         np.testing.assert_allclose(fast.sub_selectors[name], ref["sub_selectors"][name],
                                    atol=1e-9, err_msg=name)
@@ -529,6 +534,7 @@ def test_sub_selector_genomes():
      "lifetime.childhood_steps_per_expert=0"],
     ["selector.sub_selectors=2", "evolution.genome=actors",
      "lifetime.childhood_steps_per_expert=0"],
+    ["selector.sub_selectors=2", "lifetime.childhood_steps_per_expert=0"],
 ])
 def test_bad_sub_selectors_name_the_field(overrides):
     with pytest.raises(ConfigError, match="selector.sub_selectors"):
@@ -552,12 +558,17 @@ def test_diagnose_and_figures_of_sub_selectors(tmp_path):
     import subprocess
     import sys
 
+    import json
+
     cli = [sys.executable, "-m", "evoimrl.cli"]
     sets = ["--reinforcers", "handcoded", "--preset", "smoke", "--set",
             "selector.sub_selectors=3"]
     r = subprocess.run([*cli, "diagnose", *sets], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert "expert 2" in r.stdout
+    assert "expert 2" in r.stdout and "sub-selector 2" in r.stdout
+    r = subprocess.run([*cli, "diagnose", *sets, "--json"], capture_output=True, text=True)
+    ch = json.loads(r.stdout)["childhood"]
+    assert len(ch["experts"]) == 3 and len(ch["sub_selectors"]) == 3
     r = subprocess.run([*cli, "figures", *sets, "--out", str(tmp_path), "--format", "png",
                         "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
@@ -565,19 +576,18 @@ def test_diagnose_and_figures_of_sub_selectors(tmp_path):
 
 
 def test_routes_alone_drives_each_child_of_the_selector():
-    """A sub-selector that always chooses expert j drives every route as expert j does; a
-    hand-built follower of green drives the green-and-blue zigzags of zigzag5 it starts on
-    (Z1 starts on green) and not the red-and-blue ones."""
+    """A sub-selector that always chooses expert j drives every route as expert j does, and
+    hand-built followers drive some routes alone and not others."""
     from dataclasses import replace
 
     from evoimrl.lifetime.diagnostics import routes_alone
 
     cfg = load_config("paper", overrides=["world.tasks=zigzag5", *SUB,
-                                          "lifetime.childhood_steps_per_expert=0",
+                                          "lifetime.childhood_steps_per_expert=10",
                                           "lifetime.adulthood_steps_per_task=10",
                                           "lifetime.fitness_window=10", "lifetime.curve_bin=10"])
     followers = np.stack([linear_follower(cfg, k % 3) for k in range(3)])
-    res = run_lifetime(cfg, handcoded_genome(cfg), seed=1, actors=followers)
+    res = run_lifetime(cfg, handcoded_genome(cfg), seed=1, actors=followers, trace_every=1)
     W = np.zeros_like(res.sub_selectors["W"])
     for g, j in enumerate((2, 0, 1)):
         W[g, j, -1] = 5.0  # its bias: expert j, whatever it sees
@@ -586,7 +596,16 @@ def test_routes_alone_drives_each_child_of_the_selector():
     assert table.shape == (6, 6)
     for g, j in enumerate((2, 0, 1)):
         np.testing.assert_array_equal(table[3 + g], table[j])
-    assert (table > 0).sum() > 0
+    assert 0 < (table[:3] > 0).sum() < 18
+    assert ((table == 0) | (table > 40)).all()  # 174 cm at most 2 cm per step
+    # the measures read a sub-selector's adult choice as the expert it chose
+    from evoimrl.lifetime.diagnostics import acting_experts
+
+    adult = res.trace[res.trace[:, K.T_PHASE] >= 0]
+    acted = acting_experts(cfg, res, adult)
+    k = adult[:, K.T_EXPERT].astype(int)
+    assert (k >= 3).any() and (k < 3).any()
+    np.testing.assert_array_equal(acted, np.where(k >= 3, np.array([2, 0, 1])[k % 3], k))
 
 
 def test_hierarchy_csv_of_a_study(tmp_path):

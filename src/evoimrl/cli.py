@@ -233,7 +233,7 @@ def cmd_lifetime(args: argparse.Namespace) -> int:
     cfg = src.cfg
     world = build_world(cfg.world, cfg.robot)
     src.announce(args)
-    _compile_notice(args, cfg.experts.n_experts)
+    _compile_notice(args, cfg.experts.n_experts + cfg.selector.sub_selectors)
     res = run_lifetime(cfg, src.genome, src.seed, trace_every=args.trace_every,
                        measures=args.json)
     if args.trace_out and res.trace is not None:
@@ -272,7 +272,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
     preset = args.preset or "paper"
     cfg = load_config(preset, args.config, args.overrides)  # validate before timing
-    _compile_notice(args, cfg.experts.n_experts)
+    _compile_notice(args, cfg.experts.n_experts + cfg.selector.sub_selectors)
     if not args.no_compile:
         print("evoimrl: bench also times a cold compile and a full lifetime in fresh processes "
               "(minutes on a busy machine; --no-compile skips them)", file=sys.stderr,
@@ -357,7 +357,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
             return 0
     else:
         run.check_new()
-    executor, client, restart, where = _start_executor(args, [cfg.experts.n_experts])
+    executor, client, restart, where = _start_executor(
+        args, [cfg.experts.n_experts + cfg.selector.sub_selectors])  # the selector's children
     if not args.quiet:
         print(f"evolving {cfg.evolution.generations} generations x {cfg.evolution.population} "
               f"individuals (preset {cfg.preset}, seed {seed}) on {where} -> {run.path}",
@@ -398,7 +399,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     n = sum(len(study.seeds_of(c)) for c in study.conditions)
     n_ga = sum(len(study.seeds_of(c)) for c in study.conditions if c.runner == "evolve")
     executor, client, _, where = _start_executor(
-        args, sorted({c.config.experts.n_experts for c in study.conditions}))
+        args, sorted({c.config.experts.n_experts + c.config.selector.sub_selectors
+                      for c in study.conditions}))
     _say(args, f"study {study.name}: {len(study.conditions)} conditions, {n} runs "
          f"({n_ga} GA runs, {n - n_ga} lifetimes) on {where} -> {out}")
     try:
@@ -445,7 +447,7 @@ def cmd_figures(args: argparse.Namespace) -> int:
     else:
         out = _check_out_dir(Path("figures"), "--out (default ./figures)")
     src.announce(args)
-    _compile_notice(args, src.cfg.experts.n_experts)
+    _compile_notice(args, src.cfg.experts.n_experts + src.cfg.selector.sub_selectors)
     paths = draw_all(src.cfg, src.genome, src.seed, out, gens, formats, args.quiet)
     if not args.quiet:
         print(f"wrote {len(paths)} files to {out}", file=sys.stderr)
@@ -470,7 +472,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     run.read_generations()
     out = _check_out_file(args.out if args.out else run.report_file, "--out", (".html",))
     _check_out_dir(run.figures_dir, "RUN_DIR")
-    _compile_notice(args, cfg.experts.n_experts)
+    _compile_notice(args, cfg.experts.n_experts + cfg.selector.sub_selectors)
     build_report(run.path, out, args.quiet)
     return 0
 
@@ -503,7 +505,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
         raise ConfigError(f"--phase: must be child-start, child-end or one of {names}, "
                           f"got {args.phase!r}")
     src.announce(args)
-    _compile_notice(args, src.cfg.experts.n_experts)
+    _compile_notice(args, src.cfg.experts.n_experts + src.cfg.selector.sub_selectors)
     animate(src.cfg, src.genome, src.seed, out, args.phase, args.steps, args.every, args.fps,
             args.quiet)
     return 0
@@ -516,7 +518,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         followed_colours,
         skill_table,
     )
-    from evoimrl.lifetime.run import run_lifetime
+    from evoimrl.lifetime.run import child_names, run_lifetime
     from evoimrl.world.floor import COLOUR_NAMES
     from evoimrl.world.world import build_world
 
@@ -524,10 +526,11 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     cfg = src.cfg
     tasks = build_world(cfg.world, cfg.robot).tasks
     src.announce(args)
-    _compile_notice(args, cfg.experts.n_experts)
+    _compile_notice(args, cfg.experts.n_experts + cfg.selector.sub_selectors)
     res = run_lifetime(cfg, src.genome, src.seed, measures=True)
     skills = skill_table(cfg, res)
     n = cfg.experts.n_experts
+    names = child_names(cfg)  # the selector's children: experts, then any sub-selectors
     ch = res.childhood
     if args.json:
         print(json.dumps({
@@ -537,10 +540,12 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             "skills": [{COLOUR_NAMES[c]: {"on_colour": skills[k, c, 0],
                                           "speed": skills[k, c, 1]} for c in range(3)}
                        for k in range(n)],
-            "childhood": {**ch, "experts": [
+            "childhood": {**ch, **{key: [
                 {"choices": int(res.stats[k, 0]), "learning_steps": int(res.stats[k, 1]),
                  "mean_surprise": res.stats[k, 2] / max(1.0, res.stats[k, 1])}
-                for k in range(n)]},
+                for k in ks] for key, ks in (("experts", range(n)),
+                                             ("sub_selectors", range(n, len(names))))
+                if ks or key == "experts"}},
             "diverged": res.diverged,
             "curve_bin": cfg.lifetime.curve_bin,
             "curves": {t.name: res.curves[i].astype(int).tolist() for i, t in enumerate(tasks)},
@@ -556,14 +561,15 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         good = [COLOUR_NAMES[c] for c in followed_colours(skills, k)]
         print(f"  expert {k}  {cells}   follows: {', '.join(good) or 'none'}")
     print(f"\nChildhood ({cfg.selector.child_reward} rewards the selector): choices, "
-          "learning steps (same expert twice in a row), mean surprise, time to skill (step), "
+          "learning steps (chosen twice in a row), mean surprise, time to skill (step), "
           "P(expert | colour under the retina) in the last 10 %")
-    print("  " + " " * 48 + "".join(f"{c:>7}" for c in COLOUR_NAMES))
-    for k in range(n):
+    w = max(len(name) for name in names)
+    print("  " + " " * (40 + w) + "".join(f"{c:>7}" for c in COLOUR_NAMES))
+    for k, name in enumerate(names):
         ls = res.stats[k, 1]
-        tts = ch["time_to_skill"][k] if "time_to_skill" in ch else "-"  # experts.hidden
+        tts = ch["time_to_skill"][k] if "time_to_skill" in ch else "-"  # not measured
         cells = "".join("      -" if v is None else f"{v:7.2f}" for v in ch["assignment"][k])
-        print(f"  expert {k}  {int(res.stats[k, 0]):9,d} {int(ls):9,d} "
+        print(f"  {name:<{w}}  {int(res.stats[k, 0]):9,d} {int(ls):9,d} "
               f"{res.stats[k, 2] / max(1.0, ls):+9.4f} {'never' if tts is None else tts:>9}"
               f"{cells}")
     print(f"  specialisation (normalised mutual information, colour vs expert): "

@@ -299,7 +299,9 @@ class Config:
                              ("experts.hidden > 0", self.experts.hidden > 0),
                              ("selector.hidden > 0", self.selector.hidden > 0),
                              ("experts.useless_reinforcers > 0",
-                              self.experts.useless_reinforcers > 0)):
+                              self.experts.useless_reinforcers > 0),
+                             ("lifetime.childhood_steps_per_expert = 0 (untrained "
+                              "sub-selectors)", no_childhood)):
             _require(g == 0 or not clash, "selector.sub_selectors",
                      f"must be 0 with {other} (docs/model.md#recursive-hierarchy)", g)
 

@@ -169,7 +169,8 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
     of each task's fitness window at which the retina's centre is on one colour c that some
     expert follows, the fraction at which the chosen expert is c's best follower
     (:func:`best_followers` of the life's actors). ``match`` is None without such steps;
-    ``chance`` is 1 / experts; ``steps`` the steps counted; ``colours_followed`` how many
+    ``chance`` is 1 / experts; ``steps`` the steps counted; a sub-selector's choice counts
+    as the expert it chose (:func:`acting_experts`); ``colours_followed`` how many
     colours have a follower; ``specific_experts`` how many experts follow exactly one colour
     specifically (:func:`follows_specifically`). Needs a trace
     (``run_lifetime(trace_every=...)``)."""
@@ -189,7 +190,7 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
     rows = tr[(tr[:, K.T_PHASE] >= 0) & (tr[:, K.T_STEP] >= start)]
     ctx = colour_contexts(floor, cfg.robot, rows[:, K.T_X], rows[:, K.T_Y], rows[:, K.T_HEADING])
     hits = total = 0
-    for c, k in zip(ctx, rows[:, K.T_EXPERT], strict=True):
+    for c, k in zip(ctx, acting_experts(cfg, result, rows), strict=True):
         if c < 3 and best[c] is not None:
             total += 1
             hits += int(k) == best[c]
@@ -197,6 +198,26 @@ def selector_match(cfg: Config, result: LifetimeResult) -> dict[str, float | int
             "chance": 1.0 / cfg.experts.n_experts,
             "colours_followed": sum(b is not None for b in best),
             "specific_experts": int(specific)}
+
+
+def acting_experts(cfg: Config, result: LifetimeResult, rows: np.ndarray) -> np.ndarray:
+    """The expert that acted at each adult trace row: the chosen child (the trace's
+    ``expert`` column), or for a sub-selector (``selector.sub_selectors``) the expert it
+    chose, greedily as in adulthood, on the retina's reading at the row's pose (without
+    sensor noise). Childhood rows keep the child: a sub-selector's childhood choice is a
+    draw the trace does not hold."""
+    out = rows[:, K.T_EXPERT].astype(np.int64)
+    if result.sub_selectors is None:
+        return out
+    from evoimrl.world.robot import read_retina
+
+    floor = build_world(cfg.world, cfg.robot).floor
+    n, W = result.actors.shape[0], result.sub_selectors["W"]
+    for i in np.flatnonzero((out >= n) & (rows[:, K.T_PHASE] >= 0)):
+        r = rows[i]
+        x = read_retina(floor, cfg.robot, r[K.T_X], r[K.T_Y], r[K.T_HEADING])
+        out[i] = int(np.argmax(W[out[i] - n] @ np.append(x, 1.0)))
+    return out
 
 
 def routes_alone(cfg: Config, result: LifetimeResult, steps: int | None = None,

@@ -98,7 +98,13 @@ def junction_switching(cfg: Config, result: LifetimeResult,
         raise ValueError("junction_switching needs a lifetime run with trace_every = 1")
     cfg = lived_config(cfg, result)
     best = best_followers(skill_table(cfg, result) if table is None else table)
-    xs = crossings(cfg, result.trace, best)
+    trace = result.trace
+    if result.sub_selectors is not None:  # a sub-selector's choice: the expert it chose
+        from evoimrl.lifetime.diagnostics import acting_experts
+
+        trace = trace.copy()
+        trace[:, K.T_EXPERT] = acting_experts(cfg, result, trace)
+    xs = crossings(cfg, trace, best)
     n = len(xs)
     return {"crossings": n,
             "switched": sum(x["switched"] for x in xs) / n if n else None,

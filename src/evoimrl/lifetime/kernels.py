@@ -1361,7 +1361,7 @@ def childhood(w, L, experts):
         s = np.nan
         r = 0.0
         if e == e_prev:  # (with no sub-selectors: when k == k_prev)
-            r = reinforcement(R, e, cur, n_cur, ne, useless, useless_random, rng)
+            r = reinforcement(R, e, cur, n_cur, nr, useless, useless_random, rng)
             s = expert_learn(A, V, L.EH, e, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
                              P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR], I[I_ACTOR_RULE])
             if s - s != 0.0:  # nan or inf: expert e's evaluator is no longer finite
@@ -1370,7 +1370,7 @@ def childhood(w, L, experts):
             s = np.nan  # (an expert that a sub-selector chose twice in a row learned)
         else:
             if k >= nr:  # sub-selector k - nr learns from its reinforcer; its surprise
-                r = reinforcement(R, k, cur, n_cur, ne, useless, useless_random, rng)
+                r = reinforcement(R, k, cur, n_cur, ne, 0, useless_random, rng)  # never useless
                 s = sub_learn(L.Q, k - nr, prev, n_prev, cur, n_cur, e_prev, r, P[P_E_GAMMA],
                               P[P_E_LR_CRITIC], P[P_E_LR_ACTOR])
                 if s - s != 0.0:

@@ -195,6 +195,13 @@ class LifetimeResult:
         return out
 
 
+def child_names(cfg: Config) -> list[str]:
+    """The selector's children, in the order of its outputs and of a result's ``stats``:
+    ``expert k`` for each expert, then ``sub-selector g`` (``selector.sub_selectors``)."""
+    return ([f"expert {k}" for k in range(cfg.experts.n_experts)]
+            + [f"sub-selector {g}" for g in range(cfg.selector.sub_selectors)])
+
+
 def lived_config(cfg: Config, result: LifetimeResult) -> Config:
     """The configuration of the experts a life had: ``cfg``, or with ``experts.max_experts``
     the one of the experts that lived (``n_experts`` = their number; :func:`realise`)."""

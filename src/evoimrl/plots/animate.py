@@ -10,7 +10,7 @@ import numpy as np
 
 from evoimrl.config import Config, ConfigError
 from evoimrl.lifetime import kernels as K
-from evoimrl.lifetime.run import run_lifetime
+from evoimrl.lifetime.run import child_names, run_lifetime
 from evoimrl.world.world import build_world
 
 EXPERT_RGB = np.array([[0, 0, 0], [127, 63, 191], [224, 128, 0], [0, 128, 128],
@@ -35,7 +35,7 @@ START_RGB = np.array([0, 0, 0], dtype=np.uint8)
 TARGET_RGB = np.array([255, 200, 0], dtype=np.uint8)
 
 
-def _header(width: int, n_experts: int, text: str, chosen: int, task_legend: str = ""
+def _header(width: int, names: list[str], text: str, chosen: int, task_legend: str = ""
             ) -> np.ndarray:
     """A white strip with ``text`` on the first line, a legend of expert colours (the chosen
     one underlined) on the second, and ``task_legend`` (start and target rings) on the
@@ -46,10 +46,9 @@ def _header(width: int, n_experts: int, text: str, chosen: int, task_legend: str
     d = ImageDraw.Draw(img)
     d.text((6, 3), text, fill=(0, 0, 0))
     x = 6
-    for k in range(n_experts):
+    for k, label in enumerate(names):
         col = tuple(int(v) for v in EXPERT_RGB[k % len(EXPERT_RGB)])
         d.rectangle((x, 24, x + 9, 33), fill=col)
-        label = f"expert {k}"
         d.text((x + 13, 23), label, fill=(0, 0, 0))
         w = int(d.textlength(label)) + 13
         if k == chosen:
@@ -76,7 +75,7 @@ def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
 
     world = build_world(cfg.world, cfg.robot)
     names = [t.name for t in world.tasks]
-    n_experts = cfg.experts.n_experts
+    children = child_names(cfg)  # the experts, then any sub-selectors
     base = np.kron(floor_image(world.floor), np.ones((scale, scale, 1), dtype=np.uint8))
     task_legend = ""
     if len(rows) and rows[0, K.T_PHASE] >= 0:  # a task: its start and target rings
@@ -100,8 +99,8 @@ def frames(cfg: Config, rows: np.ndarray, scale: int = 2) -> list[np.ndarray]:
             _disc(img, (x + a * c - lat * s) * scale, (y + a * s + lat * c) * scale,
                   1.3 * scale, col)
         text = (f"step {int(row[K.T_STEP]):,} of {_phase_text(int(row[K.T_PHASE]), names)}"
-                f"   chosen: expert {k}")
-        head = _header(img.shape[1], n_experts, text, k, task_legend)
+                f"   chosen: {children[k]}")
+        head = _header(img.shape[1], children, text, k, task_legend)
         out.append(np.ascontiguousarray(np.concatenate([head, img[::-1]], axis=0)))
     return out
 

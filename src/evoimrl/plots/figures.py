@@ -19,7 +19,7 @@ import numpy as np  # noqa: E402
 
 from evoimrl.config import Config  # noqa: E402
 from evoimrl.lifetime import kernels as K  # noqa: E402
-from evoimrl.lifetime.run import LifetimeResult  # noqa: E402
+from evoimrl.lifetime.run import LifetimeResult, child_names  # noqa: E402
 from evoimrl.world.floor import COLOUR_NAMES, Floor  # noqa: E402
 from evoimrl.world.world import build_world  # noqa: E402
 
@@ -31,12 +31,14 @@ EXPERT_COLOURS = ["#000000", "#7f3fbf", "#e08000", "#008080", "#bf3f7f", "#60606
                   "#7f7f00"]
 
 
-def expert_style(k: int) -> dict[str, Any]:
+def expert_style(k: int, label: str | None = None) -> dict[str, Any]:
+    """The marker of the selector's child k (``label``: its name, default ``expert k``)."""
     m = EXPERT_MARKERS[k % len(EXPERT_MARKERS)]
     c = EXPERT_COLOURS[k % len(EXPERT_COLOURS)]
+    label = label or f"expert {k}"
     if m in ("o", "^", "D", "v"):  # hollow
-        return {"marker": m, "facecolors": "none", "edgecolors": c, "label": f"expert {k}"}
-    return {"marker": m, "color": c, "label": f"expert {k}"}
+        return {"marker": m, "facecolors": "none", "edgecolors": c, "label": label}
+    return {"marker": m, "color": c, "label": label}
 
 
 def floor_image(floor: Floor) -> np.ndarray:
@@ -115,12 +117,12 @@ def fig_floor(cfg: Config):
     return fig
 
 
-def expert_legend_handles(n_experts: int) -> list:
+def expert_legend_handles(n_experts: int, names: list[str] | None = None) -> list:
     from matplotlib.lines import Line2D
 
     out = []
     for k in range(n_experts):
-        st = expert_style(k)
+        st = expert_style(k, names[k] if names else None)
         kw = {"mfc": "none", "mec": st["edgecolors"]} if "edgecolors" in st else \
             {"color": st["color"]}
         out.append(Line2D([], [], marker=st["marker"], ls="none", label=st["label"], **kw))
@@ -155,14 +157,15 @@ def childhood_windows(result: LifetimeResult, steps: int = 300) -> tuple[np.ndar
 def fig_childhood(cfg: Config, result: LifetimeResult, steps: int = 300):
     """Fig. 3a-b: about ``steps`` steps at the start and at the end of childhood."""
     first, last = childhood_windows(result, steps)
+    names = child_names(cfg)  # the experts, then any sub-selectors
     fig, axes = plt.subplots(1, 2, figsize=(11, 6.2), layout="constrained")
     for ax, rows, title in ((axes[0], first, "start of childhood"),
                             (axes[1], last, "end of childhood")):
         draw_floor(ax, cfg, alpha=0.55)
-        _draw_path(ax, rows, cfg.experts.n_experts, cfg.robot.diameter / 2)
+        _draw_path(ax, rows, len(names), cfg.robot.diameter / 2)
         ax.set_title(f"{title} ({len(rows)} samples)")
-    fig.legend(handles=expert_legend_handles(cfg.experts.n_experts), loc="outside lower center",
-               ncol=min(8, cfg.experts.n_experts), fontsize=8,
+    fig.legend(handles=expert_legend_handles(len(names), names), loc="outside lower center",
+               ncol=min(8, len(names)), fontsize=8,
                title="chosen expert (one sample every 5 steps)", title_fontsize=8)
     return fig
 
@@ -193,6 +196,7 @@ def last_trial(result: LifetimeResult, task: int, max_speed: float = 2.0) -> np.
 def fig_adult_trials(cfg: Config, result: LifetimeResult):
     """Fig. 3c-h: one trial per task at the end of adulthood, markers per chosen expert."""
     tasks = build_world(cfg.world, cfg.robot).tasks
+    names = child_names(cfg)  # the experts, then any sub-selectors
     cols = 3
     rows_n = math.ceil(len(tasks) / cols)
     fig, axes = plt.subplots(rows_n, cols, figsize=(4.2 * cols, 4.2 * rows_n + 0.8),
@@ -201,16 +205,16 @@ def fig_adult_trials(cfg: Config, result: LifetimeResult):
         ax = axes[i // cols][i % cols]
         draw_floor(ax, cfg, alpha=0.55)
         trial = last_trial(result, i, cfg.robot.max_speed)
-        _draw_path(ax, trial, cfg.experts.n_experts)
+        _draw_path(ax, trial, len(names))
         ax.plot(*t.start, **START_STYLE)
         ax.plot(*t.target, **TARGET_STYLE)
         ax.set_title(f"{t.name}: {int(result.successes[i])}/{int(result.max_successes[i])} "
                      f"successes", fontsize=10)
     for j in range(len(tasks), rows_n * cols):
         axes[j // cols][j % cols].axis("off")
-    fig.legend(handles=[*expert_legend_handles(cfg.experts.n_experts),
+    fig.legend(handles=[*expert_legend_handles(len(names), names),
                         *marker_legend_handles(cfg.world.target_radius)[:2]],
-               loc="outside lower center", ncol=min(5, cfg.experts.n_experts + 2), fontsize=8)
+               loc="outside lower center", ncol=min(5, len(names) + 2), fontsize=8)
     return fig
 
 
@@ -317,24 +321,25 @@ def fig_selector(cfg: Config, result: LifetimeResult):
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5),
                                   gridspec_kw={"width_ratios": [1.6, 1]})
     steps = trial[:, K.T_STEP] - (trial[0, K.T_STEP] if len(trial) else 0)
-    for k in range(cfg.experts.n_experts):
+    names = child_names(cfg)  # the experts, then any sub-selectors
+    for k, name in enumerate(names):
         col = EXPERT_COLOURS[k % len(EXPERT_COLOURS)]
         if len(trial):
-            ax.plot(steps, probs[:, k], "-", color=col, label=f"P(expert {k})")
+            ax.plot(steps, probs[:, k], "-", color=col, label=f"P({name})")
             chosen = trial[:, K.T_EXPERT] == k
             ax.scatter(steps[chosen], np.full(chosen.sum(), 1.04 + 0.03 * k), s=10,
                        **{**expert_style(k), "label": None})
-    ax.set_ylim(0, 1.04 + 0.03 * cfg.experts.n_experts + 0.03)
+    ax.set_ylim(0, 1.04 + 0.03 * len(names) + 0.03)
     ax.set_xlabel("step of the trial")
     ax.set_ylabel("choice probability")
     ax.set_title(f"{world.tasks[ti].name}, last trial: final selector's probabilities "
                  "(markers: expert chosen)", fontsize=9)
     ax.legend(fontsize=8, loc="lower right")
     draw_floor(ax2, cfg, alpha=0.55)
-    _draw_path(ax2, trial, cfg.experts.n_experts)
+    _draw_path(ax2, trial, len(names))
     ax2.plot(*world.tasks[ti].start, **START_STYLE)
     ax2.plot(*world.tasks[ti].target, **TARGET_STYLE)
-    ax2.legend(handles=[*expert_legend_handles(cfg.experts.n_experts),
+    ax2.legend(handles=[*expert_legend_handles(len(names), names),
                         *marker_legend_handles(cfg.world.target_radius)[:2]], fontsize=6,
                loc="upper right")
     ax2.set_title("the trial: chosen expert at each sample", fontsize=9)
@@ -347,7 +352,8 @@ def fig_childhood_measures(cfg: Config, result: LifetimeResult):
     last 10 %, and where the robot spent childhood (from the trace), the noise region
     outlined."""
     ch = result.childhood
-    n = cfg.experts.n_experts
+    names = child_names(cfg)  # the experts, then any sub-selectors
+    n = len(names)
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), gridspec_kw={"width_ratios": [1.4, 0.8,
                                                                                       1]})
     ax = axes[0]
@@ -355,7 +361,7 @@ def fig_childhood_measures(cfg: Config, result: LifetimeResult):
     x = (np.arange(share.shape[1]) + 0.5) * cfg.lifetime.curve_bin
     tts = ch.get("time_to_skill") or [None] * n
     for k in range(n):
-        label = f"expert {k}" + ("" if tts[k] is None else f" (skilled at {tts[k]:,})")
+        label = names[k] + ("" if tts[k] is None else f" (skilled at {tts[k]:,})")
         ax.plot(x, share[k], color=EXPERT_COLOURS[k % len(EXPERT_COLOURS)], label=label)
     ax.axhline(1 / n, color="grey", lw=0.8, ls=":", label="uniform")
     ax.set_xlabel("childhood step")
@@ -372,7 +378,7 @@ def fig_childhood_measures(cfg: Config, result: LifetimeResult):
                 ax.text(c, k, f"{a[k, c]:.2f}", ha="center", va="center", fontsize=8,
                         color="white" if a[k, c] > 0.5 else "black")
     ax.set_xticks(range(3), COLOUR_NAMES)
-    ax.set_yticks(range(n), [f"expert {k}" for k in range(n)])
+    ax.set_yticks(range(n), names)
     ax.set_title(f"P(expert | colour), last 10 %\nspecialisation {ch['specialisation']:.2f}",
                  fontsize=9)
     ax = axes[2]
