@@ -555,10 +555,9 @@ def test_the_zigzag5_tasks_repeat_a_pair_of_colours():
 
 
 def test_diagnose_and_figures_of_sub_selectors(tmp_path):
+    import json
     import subprocess
     import sys
-
-    import json
 
     cli = [sys.executable, "-m", "evoimrl.cli"]
     sets = ["--reinforcers", "handcoded", "--preset", "smoke", "--set",

@@ -147,7 +147,8 @@ def check_genome(cfg: Config, genome: np.ndarray) -> np.ndarray:
     if g.shape != want:
         rows = {"reinforcers": "experts.max_experts" if cfg.experts.max_experts
                 else "experts.n_experts + selector.sub_selectors"
-                if cfg.selector.sub_selectors else "experts.n_experts", "actors": "2 x experts.n_experts",
+                if cfg.selector.sub_selectors else "experts.n_experts",
+                "actors": "2 x experts.n_experts",
                 "actors_and_selectors": "(2 + tasks) x experts.n_experts"}
         genes = "".join(f" + {name}" for name in expert_genes(cfg))
         raise ConfigError(f"genome: shape must be {want} ({rows[cfg.evolution.genome]} x "
