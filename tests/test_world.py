@@ -115,7 +115,8 @@ def test_kernel_move_matches_reference_move():
     np.testing.assert_allclose(pose[:3], [x, y, h], atol=1e-12)
 
 
-COMPATIBLE = [("hexagon", "star6", 2), ("triangles", "star6", 2), ("squares", "squares4", 3)]
+COMPATIBLE = [("hexagon", "star6", 2), ("triangles", "star6", 2), ("squares", "squares4", 3),
+              ("hexagon", "zigzag5", 2), ("triangles", "zigzag5", 2)]
 
 
 @pytest.mark.parametrize("floor,tasks,n_colours", COMPATIBLE)
@@ -124,7 +125,8 @@ def test_every_bundled_task_set_fits_its_floors(floor, tasks, n_colours):
     fl, ts = build_floor(world), build_tasks(world)
     validate_tasks(fl, ts, ROBOT, world.target_radius)  # raises on a bad waypoint
     for t in ts:
-        # star6 zigzags alternate two colours; square staircases cross green and blue columns
+        # star6 and zigzag5 zigzags alternate two colours; square staircases cross green and
+        # blue columns
         assert len(set(route_colours(fl, t))) == n_colours
         _, d = fl.nearest_junction(*t.target)
         assert d < 1e-3
