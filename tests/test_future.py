@@ -638,3 +638,15 @@ def test_hierarchy_csv_of_a_study(tmp_path):
         else:
             assert r["sub_share"] == "" and r["routes_sub"] == ""
     assert hierarchy_main([str(spec), str(out), "--condition", "nope", "--quiet"]) == 2
+
+
+def test_the_experts_of_a_genome_are_not_its_rows():
+    """Evolved actors have two rows per expert and sub-selectors rows of their own: the
+    experts that live are still the N experts."""
+    for over in (["evolution.genome=actors", "lifetime.childhood_steps_per_expert=0"],
+                 ["evolution.genome=actors_and_selectors",
+                  "lifetime.childhood_steps_per_expert=0"], SUB):
+        cfg = load_config("smoke", overrides=over)
+        g = random_genome(cfg, np.random.default_rng(0))
+        assert g.shape[0] > 3
+        assert list(existing_experts(cfg, g)) == [0, 1, 2]

@@ -97,8 +97,9 @@ def gene(cfg: Config, genome: np.ndarray, name: str) -> np.ndarray:
 def existing_experts(cfg: Config, genome: np.ndarray) -> np.ndarray:
     """The indices of the experts that live: all, or with ``experts.max_experts`` those whose
     ``exists`` gene is > 0 (at least the one with the largest gene)."""
-    if cfg.experts.max_experts == 0:  # (the rows after them are sub-selectors')
-        return np.arange(np.asarray(genome).shape[0] - cfg.selector.sub_selectors)
+    if cfg.experts.max_experts == 0:  # (not one per genome row: evolved actors have two,
+        # and sub-selectors rows of their own)
+        return np.arange(cfg.experts.n_experts)
     g = gene(cfg, genome, "exists")
     idx = np.flatnonzero(g > 0)
     return idx if len(idx) else np.array([int(np.argmax(g))])
