@@ -17,8 +17,6 @@ the directory was made with (its hash is checked); GA runs not finished are skip
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import sys
 from pathlib import Path
 from typing import Any
@@ -104,15 +102,9 @@ def run_hierarchy(study: Study, out: Path, conditions: list[str] | None = None,
 
 
 def write_hierarchy(out: Path, rows: list[dict[str, Any]]) -> Path:
-    from evoimrl.evolution.rundir import atomic_write
+    from evoimrl.studies.run import write_csv
 
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows)
-    path = out / "hierarchy.csv"
-    atomic_write(path, buf.getvalue())
-    return path
+    return write_csv(out / "hierarchy.csv", rows, COLUMNS)
 
 
 def main(argv: list[str] | None = None) -> int:

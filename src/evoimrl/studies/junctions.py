@@ -16,8 +16,6 @@ a full lifetime is about 210 MB).
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import sys
 from pathlib import Path
 from typing import Any
@@ -83,15 +81,9 @@ def _fmt(x: float | None) -> str:
 
 
 def write_junctions(out: Path, rows: list[dict[str, Any]]) -> Path:
-    from evoimrl.evolution.rundir import atomic_write
+    from evoimrl.studies.run import write_csv
 
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
-    w.writeheader()
-    w.writerows(rows)
-    path = out / "junctions.csv"
-    atomic_write(path, buf.getvalue())
-    return path
+    return write_csv(out / "junctions.csv", rows, COLUMNS)
 
 
 def main(argv: list[str] | None = None) -> int:

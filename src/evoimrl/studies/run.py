@@ -51,6 +51,7 @@ import math
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from concurrent.futures import Executor, Future, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -170,9 +171,10 @@ def study_meta(study: Study) -> dict[str, Any]:
                            for c in study.conditions}}
 
 
-def _csv(rows: list[dict[str, Any]]) -> str:
-    cols: list[str] = []
-    for r in rows:
+def _csv(rows: list[dict[str, Any]], columns: Sequence[str] = ()) -> str:
+    """CSV text of ``rows``: ``columns``, or every key in order of appearance."""
+    cols: list[str] = list(columns)
+    for r in rows if not columns else ():
         cols += [k for k in r if k not in cols]
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
@@ -180,6 +182,12 @@ def _csv(rows: list[dict[str, Any]]) -> str:
     for r in rows:
         w.writerow({k: _fmt(r.get(k, "")) for k in cols})
     return buf.getvalue()
+
+
+def write_csv(path: Path, rows: list[dict[str, Any]], columns: Sequence[str]) -> Path:
+    """``rows`` written atomically to ``path`` as CSV with these ``columns``."""
+    atomic_write(path, _csv(rows, columns))
+    return path
 
 
 def _fmt(v: Any) -> Any:
