@@ -264,16 +264,23 @@ def test_hidden_selector_kernel_matches_reference_step_by_step(variant):
     assert not fast.selector.any()
 
 
+def _follower_lives(preset, overrides):
+    """(followers, the kernel's and the reference's life, seed 11, every step traced) of
+    hand-coded reinforcers with hand-built followers as the initial actors, long enough
+    adult tasks for them to reach targets."""
+    cfg = load_config(preset, overrides=[
+        "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1500",
+        "lifetime.fitness_window=750", "lifetime.curve_bin=100", *overrides])
+    followers = np.stack([linear_follower(cfg, k % 3) for k in range(3)])
+    genome = handcoded_genome(cfg)
+    return (followers, run_lifetime(cfg, genome, seed=11, trace_every=1, actors=followers),
+            reference_lifetime(cfg, genome, seed=11, actors=followers))
+
+
 @pytest.mark.parametrize("preset", ["paper", "literal"])
 def test_hidden_selector_reaching_targets_matches_reference(preset):
     """Followers reach targets: the terminal update and the traces' reset at a success."""
-    cfg = load_config(preset, overrides=[
-        "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1500",
-        "lifetime.fitness_window=750", "lifetime.curve_bin=100", "selector.hidden=4"])
-    followers = np.stack([linear_follower(cfg, k % 3) for k in range(3)])
-    genome = handcoded_genome(cfg)
-    fast = run_lifetime(cfg, genome, seed=11, trace_every=1, actors=followers)
-    ref = reference_lifetime(cfg, genome, seed=11, actors=followers)
+    _, fast, ref = _follower_lives(preset, ["selector.hidden=4"])
     _assert_same_hidden_life(fast, ref)
     assert fast.trace[:, K.T_SUCCESS].max() >= 2
 
@@ -484,13 +491,7 @@ def test_sub_selectors_kernel_matches_reference_step_by_step(variant):
 def test_sub_selectors_reaching_targets_matches_reference():
     """Followers reach targets through the sub-selectors' choices in adulthood, where the
     sub-selectors are frozen."""
-    cfg = load_config("paper", overrides=[
-        "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1500",
-        "lifetime.fitness_window=750", "lifetime.curve_bin=100", *SUB])
-    followers = np.stack([linear_follower(cfg, k % 3) for k in range(3)])
-    genome = handcoded_genome(cfg)
-    fast = run_lifetime(cfg, genome, seed=11, trace_every=1, actors=followers)
-    ref = reference_lifetime(cfg, genome, seed=11, actors=followers)
+    followers, fast, ref = _follower_lives("paper", SUB)
     _assert_same_sub_life(fast, ref)
     assert fast.trace[:, K.T_SUCCESS].max() >= 2
     adult = fast.trace[fast.trace[:, K.T_PHASE] >= 0]
@@ -499,7 +500,7 @@ def test_sub_selectors_reaching_targets_matches_reference():
     short = load_config("paper", overrides=[
         "lifetime.childhood_steps_per_expert=300", "lifetime.adulthood_steps_per_task=1",
         "lifetime.fitness_window=1", "lifetime.curve_bin=1", *SUB])
-    before = run_lifetime(short, genome, seed=11, actors=followers)
+    before = run_lifetime(short, handcoded_genome(short), seed=11, actors=followers)
     np.testing.assert_array_equal(before.sub_selectors["W"], fast.sub_selectors["W"])
 
 
@@ -638,6 +639,7 @@ def test_hierarchy_csv_of_a_study(tmp_path):
         else:
             assert r["sub_share"] == "" and r["routes_sub"] == ""
     assert hierarchy_main([str(spec), str(out), "--condition", "nope", "--quiet"]) == 2
+    assert hierarchy_main([str(spec), str(tmp_path), "--quiet"]) == 2  # not a study dir
 
 
 def test_the_experts_of_a_genome_are_not_its_rows():

@@ -28,6 +28,12 @@ def choose(U: np.ndarray, x: np.ndarray, policy: str, u: float) -> tuple[int, np
     return choose_from(U @ with_bias(x), policy, u)
 
 
+def greedy_choice(U: np.ndarray, x: np.ndarray) -> int:
+    """The expert of the largest logit U x~ (the first of equals), drawing nothing: a frozen
+    sub-selector's choice (reference of :func:`evoimrl.lifetime.kernels.sub_best`)."""
+    return int(np.argmax(U @ with_bias(x)))
+
+
 def choose_from(z: np.ndarray, policy: str, u: float) -> tuple[int, np.ndarray]:
     """:func:`choose` on the logits z (of any selector network)."""
     out, _ = policy_outputs(z, policy)

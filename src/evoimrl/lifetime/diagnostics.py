@@ -209,6 +209,7 @@ def acting_experts(cfg: Config, result: LifetimeResult, rows: np.ndarray) -> np.
     out = rows[:, K.T_EXPERT].astype(np.int64)
     if result.sub_selectors is None:
         return out
+    from evoimrl.learners.selector import greedy_choice
     from evoimrl.world.robot import read_retina
 
     floor = build_world(cfg.world, cfg.robot).floor
@@ -216,7 +217,7 @@ def acting_experts(cfg: Config, result: LifetimeResult, rows: np.ndarray) -> np.
     for i in np.flatnonzero((out >= n) & (rows[:, K.T_PHASE] >= 0)):
         r = rows[i]
         x = read_retina(floor, cfg.robot, r[K.T_X], r[K.T_Y], r[K.T_HEADING])
-        out[i] = int(np.argmax(W[out[i] - n] @ np.append(x, 1.0)))
+        out[i] = greedy_choice(W[out[i] - n], x)
     return out
 
 

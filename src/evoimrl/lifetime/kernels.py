@@ -179,7 +179,8 @@ def expert_layers(n_experts, n_weights, hidden):
 # per child (R, V, SU, B, stats, ...) have N + G columns and A has 2 (N + G) (the last 2 G
 # zero, unused). Sub-selector g is a softmax actor over the N experts, W (D, G N) with its
 # expert j in column g N + j, and an evaluator v (D, G); scratch: the probabilities of the
-# sub-selector in control now p (N,) and at the previous step p_prev (N,)
+# sub-selector in control now, then its logits, p (2 N,: :func:`choose`'s layout), and its
+# probabilities at the previous step p_prev (N,, whose length is the kernel's N)
 SubSelectors = namedtuple("SubSelectors", "W v p p_prev")
 
 
@@ -187,7 +188,7 @@ def sub_selectors(n_experts, n_weights, g):
     """An all-zero :class:`SubSelectors` for N experts, D weights per unit and G
     sub-selectors."""
     return SubSelectors(W=np.zeros((n_weights, g * n_experts)), v=np.zeros((n_weights, g)),
-                        p=np.zeros(n_experts), p_prev=np.zeros(n_experts))
+                        p=np.zeros(2 * n_experts), p_prev=np.zeros(n_experts))
 
 
 # one lifetime's childhood outputs and childhood-reward state (:func:`childhood_space`):
@@ -1155,33 +1156,17 @@ def expert_act(A, EH, k, active, n, sigma, y, a, rng):
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
 def sub_choose(Q, g, active, n, rng):
     """Sub-selector g (:class:`SubSelectors`) chooses an expert on the input: softmax over
-    its logits W_g x~, one uniform (inverse CDF); ``Q.p`` receives the probabilities."""
-    m = Q.p.shape[0]
-    p = Q.p
-    _nets(Q.W, g * m, m, active, n, p)
-    zmax = p[0]
-    for j in range(1, m):
-        zmax = max(zmax, p[j])
-    total = 0.0
-    for j in range(m):
-        p[j] = math.exp(p[j] - zmax)
-        total += p[j]
-    for j in range(m):
-        p[j] /= total
-    u = rng.random()
-    acc = 0.0
-    for j in range(m):
-        acc += p[j]
-        if u < acc:
-            return j
-    return m - 1
+    its logits W_g x~, one uniform (:func:`choose`); ``Q.p`` receives the probabilities."""
+    m = Q.p_prev.shape[0]
+    _nets(Q.W, g * m, m, active, n, Q.p)
+    return choose(1, m, Q.p, rng)
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
 def sub_best(Q, g, active, n):
     """Sub-selector g's choice in adulthood, frozen and without exploration (as the experts
     act without noise): the expert of its largest logit (the first of equals); no draw."""
-    m = Q.p.shape[0]
+    m = Q.p_prev.shape[0]
     p = Q.p
     _nets(Q.W, g * m, m, active, n, p)
     best = 0
@@ -1197,7 +1182,7 @@ def sub_learn(Q, g, prev, n_prev, cur, n_cur, j, r, gamma, lr_critic, lr_actor):
     its choice at prev having been expert j with probabilities ``Q.p_prev``: delta = r +
     gamma v_g(cur) - v_g(prev); v_g += lr_critic delta x~_prev; W_gi += lr_actor delta
     ([i == j] - pi_i) x~_prev (no traces). Returns delta, its surprise."""
-    m = Q.p.shape[0]
+    m = Q.p_prev.shape[0]
     d = r + gamma * _net1(Q.v, g, cur, n_cur) - _net1(Q.v, g, prev, n_prev)
     _add1(Q.v, g, prev, n_prev, lr_critic * d)
     step = lr_actor * d
@@ -1331,7 +1316,7 @@ def childhood(w, L, experts):
     _clear_hidden_traces(L.SH)
     n_prev = 0
     k_prev = e_prev = -1
-    nr = L.Q.p.shape[0]  # the experts: children nr.. of the selector are sub-selectors
+    nr = L.Q.p_prev.shape[0]  # the experts: children nr.. of the selector are sub-selectors
     row = 0
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
@@ -1358,17 +1343,17 @@ def childhood(w, L, experts):
         e = k  # the expert that acts: k, or sub-selector k - nr's choice
         if k >= nr:
             e = sub_choose(L.Q, k - nr, cur, n_cur, rng)
-        s = np.nan
+        s = s_e = np.nan
         r = 0.0
         if e == e_prev:  # (with no sub-selectors: when k == k_prev)
             r = reinforcement(R, e, cur, n_cur, nr, useless, useless_random, rng)
-            s = expert_learn(A, V, L.EH, e, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
-                             P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR], I[I_ACTOR_RULE])
-            if s - s != 0.0:  # nan or inf: expert e's evaluator is no longer finite
+            s_e = expert_learn(A, V, L.EH, e, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
+                               P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR],
+                               I[I_ACTOR_RULE])
+            if s_e - s_e != 0.0:  # nan or inf: expert e's evaluator is no longer finite
                 _diverged(L, -1.0, t, e)
-        if k != k_prev:
-            s = np.nan  # (an expert that a sub-selector chose twice in a row learned)
-        else:
+        if k == k_prev:  # the selector's child learned: expert k (e == k) or a sub-selector
+            s = s_e
             if k >= nr:  # sub-selector k - nr learns from its reinforcer; its surprise
                 r = reinforcement(R, k, cur, n_cur, ne, 0, useless_random, rng)  # never useless
                 s = sub_learn(L.Q, k - nr, prev, n_prev, cur, n_cur, e_prev, r, P[P_E_GAMMA],
@@ -1541,8 +1526,8 @@ def _act_and_move(w, L, slot, k, cur, n_cur):
     rotation: :func:`move_turned`) or computed; then the move. A child k >= N of the
     selector is a sub-selector: the expert it chooses acts (:func:`sub_best`, no draw)."""
     P, work = w.P, L.work
-    if k >= L.Q.p.shape[0]:
-        k = sub_best(L.Q, k - L.Q.p.shape[0], cur, n_cur)
+    if k >= L.Q.p_prev.shape[0]:
+        k = sub_best(L.Q, k - L.Q.p_prev.shape[0], cur, n_cur)
     if slot >= 0:
         cv = work.cvals
         move_turned(work.pose, cv[slot, 4 * k], cv[slot, 4 * k + 2], cv[slot, 4 * k + 3],

@@ -19,6 +19,7 @@ from evoimrl.learners.reinforcer import reinforcer_output
 from evoimrl.learners.selector import (
     HiddenSelector,
     choose,
+    greedy_choice,
     hidden_choose,
     hidden_update,
     selector_update,
@@ -215,7 +216,7 @@ def _acting_expert(st: ReferenceState, k: int, x: np.ndarray,
     if k < n:
         return k
     if rng is None:
-        return int(np.argmax(st.QW[k - n] @ np.append(x, 1.0)))
+        return greedy_choice(st.QW[k - n], x)
     e, st.q_out = choose(st.QW[k - n], x, "softmax", rng.random())
     return e
 

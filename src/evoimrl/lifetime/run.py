@@ -347,7 +347,7 @@ def _result(cfg: Config, world: World, lane: K.Lane, used: int, trace_every: int
             measures: bool = False, alive: tuple[int, ...] = ()) -> LifetimeResult:
     from evoimrl.lifetime.childhood import measures as childhood_measures
 
-    d, n = lane.V.shape[0], lane.Q.p.shape[0]  # (N experts; V has a column per child)
+    d, n = lane.V.shape[0], lane.Q.p_prev.shape[0]  # (N experts; V has a column per child)
     mx = max_successes_per_task(cfg, world.tasks)
     diverged = _divergence(cfg, world, lane.child.diverged)
     ch = lane.child
