@@ -109,7 +109,7 @@ class HexFloorEnv(gym.Env):
         self.observation_space = spaces.MultiBinary(n_in)
         self.action_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32)
         self._pose = np.zeros(5)
-        self._active = np.zeros(n_in + 4, dtype=np.int64)
+        self._active = np.zeros(n_in + 4, dtype=np.uint64)
         self._n = 0
         self._action = np.zeros(2)
         self._steps = 0

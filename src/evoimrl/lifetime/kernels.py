@@ -225,7 +225,8 @@ def workspace(n_experts, n_weights):
     m = 2 * n_experts + 5  # (pi, z) and 2 N + 2 packed columns, with room to spare
     ckeys, cvals = actor_cache(n_experts)
     # active-index buffers get 3 spare slots for the branch-free writes of sense()
-    return Work(bufs=np.zeros((4, n_weights + 3), dtype=np.int64), probs=np.zeros(m),
+    # (unsigned: input indices; numba indexes with them without a negative-index wraparound)
+    return Work(bufs=np.zeros((4, n_weights + 3), dtype=np.uint64), probs=np.zeros(m),
                 probs_prev=np.zeros(m), grad=np.zeros(m), upd=np.zeros(m), y=np.zeros(2),
                 a=np.zeros(2), y_prev=np.zeros(2), a_prev=np.zeros(2), pose=np.zeros(5),
                 ts=np.zeros(N_TS), EU=np.zeros((n_weights, n_experts)),
@@ -288,8 +289,10 @@ def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, 
     n = 0
     key = 0
     for j in range(ahead.shape[0]):
-        ix = int((x + ahead[j] * c - lateral[j] * s) * inv_res + pad)
-        iy = int((y + ahead[j] * s + lateral[j] * c) * inv_res + pad)
+        # unsigned indices: the border keeps them non-negative, and numba then emits no
+        # negative-index wraparound (two instructions and a live array size per access)
+        ix = np.uint64(int((x + ahead[j] * c - lateral[j] * s) * inv_res + pad))
+        iy = np.uint64(int((y + ahead[j] * s + lateral[j] * c) * inv_res + pad))
         b = raster[iy, ix]
         if sensor_noise > 0.0:
             for col in range(3):
@@ -297,15 +300,15 @@ def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, 
                 if rng.random() < sensor_noise:
                     on = 1 - on
                 if on:
-                    active[n] = 3 * j + col
+                    active[np.uint64(n)] = 3 * j + col
                     n += 1
                     key |= 1 << (3 * j + col)
         else:  # branch-free: write each candidate, advance only over the lit ones
-            active[n] = 3 * j
+            active[np.uint64(n)] = 3 * j
             n += b & 1
-            active[n] = 3 * j + 1
+            active[np.uint64(n)] = 3 * j + 1
             n += (b >> 1) & 1
-            active[n] = 3 * j + 2
+            active[np.uint64(n)] = 3 * j + 2
             n += (b >> 2) & 1
             key |= (b & 7) << (3 * j)
     return n, key
@@ -331,10 +334,10 @@ def region_noise(P, pose, ahead, lateral, active, n, scratch, rng):
         px = x + ahead[j] * c - lateral[j] * s
         py = y + ahead[j] * s + lateral[j] * c
         inside = x0 <= px < x1 and y0 <= py < y1
-        while i < n and active[i] < 3 * j + 3:  # this point's inputs from the floor
+        while i < n and np.int64(active[i]) < 3 * j + 3:  # this point's inputs from the floor
             if not inside:
                 scratch[m] = active[i]
-                key |= 1 << active[i]
+                key |= 1 << np.int64(active[i])
                 m += 1
             i += 1
         if inside and rng.random() < density:
@@ -458,8 +461,9 @@ def adult_commands(P, A, EH, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
     :func:`motor`, and looked up afterwards (open addressing, linear probing). Returns
     (slot, patterns stored); slot -1 when the table is full and the pattern is not in it
     (the caller then computes the command itself). Draws no random numbers."""
-    mask = ckeys.shape[0] - 1
-    i = ((key * -7046029254386353131) >> 48) & mask  # multiplicative (Fibonacci) hashing
+    mask = np.uint64(ckeys.shape[0] - 1)
+    # multiplicative (Fibonacci) hashing; unsigned slots (no negative-index wraparound)
+    i = np.uint64((key * -7046029254386353131) >> 48) & mask
     while ckeys[i] != key:
         if ckeys[i] == -1:  # a new pattern
             if 4 * fill >= 3 * ckeys.shape[0]:
@@ -472,9 +476,9 @@ def adult_commands(P, A, EH, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
                 cvals[i, 4 * k + 1] = dist
                 cvals[i, 4 * k + 2] = math.cos(turn)
                 cvals[i, 4 * k + 3] = math.sin(turn)
-            return i, fill + 1
-        i = (i + 1) & mask
-    return i, fill
+            return np.int64(i), fill + 1
+        i = (i + np.uint64(1)) & mask
+    return np.int64(i), fill
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -1870,7 +1874,7 @@ def drive_alone(P, raster, ahead, lateral, starts, A, EH, k, colour, steps, rng,
             n = sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, active,
                       0.0, rng)
             for j in range(n):
-                if active[j] % 3 == colour:
+                if np.int64(active[j]) % 3 == colour:
                     seen += 1.0
                     break
             expert_act(A, EH, k, active, n, 0.0, y, a, rng)
