@@ -271,6 +271,17 @@ def _add1(W, col, active, n, step):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _raster_at(raster, x, y, c, s, ahead, lateral, inv_res, pad):
+    """The floor's colour bits at the sampling point (ahead, lateral) of a robot at (x, y)
+    heading (c, s) = (cos, sin). Unsigned cell indices: the border keeps them non-negative,
+    and numba then emits no negative-index wraparound (two instructions and a live array
+    size per access)."""
+    ix = np.uint64(int((x + ahead * c - lateral * s) * inv_res + pad))
+    iy = np.uint64(int((y + ahead * s + lateral * c) * inv_res + pad))
+    return raster[iy, ix]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng):
     """Write the indices of the active receptors into ``active``; return (their number, the
     input pattern as a bit mask: bit i set when input i is active, meaningful for up to 63
@@ -288,13 +299,11 @@ def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, 
     s = pose[4]
     n = 0
     key = 0
-    for j in range(ahead.shape[0]):
-        # unsigned indices: the border keeps them non-negative, and numba then emits no
-        # negative-index wraparound (two instructions and a live array size per access)
-        ix = np.uint64(int((x + ahead[j] * c - lateral[j] * s) * inv_res + pad))
-        iy = np.uint64(int((y + ahead[j] * s + lateral[j] * c) * inv_res + pad))
-        b = raster[iy, ix]
-        if sensor_noise > 0.0:
+    # two loops, not a branch inside one: the noisy loop's calls to the generator would
+    # otherwise make every iteration of the noise-free one reload its values from the stack
+    if sensor_noise > 0.0:
+        for j in range(ahead.shape[0]):
+            b = _raster_at(raster, x, y, c, s, ahead[j], lateral[j], inv_res, pad)
             for col in range(3):
                 on = (b >> col) & 1
                 if rng.random() < sensor_noise:
@@ -303,7 +312,10 @@ def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, 
                     active[np.uint64(n)] = 3 * j + col
                     n += 1
                     key |= 1 << (3 * j + col)
-        else:  # branch-free: write each candidate, advance only over the lit ones
+    else:
+        for j in range(ahead.shape[0]):
+            b = _raster_at(raster, x, y, c, s, ahead[j], lateral[j], inv_res, pad)
+            # branch-free: write each candidate, advance only over the lit ones
             active[np.uint64(n)] = 3 * j
             n += b & 1
             active[np.uint64(n)] = 3 * j + 1
