@@ -118,10 +118,10 @@ def test_learn_and_score_matches_selector_learn(policy, lam, entropy):
     a = [SU.copy(), su.copy(), np.zeros((D, ne)), np.zeros((D, 1)), np.array([1.0, 0, 1, 0])]
     G, ts = K.packed_selector(ne, D), np.array([1.0, 0, 1, 0])
     K.pack_selector(SU, su, G, ne)
-    grad_a, grad_b, U = np.zeros(2 * ne + 5), np.zeros(2 * ne + 5), np.zeros(2 * ne + 5)
+    grad_a = np.zeros(2 * ne + 5)
     probs_b = np.zeros(2 * ne + 5)
     cur, n_cur = _active(rng, 4)
-    v_cur = K.scores(G, ts, cur, n_cur, probs_b, grad_b, ne)
+    v_cur = K.scores(G, ts, cur, n_cur, probs_b, ne)
     for step in range(10):
         nxt, n_nxt = _active(rng, int(rng.integers(0, 8)))
         terminal = step == 6
@@ -134,8 +134,7 @@ def test_learn_and_score_matches_selector_learn(policy, lam, entropy):
         K.selector_learn(*a, cur, n_cur, nxt, n_nxt, probs_a, k, reward, terminal, gamma, lr_c,
                          lr_a, lam, lam, policy, entropy, grad_a, ne)
         v_cur = K.learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs_b, k, reward, terminal,
-                                  v_cur, gamma, lr_c, lr_a, lam, lam, policy, entropy, grad_b, U,
-                                  ne)
+                                  v_cur, gamma, lr_c, lr_a, lam, lam, policy, entropy, ne)
         # true weights agree
         np.testing.assert_allclose(G[:, :ne] + ts[1] * G[:, ne:2 * ne], a[0] + a[4][1] * a[2],
                                    atol=1e-12)

@@ -31,6 +31,9 @@ from collections import namedtuple
 
 import numba
 import numpy as np
+from numba.core import cgutils, types
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 # --- float parameters P[...] ---
 P_ARENA = 0  # arena side, cm
@@ -202,11 +205,11 @@ Child = namedtuple("Child", "counts bins snaps noise Wp C diverged")
 # scratch space of one lifetime (:func:`workspace`): the active-input buffers (0, 1: current
 # and previous or next, swapped every step; 2: scratch of region_noise; 3: the input at the
 # selector's last choice, with I_CONTROL = persist), the choice's (pi, z) now and at the
-# previous step, the selector's per-expert factors, the packed update vector and the packed sums
-# (:func:`learn_and_score`), the actor outputs y and actions a now and at the previous step,
-# the pose (x, y, heading, cos, sin), the lazy-trace scalars (TS_*), the selector's traces
-# EU, eu, the packed selector G and the adult pattern cache (:func:`actor_cache`)
-Work = namedtuple("Work", "bufs probs probs_prev grad upd y a y_prev a_prev pose ts EU eu G "
+# previous step, the selector's per-expert factors, the actor outputs y and actions a now and
+# at the previous step, the pose (x, y, heading, cos, sin), the lazy-trace scalars (TS_*),
+# the selector's traces EU, eu, the packed selector G and the adult pattern cache
+# (:func:`actor_cache`)
+Work = namedtuple("Work", "bufs probs probs_prev grad y a y_prev a_prev pose ts EU eu G "
                           "ckeys cvals")
 
 
@@ -227,11 +230,36 @@ def workspace(n_experts, n_weights):
     # active-index buffers get 3 spare slots for the branch-free writes of sense()
     # (unsigned: input indices; numba indexes with them without a negative-index wraparound)
     return Work(bufs=np.zeros((4, n_weights + 3), dtype=np.uint64), probs=np.zeros(m),
-                probs_prev=np.zeros(m), grad=np.zeros(m), upd=np.zeros(m), y=np.zeros(2),
+                probs_prev=np.zeros(m), grad=np.zeros(m), y=np.zeros(2),
                 a=np.zeros(2), y_prev=np.zeros(2), a_prev=np.zeros(2), pose=np.zeros(5),
                 ts=np.zeros(N_TS), EU=np.zeros((n_weights, n_experts)),
                 eu=np.zeros((n_weights, 1)), G=packed_selector(n_experts, n_weights),
                 ckeys=ckeys, cvals=cvals)
+
+
+STACK_SCRATCH = 96  # doubles in a stack scratch array: 2 N + 5 for up to 45 children
+_SCRATCH_TYPE = types.Array(types.float64, 1, "C")
+
+
+@intrinsic
+def stack_scratch(typingctx):
+    """A scratch array of STACK_SCRATCH doubles in the stack frame of the compiled function
+    it ends up in (allocated once, at the function's entry; contents undefined).
+
+    Scratch there, not in an array passed in, is known to the compiler not to overlap any
+    weight array, so a loop that reads weights and writes the scratch keeps its values in
+    registers: with scratch passed in, every store to a weight row could have changed the
+    scratch, and ``G[r, j] += U[j]`` reloaded all of U at every row, and a sum over the
+    rows stored all its partial sums at every row (docs/performance.md)."""
+    def impl(context, builder, signature, args):
+        ptr = cgutils.alloca_once(builder, context.get_value_type(types.float64),
+                                  size=STACK_SCRATCH)
+        ary = make_array(_SCRATCH_TYPE)(context, builder)
+        intp = context.get_value_type(types.intp)
+        populate_array(ary, data=ptr, shape=[intp(STACK_SCRATCH)], strides=[intp(8)],
+                       itemsize=intp(8), meminfo=None)
+        return ary._getvalue()
+    return _SCRATCH_TYPE(), impl
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -245,12 +273,15 @@ def _nets(W, c0, m, active, n, out):
     row) plus the active rows of the input-major weights ``W`` (D, units). One pass over the
     active inputs serves all m units."""
     b = W.shape[0] - 1
+    acc = stack_scratch()  # (sums kept in registers: see stack_scratch)
     for j in range(m):
-        out[j] = W[b, c0 + j]
+        acc[j] = W[b, c0 + j]
     for i in range(n):
         r = active[i]
         for j in range(m):
-            out[j] += W[r, c0 + j]
+            acc[j] += W[r, c0 + j]
+    for j in range(m):
+        out[j] = acc[j]
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -537,12 +568,15 @@ def select(SU, EU, ts, active, n, policy, probs, rng, ne):
         _nets(SU, 0, ne, active, n, probs)
     else:  # one pass over the active inputs for both parts of the lazy weights
         b = SU.shape[0] - 1
+        acc = stack_scratch()  # (sums kept in registers: see stack_scratch)
         for j in range(ne):
-            probs[j] = SU[b, j] + beta * EU[b, j]
+            acc[j] = SU[b, j] + beta * EU[b, j]
         for i in range(n):
             r = active[i]
             for j in range(ne):
-                probs[j] += SU[r, j] + beta * EU[r, j]
+                acc[j] += SU[r, j] + beta * EU[r, j]
+        for j in range(ne):
+            probs[j] = acc[j]
     return choose(policy, ne, probs, rng)
 
 
@@ -762,10 +796,11 @@ def _sums(G, active, n, S, ne):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def scores(G, ts, active, n, probs, S, ne):
+def scores(G, ts, active, n, probs, ne):
     """The selector's logits (into ``probs[:N]``, for :func:`choose`) and its evaluation
     V(x) (returned) on the input, with the lazy weights of the packed selector ``G``
-    (:func:`pack_selector`), in one pass (``S``: 2 N + 2 scratch)."""
+    (:func:`pack_selector`), in one pass."""
+    S = stack_scratch()
     _sums(G, active, n, S, ne)
     ba = ts[TS_BETA_A]
     for j in range(ne):
@@ -775,11 +810,12 @@ def scores(G, ts, active, n, probs, S, ne):
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, terminal, v_cur, gamma,
-                    lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy, grad, U, ne):
+                    lr_critic, lr_actor, lam_actor, lam_critic, policy, entropy, ne):
     """:func:`selector_learn` for cur -> nxt when both traces are on (lambda > 0), on the
     packed selector ``G`` (:func:`pack_selector`), fused with :func:`scores` on nxt: the
     logits for the next choice go to ``probs[:N]`` and the evaluation V(nxt) after the update
-    is returned; ``v_cur`` is V(cur) before it. ``grad`` and ``U`` are 2 N + 2 scratch.
+    is returned; ``v_cur`` is V(cur) before it. Its scratch (the update vector U, the
+    sums) is on the stack (:func:`stack_scratch`).
 
     In the lazy form the per-input changes do not depend on the TD error delta (adding the
     trace increment to E is compensated in W; delta only moves the scalars beta), so the
@@ -788,6 +824,8 @@ def learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, terminal, v
     output after it (with the new beta). The same arithmetic as :func:`selector_learn`, in
     another order: results agree to rounding. ``probs`` holds the choice's (pi, z) on cur,
     as :func:`choose` left them."""
+    grad = stack_scratch()
+    U = stack_scratch()
     decay_a = gamma * lam_actor
     decay_v = gamma * lam_critic
     ca = _decayed_scale(G, 0, G, ne, ne, ts, TS_C_A, TS_BETA_A, decay_a)
@@ -1516,7 +1554,7 @@ def adult_begin(w, r, L, ti, fill, row, experts):
     v_cur = 0.0
     if r.packed:
         pack_selector(L.SU, L.su, work.G, ne)
-        v_cur = scores(work.G, work.ts, cur, n_cur, work.probs, work.grad, ne)
+        v_cur = scores(work.G, work.ts, cur, n_cur, work.probs, ne)
     zero = np.int64(0)  # typed, not literal: see lifetime_kernel
     return n_cur, key_cur, v_cur, np.int64(-1), zero, zero, zero, fill, row, zero
 
@@ -1625,9 +1663,9 @@ def packed_step(w, r, L, ti, t, state, ne):
     if ((not r.requires_repeat) or k == k_prev) and not cut:
         v_cur = learn_and_score(work.G, work.ts, cur, n_cur, nxt, n_nxt, work.probs, k, reward,
                                 done, v_cur, r.gamma, r.lr_critic, r.lr_actor, r.lam_a,
-                                r.lam_v, r.policy, r.entropy, work.grad, work.upd, ne)
+                                r.lam_v, r.policy, r.entropy, ne)
     else:
-        v_cur = scores(work.G, work.ts, nxt, n_nxt, work.probs, work.grad, ne)
+        v_cur = scores(work.G, work.ts, nxt, n_nxt, work.probs, ne)
     if done or cut:  # (folding the lazy weights leaves the outputs, v_cur, unchanged)
         traces_end_packed(work.G, work.ts, ne)
         k_prev = -1
@@ -1715,13 +1753,12 @@ def persist_step(w, r, L, ti, t, state, ne, packed):
         if packed:
             v_cur = learn_and_score(work.G, work.ts, dec, n_d, nxt, n_nxt, work.probs, k,
                                     g_ret, done, v_cur, g_acc, r.lr_critic, r.lr_actor,
-                                    r.lam_a, r.lam_v, r.policy, r.entropy, work.grad,
-                                    work.upd, ne)
+                                    r.lam_a, r.lam_v, r.policy, r.entropy, ne)
         else:
             selector_update(L, dec, n_d, nxt, n_nxt, work.probs, k, g_ret, done, g_acc,
                             r.lr_critic, r.lr_actor, r.lam_a, r.lam_v, r.policy, r.entropy, ne)
     elif cut and packed:
-        v_cur = scores(work.G, work.ts, nxt, n_nxt, work.probs, work.grad, ne)
+        v_cur = scores(work.G, work.ts, nxt, n_nxt, work.probs, ne)
     if done or cut:
         if packed:
             traces_end_packed(work.G, work.ts, ne)
