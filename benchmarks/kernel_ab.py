@@ -46,9 +46,12 @@ def _bench(src: Path, extra: list[str]) -> dict:
 
 
 def _source(ref: str, tmp: Path, name: str) -> tuple[Path, str]:
-    """The ``src`` directory of a checkout, and a label (the revision or the directory)."""
+    """The ``src`` directory of a checkout, and its label (the revision; ``-dirty`` when a
+    directory's checkout has uncommitted changes)."""
     if Path(ref).is_dir():
-        return Path(ref).resolve() / "src", str(Path(ref).resolve())
+        rev = subprocess.run(["git", "-C", ref, "describe", "--always", "--dirty"],
+                             capture_output=True, text=True).stdout.strip()
+        return Path(ref).resolve() / "src", rev or str(Path(ref).resolve())
     rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", ref], check=True,
                          capture_output=True, text=True).stdout.strip()
     tree = tmp / name
