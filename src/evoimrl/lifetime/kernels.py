@@ -17,6 +17,10 @@ Design rules:
   (see :func:`lifetime_kernel`), so one seed determines the run;
 - the number of experts N is part of the argument types (:func:`experts_tag`), so each N is
   compiled separately with N a constant and the loops over experts unrolled;
+- indices read from memory or computed (input indices, raster cells, pattern-cache slots) are
+  unsigned, so numba emits no negative-index wraparound for them, and scratch that a loop over
+  weight rows writes is in the stack frame (:func:`stack_scratch`), so the compiler keeps it
+  in registers (docs/performance.md#instructions-per-step-and-what-the-compiler-was-made-to-drop);
 - in adulthood the frozen experts' motor commands (without motor noise) are looked up by
   input pattern (:func:`adult_commands`) and the selector's update is fused with its next
   choice (:func:`learn_and_score`) on a packed copy of the selector, one row of 2 N + 2

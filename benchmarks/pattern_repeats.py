@@ -1,0 +1,78 @@
+"""How often an adult step senses the input pattern of the step before.
+
+    python benchmarks/pattern_repeats.py [--seed S] [--out FILE.json]
+
+Lives a full ``paper`` lifetime (hand-coded reinforcers, and two random genomes of
+``random_genome`` with generators 1 and 2) with an every-step trace, rebuilds each adult
+step's input pattern from the traced pose (the retina's sampling points on the floor raster),
+and reports per genome: its fitness, the share of adult steps whose pattern equals the
+previous step's, the mean number of active inputs, and the number of distinct patterns.
+An update that skips work on a repeated pattern can save at most on that share of steps
+(docs/performance.md). Prints one JSON object. About 200 MB of trace per lifetime.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from evoimrl.config import load_config
+from evoimrl.genomes import handcoded_genome, random_genome
+from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime.run import kernel_params, run_lifetime
+from evoimrl.world.world import build_world
+
+
+def patterns(world, P: np.ndarray, trace: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The input pattern (bit mask) and the number of active inputs at each traced pose, read
+    as :func:`evoimrl.lifetime.kernels.sense_key` reads them (without sensor noise)."""
+    x, y, h = trace[:, K.T_X], trace[:, K.T_Y], trace[:, K.T_HEADING]
+    c, s = np.cos(h), np.sin(h)
+    key = np.zeros(len(trace), dtype=np.int64)
+    n = np.zeros(len(trace), dtype=np.int64)
+    for j in range(len(world.ahead)):
+        ix = ((x + world.ahead[j] * c - world.lateral[j] * s) * P[K.P_INV_RES]
+              + P[K.P_PAD]).astype(np.int64)
+        iy = ((y + world.ahead[j] * s + world.lateral[j] * c) * P[K.P_INV_RES]
+              + P[K.P_PAD]).astype(np.int64)
+        b = world.raster[iy, ix].astype(np.int64) & 7
+        key |= b << (3 * j)
+        n += (b & 1) + ((b >> 1) & 1) + ((b >> 2) & 1)
+    return key, n
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seed", type=int, default=5, help="lifetime seed (default 5)")
+    p.add_argument("--out", help="also write the JSON object to this file")
+    args = p.parse_args(argv)
+    cfg = load_config("paper")
+    world = build_world(cfg.world, cfg.robot)
+    P, _ = kernel_params(cfg)
+    genomes = {"handcoded": handcoded_genome(cfg)}
+    for g in (1, 2):
+        genomes[f"random (generator {g})"] = random_genome(cfg, np.random.default_rng(g))
+    rows = []
+    for name, genome in genomes.items():
+        res = run_lifetime(cfg, genome, seed=args.seed, trace_every=1)
+        adult = res.trace[res.trace[:, K.T_PHASE] >= 0]
+        key, n = patterns(world, P, adult)
+        same = (key[1:] == key[:-1]) & (adult[1:, K.T_PHASE] == adult[:-1, K.T_PHASE])
+        rows.append({"genome": name, "fitness": round(res.fitness, 4),
+                     "adult_steps": len(adult), "repeat_share": round(float(same.mean()), 3),
+                     "active_inputs_mean": round(float(n.mean()), 2),
+                     "distinct_patterns": int(len(np.unique(key)))})
+    result = {"preset": "paper", "seed": args.seed, "genomes": rows}
+    text = json.dumps(result, indent=1)
+    print(text)
+    if args.out:
+        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.out).write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
