@@ -21,6 +21,8 @@ import sys
 import tempfile
 import time
 
+from _emit import emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+
 
 def _child(n_experts: int) -> dict:
     import numba
@@ -64,12 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(out.stderr)
         return out.returncode
     result = json.loads(out.stdout.strip().splitlines()[-1])
-    text = json.dumps(result, indent=1)
-    print(text)
-    if args.out:
-        with open(args.out, "w") as f:
-            f.write(text + "\n")
-    return 0
+    return emit(result, args.out)
 
 
 if __name__ == "__main__":

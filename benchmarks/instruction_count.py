@@ -16,13 +16,14 @@ object. Takes 5-10 minutes.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import re
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from _emit import emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
 
 FEATURES = ("+64bit,+avx,+avx2,+bmi,+bmi2,+cmov,+cx16,+f16c,+fma,+fxsr,+lzcnt,+mmx,+movbe,"
             "+popcnt,+sse,+sse2,+sse3,+sse4.1,+sse4.2,+ssse3,+xsave")
@@ -91,12 +92,7 @@ def main(argv: list[str] | None = None) -> int:
                   round((counts[LARGE]["exp"] - counts[SMALL]["exp"]) / extra),
               "branches_per_adult_step":
                   round((counts[LARGE]["branches"] - counts[SMALL]["branches"]) / extra)}
-    text = json.dumps(result, indent=1)
-    print(text)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text + "\n")
-    return 0
+    return emit(result, args.out)
 
 
 if __name__ == "__main__":

@@ -25,6 +25,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+from _emit import emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -104,12 +106,7 @@ def main(argv: list[str] | None = None) -> int:
                        "batch": runs[key][0]["batch"]}
     result["after_over_before"] = round(result["after"]["ns_per_step_median"]
                                         / result["before"]["ns_per_step_median"], 3)
-    text = json.dumps(result, indent=1)
-    print(text)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text + "\n")
-    return 0
+    return emit(result, args.out)
 
 
 if __name__ == "__main__":

@@ -14,10 +14,9 @@ An update that skips work on a repeated pattern can save at most on that share o
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 import numpy as np
+from _emit import emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
 
 from evoimrl.config import load_config
 from evoimrl.genomes import handcoded_genome, random_genome
@@ -66,12 +65,7 @@ def main(argv: list[str] | None = None) -> int:
                      "active_inputs_mean": round(float(n.mean()), 2),
                      "distinct_patterns": int(len(np.unique(key)))})
     result = {"preset": "paper", "seed": args.seed, "genomes": rows}
-    text = json.dumps(result, indent=1)
-    print(text)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text + "\n")
-    return 0
+    return emit(result, args.out)
 
 
 if __name__ == "__main__":
