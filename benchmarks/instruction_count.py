@@ -9,7 +9,7 @@ difference of the two counts by the 120,000 extra adult steps. The kernel is com
 outside valgrind, for valgrind's virtual CPU (``NUMBA_CPU_NAME=haswell`` with an explicit
 feature list, in a cache directory of its own): numba's cache is keyed on the CPU, so under
 valgrind it would otherwise compile again, which takes hours there. Counts: the compiled
-kernel (code without symbols, ``???``), libm's ``exp``, and all branches. Prints one JSON
+kernel (code without symbols, ``???``) and its branches, and libm's ``exp``. Prints one JSON
 object. Takes 5-10 minutes.
 """
 
@@ -42,23 +42,22 @@ def _life(adult_steps: int) -> None:
 
 
 def _counts(path: Path) -> dict[str, int]:
-    """Instructions of the code without symbols and of libm's exp, and all branches."""
+    """Instructions of the code without symbols (the compiled kernel) and of libm's exp, and
+    the kernel's branches (conditional and indirect)."""
     out = subprocess.run(["cg_annotate", "--auto=no", str(path)], check=True,
                          capture_output=True, text=True).stdout
-    counts = {"kernel": 0, "exp": 0, "branches": 0}
+    counts = {"kernel": 0, "exp": 0, "kernel_branches": 0}
     for line in out.splitlines():
-        m = re.match(r"\s*([\d,]+) \(\s*[\d.]+%\)\s+([\d,]+) .*\s(\S+)$", line)
-        if not m:
+        tokens = line.split()  # counts, their percentages, then file:function
+        nums = [int(t.replace(",", "")) for t in tokens[:-1] if re.fullmatch(r"\d[\d,]*", t)]
+        if len(nums) < 5:
             continue
-        ir, name = int(m.group(1).replace(",", "")), m.group(3)
-        if name == "???:???":
-            counts["kernel"] += ir
+        name = tokens[-1]
+        if name == "???:???":  # columns Ir Bc Bcm Bi Bim
+            counts["kernel"] += nums[0]
+            counts["kernel_branches"] += nums[1] + nums[3]
         elif re.search(r"(e_exp|w_exp)", name):
-            counts["exp"] += ir
-    for line in out.splitlines():
-        if line.rstrip().endswith("PROGRAM TOTALS"):
-            nums = [int(v.replace(",", "")) for v in re.findall(r"([\d,]+) \(", line)]
-            counts["branches"] = nums[1] + nums[3]  # conditional and indirect
+            counts["exp"] += nums[0]
     return counts
 
 
@@ -90,8 +89,9 @@ def main(argv: list[str] | None = None) -> int:
                   round((counts[LARGE]["kernel"] - counts[SMALL]["kernel"]) / extra),
               "libm_exp_instructions_per_adult_step":
                   round((counts[LARGE]["exp"] - counts[SMALL]["exp"]) / extra),
-              "branches_per_adult_step":
-                  round((counts[LARGE]["branches"] - counts[SMALL]["branches"]) / extra)}
+              "kernel_branches_per_adult_step":
+                  round((counts[LARGE]["kernel_branches"] - counts[SMALL]["kernel_branches"])
+                        / extra)}
     return emit(result, args.out)
 
 
