@@ -19,7 +19,7 @@ from typing import Any
 
 # loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
 NOTICE_AFTER_S = 3.0
-EXPECTED = "2 to 4 minutes on an idle 2-core machine, longer on a busy one"
+EXPECTED = "2 to 7 minutes on an idle 2-core machine, longer on a busy one"
 
 _loaded: set[tuple[str, int]] = set()
 _announced: set[int] = set()
