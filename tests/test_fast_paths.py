@@ -168,3 +168,17 @@ def test_pack_and_unpack_are_inverse_and_clear_the_traces():
     SU2, su2 = np.zeros_like(SU), np.zeros_like(su)
     K.unpack_selector(G, SU2, su2, ne)
     assert np.array_equal(SU2, SU) and np.array_equal(su2, su)
+
+
+def test_the_stack_scratch_holds_the_largest_selector_the_config_allows():
+    """``stack_scratch`` is not bounds-checked: it must hold the packed selector's 2 C + 2
+    columns (and the choice's 2 C + 5 entries) for the most children C = experts plus
+    sub-selectors that the config accepts."""
+    from evoimrl.config import ConfigError
+
+    load_config("paper", overrides=["experts.n_experts=32"])
+    load_config("paper", overrides=["selector.sub_selectors=8"])
+    for bad in ("experts.n_experts=33", "selector.sub_selectors=9"):
+        with pytest.raises(ConfigError):
+            load_config("paper", overrides=[bad])
+    assert K.STACK_SCRATCH >= 2 * (32 + 8) + 5
