@@ -1,8 +1,10 @@
-"""The benchmark scripts' output: one JSON object on stdout, and in ``--out`` if given."""
+"""The benchmark scripts' output: one JSON object on stdout, and in ``--out`` if given; a
+refused argument as one line on stderr."""
 
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 
@@ -15,3 +17,9 @@ def emit(result: dict, out: str | None) -> int:
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         Path(out).write_text(text + "\n")
     return 0
+
+
+def refuse(message: str) -> None:
+    """Stop before any work: ``script: message`` on one line of stderr, exit code 2."""
+    print(f"{Path(sys.argv[0]).name}: {message}", file=sys.stderr)
+    raise SystemExit(2)

@@ -18,12 +18,13 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from _emit import emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+from _emit import emit, refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
 
 FEATURES = ("+64bit,+avx,+avx2,+bmi,+bmi2,+cmov,+cx16,+f16c,+fma,+fxsr,+lzcnt,+mmx,+movbe,"
             "+popcnt,+sse,+sse2,+sse3,+sse4.1,+sse4.2,+ssse3,+xsave")
@@ -39,6 +40,14 @@ def _life(adult_steps: int) -> None:
                                           "lifetime.fitness_window=1000",
                                           "lifetime.childhood_steps_per_expert=20000"])
     print(run_lifetime(cfg, handcoded_genome(cfg), seed=5).fitness)
+
+
+def _tasks() -> int:
+    from evoimrl.config import load_config
+    from evoimrl.world.world import build_world
+
+    cfg = load_config("paper")
+    return len(build_world(cfg.world, cfg.robot).tasks)
 
 
 def _counts(path: Path) -> dict[str, int]:
@@ -69,6 +78,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.life is not None:
         _life(args.life)
         return 0
+    missing = [t for t in ("valgrind", "cg_annotate") if shutil.which(t) is None]
+    if missing:
+        refuse(f"needs {' and '.join(missing)} on the PATH (install valgrind)")
     me = [sys.executable, str(Path(__file__).resolve())]
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CPU_NAME="haswell", NUMBA_CPU_FEATURES=FEATURES,
@@ -83,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
                             "--branch-sim=yes", f"--cachegrind-out-file={out}", *me,
                             "--life", str(steps)], env=env, check=True, capture_output=True)
             counts[steps] = _counts(out)
-    extra = 6 * (LARGE - SMALL)  # six tasks
+    extra = _tasks() * (LARGE - SMALL)
     result = {"adult_steps": extra,
               "kernel_instructions_per_adult_step":
                   round((counts[LARGE]["kernel"] - counts[SMALL]["kernel"]) / extra),

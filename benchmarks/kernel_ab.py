@@ -4,7 +4,7 @@
                                    [--preset NAME] [--out FILE.json]
 
 BEFORE and AFTER are each a git revision of this repository (checked out into a temporary
-worktree, its kernel compiled there first: 2 to 4 minutes each) or a directory holding a
+worktree, its kernel compiled there first: 2 to 7 minutes each) or a directory holding a
 checkout (its ``src/`` is used as it is, so compile it beforehand, e.g. with
 ``PYTHONPATH=DIR/src python -m evoimrl.lifetime.warm``). Each round runs
 ``evoimrl bench --no-compile --json`` once with BEFORE's sources, then once with AFTER's, in
@@ -25,7 +25,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _emit import emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+from _emit import emit, refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -47,6 +47,13 @@ def _bench(src: Path, extra: list[str]) -> dict:
     return json.loads(out)
 
 
+def _revision(ref: str) -> str | None:
+    """The short commit of ``ref`` in this repository, or None when it names none."""
+    out = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "--verify", "--quiet",
+                          f"{ref}^{{commit}}"], capture_output=True, text=True)
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
 def _source(ref: str, tmp: Path, name: str) -> tuple[Path, str]:
     """The ``src`` directory of a checkout, and its label (the revision; ``-dirty`` when a
     directory's checkout has uncommitted changes)."""
@@ -54,8 +61,7 @@ def _source(ref: str, tmp: Path, name: str) -> tuple[Path, str]:
         rev = subprocess.run(["git", "-C", ref, "describe", "--always", "--dirty"],
                              capture_output=True, text=True).stdout.strip()
         return Path(ref).resolve() / "src", rev or str(Path(ref).resolve())
-    rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", ref], check=True,
-                         capture_output=True, text=True).stdout.strip()
+    rev = _revision(ref)
     tree = tmp / name
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev],
                    check=True, capture_output=True)
@@ -76,7 +82,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", help="also write the JSON object to this file")
     args = p.parse_args(argv)
     if args.rounds < 1:
-        p.error("--rounds: must be >= 1")
+        refuse("--rounds: must be >= 1")
+    for name, ref in (("before", args.before), ("after", args.after)):
+        if Path(ref).is_dir():
+            if not (Path(ref) / "src" / "evoimrl").is_dir():
+                refuse(f"{name}: {ref} is a directory but not a checkout (no src/evoimrl)")
+        elif _revision(ref) is None:
+            refuse(f"{name}: {ref!r} is neither a checkout directory nor a revision of "
+                    f"this repository")
     extra = ["--preset", args.preset] + [a for s in args.set for a in ("--set", s)]
     with tempfile.TemporaryDirectory() as tmp:
         try:

@@ -1,11 +1,17 @@
-"""`evoimrl bench`: the figures it reports exist and are consistent with each other."""
+"""`evoimrl bench`: the figures it reports exist and are consistent with each other; the
+benchmark scripts refuse bad arguments before any work."""
 
+import os
+import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
 from evoimrl.bench import format_bench, run_bench
 from evoimrl.evolution.evaluate import DEFAULT_BATCH
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_bench_reports_speed_and_memory_of_a_full_lifetime():
@@ -22,3 +28,27 @@ def test_bench_reports_speed_and_memory_of_a_full_lifetime():
     text = format_bench(r)
     assert "ns per step" in text and "ns per step alone" in text and "full lifetime RSS" in text
     assert "start-up" not in text
+
+
+@pytest.mark.parametrize("args, field", [
+    (["HEAD", "HEAD", "--rounds", "0"], "--rounds"),
+    (["no-such-revision", "HEAD"], "before"),
+    (["HEAD", "tests"], "after"),
+])
+def test_kernel_ab_refuses_bad_arguments_in_one_line(args, field, tmp_path):
+    """Before any checkout or compile: exit 2, one line naming the argument, no file."""
+    out = tmp_path / "ab.json"
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "kernel_ab.py"), *args,
+                          "--out", str(out)], capture_output=True, text=True)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0]
+    assert not out.exists()
+
+
+def test_instruction_count_says_it_needs_valgrind(tmp_path):
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "instruction_count.py")],
+                         capture_output=True, text=True, env={**os.environ, "PATH": str(tmp_path)})
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "valgrind" in lines[0]
