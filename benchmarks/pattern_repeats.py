@@ -8,12 +8,14 @@ step's input pattern from the traced pose (the retina's sampling points on the f
 and reports per genome: its fitness, the share of adult steps whose pattern equals the
 previous step's, the mean number of active inputs, and the number of distinct patterns.
 An update that skips work on a repeated pattern can save at most on that share of steps
-(docs/performance.md). Prints one JSON object. About 200 MB of trace per lifetime.
+(docs/performance.md). Prints one JSON object. About 200 MB of trace per lifetime and a few
+minutes in all.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 from _emit import emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
@@ -27,19 +29,16 @@ from evoimrl.world.world import build_world
 
 def patterns(world, P: np.ndarray, trace: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The input pattern (bit mask) and the number of active inputs at each traced pose, read
-    as :func:`evoimrl.lifetime.kernels.sense_key` reads them (without sensor noise)."""
-    x, y, h = trace[:, K.T_X], trace[:, K.T_Y], trace[:, K.T_HEADING]
-    c, s = np.cos(h), np.sin(h)
+    by the kernel's own :func:`evoimrl.lifetime.kernels.sense_key` (no sensor noise)."""
     key = np.zeros(len(trace), dtype=np.int64)
     n = np.zeros(len(trace), dtype=np.int64)
-    for j in range(len(world.ahead)):
-        ix = ((x + world.ahead[j] * c - world.lateral[j] * s) * P[K.P_INV_RES]
-              + P[K.P_PAD]).astype(np.int64)
-        iy = ((y + world.ahead[j] * s + world.lateral[j] * c) * P[K.P_INV_RES]
-              + P[K.P_PAD]).astype(np.int64)
-        b = world.raster[iy, ix].astype(np.int64) & 7
-        key |= b << (3 * j)
-        n += (b & 1) + ((b >> 1) & 1) + ((b >> 2) & 1)
+    active = np.zeros(len(world.ahead) * 3 + 3, dtype=np.uint64)
+    pose = np.zeros(5)
+    rng = np.random.default_rng(0)  # not drawn from: no sensor noise
+    for t, (x, y, h) in enumerate(trace[:, [K.T_X, K.T_Y, K.T_HEADING]]):
+        pose[:] = x, y, h, math.cos(h), math.sin(h)
+        n[t], key[t] = K.sense_key(pose, world.raster, P[K.P_INV_RES], P[K.P_PAD], world.ahead,
+                                   world.lateral, active, 0.0, rng)
     return key, n
 
 
