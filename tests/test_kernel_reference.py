@@ -223,3 +223,57 @@ def test_a_diverging_life_says_where_and_scores_zero(overrides, phase, network):
     assert res.diverged["step"] >= 0
     healthy = run_lifetime(load_config("paper", overrides=SHORT), handcoded_genome(cfg), 11)
     assert healthy.diverged is None
+
+
+def _arrays(x, path="lane"):
+    """Every array of a lane (nested named tuples), by its path."""
+    if isinstance(x, np.ndarray):
+        yield path, x
+    elif isinstance(x, tuple):
+        for name, v in zip(getattr(x, "_fields", range(len(x))), x, strict=True):
+            yield from _arrays(v, f"{path}.{name}")
+
+
+@pytest.mark.parametrize("variant", ["paper-preset", "literal", "paper-sensor-noise",
+                                     "noise-dynamic", "softmax+traces", "persist"])
+def test_the_any_n_kernel_lives_the_3_expert_kernels_life_bit_for_bit(variant):
+    """3 experts have a kernel of their own (N a constant); any other number runs the kernel
+    that reads N at run time. Given 3 experts, that kernel lives the same life, bit for bit:
+    every weight, trace row, count and the generator's state."""
+    from evoimrl.lifetime import run as R
+    from evoimrl.world.world import build_world
+
+    over = (["preset-paper", "selector.control=persist"] if variant == "persist"
+            else VARIANTS[variant])
+    preset = "paper" if "preset-paper" in over else "literal"
+    cfg = load_config(preset, overrides=SHORT + [o for o in over if o != "preset-paper"])
+    assert cfg.experts.n_experts == 3 and K.compiled_for(3) == 3
+    world = build_world(cfg.world, cfg.robot)
+    genome = random_genome(cfg, np.random.default_rng(4))
+    lanes = []
+    for tag in (K.experts_tag(3), np.zeros(3, dtype=np.int8)):
+        lane = R._prepare(cfg, world, genome, 11, 1, None)
+        rows = K.lifetime_kernel(R._setting(cfg, world, 1), lane, tag)
+        lanes.append((rows, dict(_arrays(lane)), lane.rng.bit_generator.state))
+    (rows_a, a, state_a), (rows_b, b, state_b) = lanes
+    assert rows_a == rows_b > 1000
+    assert a.keys() == b.keys()
+    for path in a:
+        assert np.array_equal(a[path], b[path], equal_nan=True), path
+    assert state_a == state_b
+    assert a["lane.successes"].sum() + np.abs(a["lane.SU"]).sum() > 0  # it lived
+
+
+def test_numbers_of_experts_other_than_3_share_one_compiled_kernel():
+    assert K.experts_tag(3) == (0, 0, 0)
+    tags = [K.experts_tag(n) for n in (1, 2, 4, 6, 32)]
+    assert {numba_type(t) for t in tags} == {numba_type(tags[0])}
+    assert [len(t) for t in tags] == [1, 2, 4, 6, 32]
+    assert [K.compiled_for(n) for n in (1, 3, 6)] == [0, 3, 0]
+    assert K.kernel_name(6) == "any number of experts but 3"
+
+
+def numba_type(x):
+    import numba
+
+    return numba.typeof(x)

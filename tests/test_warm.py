@@ -11,10 +11,17 @@ def test_a_slow_first_call_says_it_is_compiling_and_a_later_one_is_silent(monkey
     with warm.compile_notice("test kernel", 7):
         time.sleep(0.5)
     err = capsys.readouterr().err
-    assert "compiling the test kernel for 7 experts" in err and warm.EXPECTED in err
+    assert "compiling the test kernel for any number of experts but 3" in err
+    assert warm.EXPECTED in err
     with warm.compile_notice("test kernel", 7):
         time.sleep(0.3)
     assert capsys.readouterr().err == ""
+    with warm.compile_notice("test kernel", 5):  # the same any-N kernel: loaded
+        time.sleep(0.3)
+    assert capsys.readouterr().err == ""
+    with warm.compile_notice("test kernel", 3):  # 3 has a kernel of its own
+        time.sleep(0.5)
+    assert "compiling the test kernel for 3 experts" in capsys.readouterr().err
 
 
 def test_a_fast_first_call_is_silent(monkeypatch, capsys):

@@ -1,9 +1,10 @@
 """Say so on stderr before a command waits for numba to compile the lifetime kernel.
 
-The kernel is compiled once per number of experts (part of its type) and cached on disk next to
+The kernel is compiled for the presets' 3 experts (3 is part of its type) and once more for
+every other number of experts (``kernels.experts_tag``), and cached on disk next to
 ``lifetime/kernels.py`` (or in ``NUMBA_CACHE_DIR``). When no cached build fits this machine, the
-sources and that number of experts, the first lifetime of a process compiles it: tens of
-seconds without output. :func:`kernel_cached` looks in numba's cache index without compiling
+sources and that number of experts, the first lifetime of a process compiles it: minutes
+without output. :func:`kernel_cached` looks in numba's cache index without compiling
 anything; :func:`notice_compile` prints one line when the cache will not be used.
 """
 
@@ -17,17 +18,24 @@ def kernel_cached(n_experts: int) -> bool | None:
     built for this machine from the current sources. ``None`` when that cannot be told (numba's
     cache layout is not a public API)."""
     try:
+        from numba.core import types
+
         from evoimrl.lifetime import kernels as K
 
+        def serves(tag: object) -> bool:
+            if K.compiled_for(n_experts):
+                return getattr(tag, "count", None) == n_experts  # a tuple of N zeros
+            return isinstance(tag, types.Array)  # the any-N kernel
+
         disp = K.lifetime_kernel
-        if disp.overloads:  # compiled in this process already
+        if any(serves(sig[-1]) for sig in disp.overloads):  # compiled in this process
             return True
         cache = disp._cache
         index = cache._cache_file._load_index()  # {} when missing or stale (source stamp)
         magic = disp.targetctx.codegen().magic_tuple()
         for key in index:  # (signature, target machine, source hashes)
             sig, target = key[0], key[1]
-            if target == magic and getattr(sig[-1], "count", None) == n_experts:
+            if target == magic and serves(sig[-1]):
                 return True
         return False
     except Exception:  # noqa: BLE001 - a notice must never break a command
@@ -41,7 +49,9 @@ def notice_compile(n_experts: int, quiet: bool = False) -> bool:
 
     if quiet or kernel_cached(n_experts) is not False:
         return False
-    print(f"evoimrl: compiling the lifetime kernel for {n_experts} experts (once per install "
-          f"and number of experts; {warm.EXPECTED}) ...", file=sys.stderr, flush=True)
+    from evoimrl.lifetime.kernels import kernel_name
+
+    print(f"evoimrl: compiling the lifetime kernel for {kernel_name(n_experts)} (once per "
+          f"install; {warm.EXPECTED}) ...", file=sys.stderr, flush=True)
     warm.announced(n_experts)  # the kernel's own notice stays silent
     return True

@@ -15,8 +15,9 @@ Design rules:
   selector evaluator ``su`` as (D, 1);
 - all randomness comes from one ``numpy.random.Generator`` passed in, drawn in a fixed order
   (see :func:`lifetime_kernel`), so one seed determines the run;
-- the number of experts N is part of the argument types (:func:`experts_tag`), so each N is
-  compiled separately with N a constant and the loops over experts unrolled;
+- the presets' number of experts N is part of the argument types (:func:`experts_tag`), so
+  it is compiled with N a constant and the loops over experts unrolled; every other N shares
+  one kernel that reads N at run time;
 - indices read from memory or computed (input indices, raster cells, pattern-cache slots) are
   unsigned, so numba emits no negative-index wraparound for them, and scratch that a loop over
   weight rows writes is in the stack frame (:func:`stack_scratch`), so the compiler keeps it
@@ -485,9 +486,35 @@ def move_turned(pose, turn, cos_turn, sin_turn, dist, size, margin, rng):
 CACHE_SLOTS = 1 << 14  # size of the adult actor cache (a power of 2); 3/4 of it is filled
 
 
+# numbers of children (experts plus sub-selectors) with a kernel of their own, N a constant
+# in it: the presets' 3. Any other number runs the one any-N kernel (N read at run time:
+# the same arithmetic in the same order, so the same lives bit for bit), so that a new number
+# of experts, or the several of an evolved number (experts.max_experts), compiles once, not
+# once per number.
+SPECIALISED = (3,)
+
+
 def experts_tag(n_experts):
-    """The ``experts`` argument of :func:`lifetime_kernel` for N experts."""
-    return (0,) * n_experts
+    """The ``experts`` argument of :func:`lifetime_kernel` for N experts: a tuple of N zeros
+    for N in :data:`SPECIALISED` (N is then part of the type: a kernel of its own with the
+    loops over experts unrolled), else an array of N zeros (one kernel for every other N)."""
+    if n_experts in SPECIALISED:
+        return (0,) * n_experts
+    return np.zeros(n_experts, dtype=np.int8)
+
+
+def compiled_for(n_experts):
+    """Which compiled kernel serves N experts: N for N in :data:`SPECIALISED`, else 0 (the
+    any-N kernel)."""
+    return n_experts if n_experts in SPECIALISED else 0
+
+
+def kernel_name(n_experts):
+    """How the compiled kernel serving N experts is named to a user."""
+    if n_experts in SPECIALISED:
+        return f"{n_experts} experts"
+    others = " or ".join(str(n) for n in SPECIALISED)
+    return f"any number of experts but {others}"
 
 
 def actor_cache(n_experts):
@@ -546,7 +573,10 @@ def choose(policy, ne, probs, rng):
             zmax = max(zmax, probs[k])
         for k in range(ne):
             probs[ne + k] = probs[k]
-            probs[k] = math.exp(probs[k] - zmax)
+            d = probs[k] - zmax
+            # exp(0) is exactly 1: the maximum's term needs no call to exp (every call makes
+            # the caller save its floating-point registers)
+            probs[k] = 1.0 if d == 0.0 else math.exp(d)
             total += probs[k]
         for k in range(ne):
             probs[k] /= total
@@ -1825,10 +1855,11 @@ def lifetime_kernel(w, L, experts):
     kernel allocates nothing (``L.work``: :func:`workspace`), so it runs without reference
     counting.
 
-    ``experts`` is a tuple of N zeros (see :func:`experts_tag`): its length, the number of
-    experts, is part of its type, so each N gets its own compiled (and cached) kernel in which
-    N is a constant, and the loops over experts inside every loop over the active inputs are
-    unrolled."""
+    ``experts`` is a tuple of N zeros or an array of N zeros (see :func:`experts_tag`): its
+    length is the number of experts. For a tuple the length is part of its type, so that N
+    gets its own compiled (and cached) kernel in which N is a constant, and the loops over
+    experts inside every loop over the active inputs are unrolled; every array shares one
+    kernel."""
     if w.I[I_FLAT] != 0:
         row = np.int64(0)
         for ti in range(w.tasks.shape[0]):

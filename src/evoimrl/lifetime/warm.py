@@ -2,10 +2,11 @@
 
 numba compiles the kernel on its first call and keeps the machine code in its cache
 (``__pycache__`` beside ``kernels.py``, or ``NUMBA_CACHE_DIR``); later processes load it in
-well under a second. A fresh install, an edit of ``kernels.py`` or a new number of experts
-(each is its own compilation, see ``kernels.experts_tag``) means compiling again, which takes
-minutes. ``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first
-command after it does not wait; a command that does have to compile says so on stderr.
+well under a second. A fresh install or an edit of ``kernels.py`` means compiling again,
+which takes minutes: the kernel for the presets' 3 experts, and the first time another
+number of experts is used, the one kernel for every other number (``kernels.experts_tag``).
+``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first command after
+it does not wait; a command that does have to compile says so on stderr.
 """
 
 from __future__ import annotations
@@ -26,8 +27,14 @@ _announced: set[int] = set()
 
 
 def _notice(what: str) -> None:
-    print(f"evoimrl: compiling the {what} (once per install and number of experts; "
-          f"{EXPECTED}) ...", file=sys.stderr, flush=True)
+    print(f"evoimrl: compiling the {what} (once per install; {EXPECTED}) ...",
+          file=sys.stderr, flush=True)
+
+
+def _served(n_experts: int) -> int:
+    from evoimrl.lifetime.kernels import compiled_for
+
+    return compiled_for(n_experts)
 
 
 @contextlib.contextmanager
@@ -35,12 +42,14 @@ def compile_notice(kernel: str, n_experts: int) -> Iterator[None]:
     """Around the first call of ``kernel`` for ``n_experts`` in this process: if it has not
     returned after ``NOTICE_AFTER_S`` (it is compiling, not loading from the cache), say so
     on stderr."""
-    key = (kernel, n_experts)
-    if key in _loaded or n_experts in _announced:
+    from evoimrl.lifetime.kernels import kernel_name
+
+    key = (kernel, _served(n_experts))
+    if key in _loaded or _served(n_experts) in _announced:
         yield
         _loaded.add(key)
         return
-    timer = threading.Timer(NOTICE_AFTER_S, _notice, (f"{kernel} for {n_experts} experts",))
+    timer = threading.Timer(NOTICE_AFTER_S, _notice, (f"{kernel} for {kernel_name(n_experts)}",))
     timer.daemon = True
     timer.start()
     try:
@@ -53,14 +62,14 @@ def compile_notice(kernel: str, n_experts: int) -> Iterator[None]:
 def announced(n_experts: int) -> None:
     """The caller has said that the lifetime kernel for ``n_experts`` will compile: no second
     notice from :func:`compile_notice`."""
-    _announced.add(n_experts)
+    _announced.add(_served(n_experts))
 
 
 def ensure_compiled(kernel: Any, args: tuple, what: str, n_experts: int) -> None:
     """Load the numba ``kernel``'s machine code for these arguments' types from the cache, or
     compile it, before the (long) call itself: only this part is timed by
     :func:`compile_notice`, so a long first lifetime is not taken for a compilation."""
-    if (what, n_experts) in _loaded:
+    if (what, _served(n_experts)) in _loaded:
         return
     sig = tuple(kernel.typeof_pyval(a) for a in args)
     with compile_notice(what, n_experts):
@@ -68,9 +77,9 @@ def ensure_compiled(kernel: Any, args: tuple, what: str, n_experts: int) -> None
 
 
 def warm_up(n_experts: int = 3) -> None:
-    """Load (or compile) the lifetime kernel for ``n_experts`` experts with one tiny lifetime.
-    The number of experts is part of the kernel's compiled type: each number is its own
-    compilation (see ``kernels.experts_tag``)."""
+    """Load (or compile) the lifetime kernel for ``n_experts`` experts with one tiny lifetime:
+    the kernel of its own for 3 (``kernels.SPECIALISED``), or the one for every other number
+    (see ``kernels.experts_tag``)."""
     from evoimrl.config import load_config
     from evoimrl.genomes import handcoded_genome
     from evoimrl.lifetime import run
@@ -84,8 +93,12 @@ def main(argv: list[str] | None = None) -> int:
                                 description="Compile (or load) the lifetime kernel into "
                                 "numba's cache.")
     p.add_argument("n_experts", type=int, nargs="*", default=[3],
-                   help="numbers of experts to compile for (default 3, the presets')")
+                   help="numbers of experts to compile for (default 3, the presets'; any "
+                   "other number compiles the kernel that serves every other number)")
     args = p.parse_args(argv)
+    bad = [n for n in args.n_experts if not 1 <= n <= 32]
+    if bad:
+        p.exit(2, f"n_experts: {bad[0]} is not in [1, 32]\n")
     for n in args.n_experts:
         warm_up(n)
     return 0
