@@ -573,10 +573,7 @@ def choose(policy, ne, probs, rng):
             zmax = max(zmax, probs[k])
         for k in range(ne):
             probs[ne + k] = probs[k]
-            d = probs[k] - zmax
-            # exp(0) is exactly 1: the maximum's term needs no call to exp (every call makes
-            # the caller save its floating-point registers)
-            probs[k] = 1.0 if d == 0.0 else math.exp(d)
+            probs[k] = math.exp(probs[k] - zmax)
             total += probs[k]
         for k in range(ne):
             probs[k] /= total
