@@ -1,6 +1,7 @@
 """Instructions per adult step of the lifetime kernel, counted by valgrind.
 
-    python benchmarks/instruction_count.py [--out FILE.json]
+    python benchmarks/instruction_count.py [--caches] [--set SECTION.KEY=VALUE ...]
+                                           [--out FILE.json]
 
 Needs ``valgrind``. Lives a shortened ``paper`` lifetime (hand-coded reinforcers, seed 5,
 20,000 childhood steps per expert) twice under ``valgrind --tool=cachegrind
@@ -9,8 +10,12 @@ difference of the two counts by the 120,000 extra adult steps. The kernel is com
 outside valgrind, for valgrind's virtual CPU (``NUMBA_CPU_NAME=haswell`` with an explicit
 feature list, in a cache directory of its own): numba's cache is keyed on the CPU, so under
 valgrind it would otherwise compile again, which takes hours there. Counts: the compiled
-kernel (code without symbols, ``???``) and its branches, and libm's ``exp``. Prints one JSON
-object. Takes 5-10 minutes.
+kernel (code without symbols, ``???``) and its branches, and libm's ``exp``. ``--caches``
+simulates the caches instead of the branches (``--cache-sim=yes``, with a core of the AMD EPYC
+(Zen 3) machine of docs/performance.md: 32 KB L1 data, 512 KB L2 as the last level, 8-way,
+64-byte lines) and counts the kernel's data reads and their L1 and L2 misses. ``--set``
+changes the lifetime's configuration (e.g. ``experts.n_experts=6``). Prints one JSON object.
+Takes 5-10 minutes (15-20 with ``--caches``).
 """
 
 from __future__ import annotations
@@ -31,79 +36,120 @@ FEATURES = ("+64bit,+avx,+avx2,+bmi,+bmi2,+cmov,+cx16,+f16c,+fma,+fxsr,+lzcnt,+m
 SMALL, LARGE = 10_000, 30_000
 
 
-def _life(adult_steps: int) -> None:
+CACHES = ("--I1=32768,8,64", "--D1=32768,8,64", "--LL=524288,8,64")  # Zen 3: L1, L2
+
+
+def _config(sets: list[str], adult_steps: int = SMALL):
     from evoimrl.config import load_config
-    from evoimrl.genomes import handcoded_genome
+
+    return load_config("paper", overrides=[f"lifetime.adulthood_steps_per_task={adult_steps}",
+                                           "lifetime.fitness_window=1000",
+                                           "lifetime.childhood_steps_per_expert=20000", *sets])
+
+
+def _life(adult_steps: int, sets: list[str]) -> None:
+    import numpy as np
+
+    from evoimrl.genomes import handcoded_genome, random_genome
     from evoimrl.lifetime.run import run_lifetime
 
-    cfg = load_config("paper", overrides=[f"lifetime.adulthood_steps_per_task={adult_steps}",
-                                          "lifetime.fitness_window=1000",
-                                          "lifetime.childhood_steps_per_expert=20000"])
-    print(run_lifetime(cfg, handcoded_genome(cfg), seed=5).fitness)
+    cfg = _config(sets, adult_steps)
+    # the hand-coded genome exists for 3 experts; other numbers: a random one (seed 5)
+    genome = handcoded_genome(cfg) if cfg.experts.n_experts == 3 else \
+        random_genome(cfg, np.random.default_rng(5))
+    print(run_lifetime(cfg, genome, seed=5).fitness)
 
 
-def _tasks() -> int:
-    from evoimrl.config import load_config
+def _tasks(sets: list[str]) -> int:
     from evoimrl.world.world import build_world
 
-    cfg = load_config("paper")
+    cfg = _config(sets)
     return len(build_world(cfg.world, cfg.robot).tasks)
 
 
 def _counts(path: Path) -> dict[str, int]:
     """Instructions of the code without symbols (the compiled kernel) and of libm's exp, and
-    the kernel's branches (conditional and indirect)."""
+    the kernel's branches (conditional and indirect) or, with the cache simulation, its data
+    reads and their L1 and L2 (last-level) misses."""
     out = subprocess.run(["cg_annotate", "--auto=no", str(path)], check=True,
                          capture_output=True, text=True).stdout
-    counts = {"kernel": 0, "exp": 0, "kernel_branches": 0}
+    counts = {"kernel": 0, "exp": 0}
+    events: list[str] = []
     for line in out.splitlines():
         tokens = line.split()  # counts, their percentages, then file:function
-        nums = [int(t.replace(",", "")) for t in tokens[:-1] if re.fullmatch(r"\d[\d,]*", t)]
-        if len(nums) < 5:
+        if not events and tokens[:1] == ["Ir"]:  # the column header: Ir Bc Bcm Bi Bim, or
+            events = [t for t in tokens if t != "file:function"]  # Ir I1mr ILmr Dr D1mr ...
             continue
+        nums = [int(t.replace(",", "")) for t in tokens[:-1] if re.fullmatch(r"\d[\d,]*", t)]
+        if len(nums) != len(events) or not nums:
+            continue
+        col = dict(zip(events, nums, strict=True))
         name = tokens[-1]
-        if name == "???:???":  # columns Ir Bc Bcm Bi Bim
-            counts["kernel"] += nums[0]
-            counts["kernel_branches"] += nums[1] + nums[3]
+        if name == "???:???":
+            counts["kernel"] += col["Ir"]
+            for key, names in (("kernel_branches", ("Bc", "Bi")), ("kernel_reads", ("Dr",)),
+                               ("kernel_l1_read_misses", ("D1mr",)),
+                               ("kernel_l2_read_misses", ("DLmr",))):
+                if all(n in col for n in names):
+                    counts[key] = counts.get(key, 0) + sum(col[n] for n in names)
         elif re.search(r"(e_exp|w_exp)", name):
-            counts["exp"] += nums[0]
+            counts["exp"] += col["Ir"]
     return counts
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", help="also write the JSON object to this file")
+    p.add_argument("--caches", action="store_true",
+                   help="simulate the caches (L1 and L2 misses) instead of the branches")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="change the lifetime's configuration (repeatable)")
     p.add_argument("--life", type=int, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.life is not None:
-        _life(args.life)
+        _life(args.life, args.set)
         return 0
+    from evoimrl.errors import ConfigError
+
+    try:
+        tasks = _tasks(args.set)
+    except ConfigError as e:
+        refuse(str(e))
     missing = [t for t in ("valgrind", "cg_annotate") if shutil.which(t) is None]
     if missing:
         refuse(f"needs {' and '.join(missing)} on the PATH (install valgrind)")
     me = [sys.executable, str(Path(__file__).resolve())]
+    sets = [f"--set={s}" for s in args.set]
+    sim = ["--cache-sim=yes", "--branch-sim=no", *CACHES] if args.caches else \
+        ["--cache-sim=no", "--branch-sim=yes"]
     with tempfile.TemporaryDirectory() as tmp:
         env = dict(os.environ, NUMBA_CPU_NAME="haswell", NUMBA_CPU_FEATURES=FEATURES,
                    NUMBA_CACHE_DIR=str(Path(tmp) / "cache"))
         print("compiling the kernel for valgrind's CPU ...", file=sys.stderr)
-        subprocess.run(me + ["--life", str(SMALL)], env=env, check=True, capture_output=True)
+        subprocess.run(me + ["--life", str(SMALL), *sets], env=env, check=True,
+                       capture_output=True)
         counts = {}
         for steps in (SMALL, LARGE):
             print(f"valgrind, {steps} adult steps per task ...", file=sys.stderr)
             out = Path(tmp) / f"cg.{steps}"
-            subprocess.run(["valgrind", "--tool=cachegrind", "--cache-sim=no",
-                            "--branch-sim=yes", f"--cachegrind-out-file={out}", *me,
-                            "--life", str(steps)], env=env, check=True, capture_output=True)
+            subprocess.run(["valgrind", "--tool=cachegrind", *sim,
+                            f"--cachegrind-out-file={out}", *me, "--life", str(steps), *sets],
+                           env=env, check=True, capture_output=True)
             counts[steps] = _counts(out)
-    extra = _tasks() * (LARGE - SMALL)
-    result = {"adult_steps": extra,
-              "kernel_instructions_per_adult_step":
-                  round((counts[LARGE]["kernel"] - counts[SMALL]["kernel"]) / extra),
-              "libm_exp_instructions_per_adult_step":
-                  round((counts[LARGE]["exp"] - counts[SMALL]["exp"]) / extra),
-              "kernel_branches_per_adult_step":
-                  round((counts[LARGE]["kernel_branches"] - counts[SMALL]["kernel_branches"])
-                        / extra)}
+    extra = tasks * (LARGE - SMALL)
+
+    def per_step(key: str) -> float:
+        return (counts[LARGE][key] - counts[SMALL][key]) / extra
+
+    result: dict = {"adult_steps": extra, "set": args.set,
+                    "kernel_instructions_per_adult_step": round(per_step("kernel")),
+                    "libm_exp_instructions_per_adult_step": round(per_step("exp"))}
+    if args.caches:
+        result["caches"] = "L1 data 32 KB, L2 (last level) 512 KB, 8-way, 64-byte lines"
+        for key in ("kernel_reads", "kernel_l1_read_misses", "kernel_l2_read_misses"):
+            result[f"{key}_per_adult_step"] = round(per_step(key), 2)
+    else:
+        result["kernel_branches_per_adult_step"] = round(per_step("kernel_branches"))
     return emit(result, args.out)
 
 

@@ -52,3 +52,41 @@ def test_instruction_count_says_it_needs_valgrind(tmp_path):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "valgrind" in lines[0]
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--set", "experts.n_experts=0"], "experts.n_experts"),
+    (["--set", "world.floor=moon"], "world.floor"),
+])
+def test_instruction_count_refuses_a_bad_configuration_first(tmp_path, args, field):
+    out = tmp_path / "count.json"
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "instruction_count.py"),
+                          *args, "--out", str(out)], capture_output=True, text=True)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], res.stderr
+    assert not out.exists()
+
+
+def test_instruction_count_reads_both_kinds_of_cachegrind_tables(tmp_path, monkeypatch):
+    """The parser takes its columns from the table's header: branch counts or cache misses."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import instruction_count as ic
+
+    tables = {
+        "branches": "Ir Bc Bcm Bi Bim  file:function\n"
+                    "1,000 (50.0%) 100 (1%) 5 (1%) 7 (1%) 1 (1%)  ???:???\n"
+                    "300 (10.0%) 0 (0%) 0 (0%) 0 (0%) 0 (0%)  ./math/../e_exp.c:__exp\n",
+        "caches": "Ir I1mr ILmr Dr D1mr DLmr Dw D1mw DLmw  file:function\n"
+                  "1,000 (50%) 1 (0%) 1 (0%) 400 (9%) 9 (9%) 2 (9%) 50 (9%) 0 (0%) 0 (0%)"
+                  "  ???:???\n",
+    }
+    for kind, table in tables.items():
+        monkeypatch.setattr(ic.subprocess, "run", lambda *a, t=table, **k: type(
+            "R", (), {"stdout": "summary line\n" + t})())
+        got = ic._counts(tmp_path / "unused")
+        if kind == "branches":
+            assert got == {"kernel": 1000, "exp": 300, "kernel_branches": 107}
+        else:
+            assert got == {"kernel": 1000, "exp": 0, "kernel_reads": 400,
+                           "kernel_l1_read_misses": 9, "kernel_l2_read_misses": 2}
