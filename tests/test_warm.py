@@ -2,6 +2,8 @@
 
 import time
 
+import pytest
+
 from evoimrl.lifetime import warm
 
 
@@ -48,3 +50,37 @@ def test_ensure_compiled_loads_the_kernel_before_the_call(monkeypatch):
     warm.ensure_compiled(Kernel(), (1, 2.0), "k", 3)
     warm.ensure_compiled(Kernel(), (1, 2.0), "k", 3)  # loaded: not again
     assert calls == [("int", "float")]
+
+
+def test_the_numbers_with_a_kernel_of_their_own_come_from_the_environment(monkeypatch):
+    from evoimrl.errors import ConfigError
+    from evoimrl.lifetime import kernels as K
+
+    monkeypatch.delenv(warm.SPECIALISE_ENV, raising=False)
+    assert warm.specialised() == (3,)
+    monkeypatch.setenv(warm.SPECIALISE_ENV, " 6,3 ")
+    assert warm.specialised() == (3, 6)
+    assert K.experts_tag(6, warm.specialised()) == (0,) * 6  # a kernel of its own
+    assert K.experts_tag(5, warm.specialised()).shape == (5,)  # the any-N kernel
+    assert K.kernel_name(5, (3, 6)) == "any number of experts but 3 or 6"
+    assert warm._served(6) == 6 and warm._served(5) == 0
+    for bad in ("0", "3,x", "33", ","):
+        monkeypatch.setenv(warm.SPECIALISE_ENV, bad)
+        with pytest.raises(ConfigError, match="EVOIMRL_SPECIALISE"):
+            warm.specialised()
+
+
+def test_a_bad_specialise_variable_is_refused_in_one_line_before_any_work(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, warm.SPECIALISE_ENV: "three"}
+    for cmd in (["-m", "evoimrl", "lifetime", "--preset", "smoke", "--reinforcers", "handcoded"],
+                ["-m", "evoimrl.lifetime.warm"]):
+        res = subprocess.run([sys.executable, *cmd], capture_output=True, text=True, env=env,
+                             cwd=tmp_path)
+        assert res.returncode == 2, res.stderr
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and "EVOIMRL_SPECIALISE" in lines[0] and "3,6" in lines[0]
+        assert res.stdout == ""

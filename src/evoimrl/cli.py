@@ -733,6 +733,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        from evoimrl.lifetime.warm import specialised
+
+        specialised()  # a bad EVOIMRL_SPECIALISE is refused before any work
         return int(args.func(args))
     except ConfigError as e:
         print(f"evoimrl: error: {e}", file=sys.stderr)

@@ -21,9 +21,12 @@ def kernel_cached(n_experts: int) -> bool | None:
         from numba.core import types
 
         from evoimrl.lifetime import kernels as K
+        from evoimrl.lifetime.warm import specialised
+
+        own = K.compiled_for(n_experts, specialised())
 
         def serves(tag: object) -> bool:
-            if K.compiled_for(n_experts):
+            if own:
                 return getattr(tag, "count", None) == n_experts  # a tuple of N zeros
             return isinstance(tag, types.Array)  # the any-N kernel
 
@@ -51,7 +54,8 @@ def notice_compile(n_experts: int, quiet: bool = False) -> bool:
         return False
     from evoimrl.lifetime.kernels import kernel_name
 
-    print(f"evoimrl: compiling the lifetime kernel for {kernel_name(n_experts)} (once per "
+    name = kernel_name(n_experts, warm.specialised())
+    print(f"evoimrl: compiling the lifetime kernel for {name} (once per "
           f"install; {warm.EXPECTED}) ...", file=sys.stderr, flush=True)
     warm.announced(n_experts)  # the kernel's own notice stays silent
     return True

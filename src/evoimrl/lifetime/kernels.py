@@ -487,33 +487,34 @@ CACHE_SLOTS = 1 << 14  # size of the adult actor cache (a power of 2); 3/4 of it
 
 
 # numbers of children (experts plus sub-selectors) with a kernel of their own, N a constant
-# in it: the presets' 3. Any other number runs the one any-N kernel (N read at run time:
-# the same arithmetic in the same order, so the same lives bit for bit), so that a new number
-# of experts, or the several of an evolved number (experts.max_experts), compiles once, not
-# once per number.
+# in it, by default: the presets' 3 (evoimrl.lifetime.warm.specialised reads the user's
+# choice). Any other number runs the one any-N kernel (N read at run time: the same
+# arithmetic in the same order, so the same lives bit for bit, but its loops over the
+# experts are not unrolled), so that a new number of experts, or the several of an evolved
+# number (experts.max_experts), compiles once, not once per number.
 SPECIALISED = (3,)
 
 
-def experts_tag(n_experts):
+def experts_tag(n_experts, specialised=SPECIALISED):
     """The ``experts`` argument of :func:`lifetime_kernel` for N experts: a tuple of N zeros
-    for N in :data:`SPECIALISED` (N is then part of the type: a kernel of its own with the
-    loops over experts unrolled), else an array of N zeros (one kernel for every other N)."""
-    if n_experts in SPECIALISED:
+    for N in ``specialised`` (N is then part of the type: a kernel of its own with the loops
+    over experts unrolled), else an array of N zeros (one kernel for every other N)."""
+    if n_experts in specialised:
         return (0,) * n_experts
     return np.zeros(n_experts, dtype=np.int8)
 
 
-def compiled_for(n_experts):
-    """Which compiled kernel serves N experts: N for N in :data:`SPECIALISED`, else 0 (the
-    any-N kernel)."""
-    return n_experts if n_experts in SPECIALISED else 0
+def compiled_for(n_experts, specialised=SPECIALISED):
+    """Which compiled kernel serves N experts: N for N in ``specialised``, else 0 (the any-N
+    kernel)."""
+    return n_experts if n_experts in specialised else 0
 
 
-def kernel_name(n_experts):
+def kernel_name(n_experts, specialised=SPECIALISED):
     """How the compiled kernel serving N experts is named to a user."""
-    if n_experts in SPECIALISED:
+    if n_experts in specialised:
         return f"{n_experts} experts"
-    others = " or ".join(str(n) for n in SPECIALISED)
+    others = " or ".join(str(n) for n in specialised)
     return f"any number of experts but {others}"
 
 

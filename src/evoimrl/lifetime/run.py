@@ -24,7 +24,7 @@ from evoimrl.genomes import (
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.childhood import SKILL_EVERY, WINDOW
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
-from evoimrl.lifetime.warm import ensure_compiled
+from evoimrl.lifetime.warm import ensure_compiled, specialised
 from evoimrl.world.robot import retina_centre
 from evoimrl.world.world import World, build_world
 
@@ -410,7 +410,7 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     cfg, genome = realise(cfg, genome)
     lane = _prepare(cfg, world, genome, seed, trace_every, actors, measures)
     nc = cfg.experts.n_experts + cfg.selector.sub_selectors  # the selector's children
-    args = (_setting(cfg, world, trace_every, measures), lane, K.experts_tag(nc))
+    args = (_setting(cfg, world, trace_every, measures), lane, K.experts_tag(nc, specialised()))
     ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", nc)
     used = K.lifetime_kernel(*args)
     return _result(cfg, world, lane, used, trace_every, measures, alive)
@@ -435,7 +435,7 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
         if n not in settings:
             settings[n] = _setting(cfg_g, world, trace_every)
         lane = _prepare(cfg_g, world, g, s, trace_every, None)
-        args = (settings[n], lane, K.experts_tag(n))
+        args = (settings[n], lane, K.experts_tag(n, specialised()))
         ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", n)
         results.append(_result(cfg_g, world, lane, K.lifetime_kernel(*args), trace_every,
                                alive=alive))

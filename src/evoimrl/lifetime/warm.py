@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 import threading
 from collections.abc import Iterator
@@ -31,10 +32,36 @@ def _notice(what: str) -> None:
           file=sys.stderr, flush=True)
 
 
+SPECIALISE_ENV = "EVOIMRL_SPECIALISE"
+
+
+def specialised() -> tuple[int, ...]:
+    """The numbers of experts with a compiled kernel of their own, N a constant in it:
+    ``EVOIMRL_SPECIALISE`` (numbers separated by commas), by default 3. Every other number
+    runs the one kernel that reads N at run time. Lives are the same bit for bit either way;
+    a kernel of its own costs one more compilation and runs faster (6 experts: 1,223 instead
+    of 1,618 instructions per adult step, docs/performance.md). Raises ConfigError for a
+    value that is not such a list."""
+    from evoimrl.errors import ConfigError
+    from evoimrl.lifetime.kernels import SPECIALISED
+
+    raw = os.environ.get(SPECIALISE_ENV, "").strip()
+    if not raw:
+        return SPECIALISED
+    try:
+        numbers = tuple(sorted({int(t) for t in raw.split(",")}))
+    except ValueError:
+        numbers = ()
+    if not numbers or not all(1 <= n <= 32 for n in numbers):
+        raise ConfigError(f"{SPECIALISE_ENV}={raw!r}: must be numbers of experts in [1, 32] "
+                          "separated by commas (e.g. 3,6)")
+    return numbers
+
+
 def _served(n_experts: int) -> int:
     from evoimrl.lifetime.kernels import compiled_for
 
-    return compiled_for(n_experts)
+    return compiled_for(n_experts, specialised())
 
 
 @contextlib.contextmanager
@@ -49,7 +76,8 @@ def compile_notice(kernel: str, n_experts: int) -> Iterator[None]:
         yield
         _loaded.add(key)
         return
-    timer = threading.Timer(NOTICE_AFTER_S, _notice, (f"{kernel} for {kernel_name(n_experts)}",))
+    what = f"{kernel} for {kernel_name(n_experts, specialised())}"
+    timer = threading.Timer(NOTICE_AFTER_S, _notice, (what,))
     timer.daemon = True
     timer.start()
     try:
@@ -78,8 +106,8 @@ def ensure_compiled(kernel: Any, args: tuple, what: str, n_experts: int) -> None
 
 def warm_up(n_experts: int = 3) -> None:
     """Load (or compile) the lifetime kernel for ``n_experts`` experts with one tiny lifetime:
-    the kernel of its own for 3 (``kernels.SPECIALISED``), or the one for every other number
-    (see ``kernels.experts_tag``)."""
+    the kernel of its own for a number of :func:`specialised` (by default 3), or the one for
+    every other number (see ``kernels.experts_tag``)."""
     from evoimrl.config import load_config
     from evoimrl.genomes import handcoded_genome
     from evoimrl.lifetime import run
@@ -99,6 +127,12 @@ def main(argv: list[str] | None = None) -> int:
     bad = [n for n in args.n_experts if not 1 <= n <= 32]
     if bad:
         p.exit(2, f"n_experts: {bad[0]} is not in [1, 32]\n")
+    from evoimrl.errors import ConfigError
+
+    try:
+        specialised()
+    except ConfigError as e:
+        p.exit(2, f"{e}\n")
     for n in args.n_experts:
         warm_up(n)
     return 0
