@@ -37,6 +37,8 @@ SMALL, LARGE = 10_000, 30_000
 
 
 CACHES = ("--I1=32768,8,64", "--D1=32768,8,64", "--LL=524288,8,64")  # Zen 3: L1, L2
+LENGTHS = ("lifetime.adulthood_steps_per_task", "lifetime.fitness_window",
+           "lifetime.childhood_steps_per_expert")  # the two lives' lengths, set here
 
 
 def _config(sets: list[str], adult_steps: int = SMALL):
@@ -110,9 +112,14 @@ def main(argv: list[str] | None = None) -> int:
         _life(args.life, args.set)
         return 0
     from evoimrl.errors import ConfigError
+    from evoimrl.lifetime.warm import specialised
 
+    fixed = [s for s in args.set if s.split("=")[0].strip() in LENGTHS]
+    if fixed:
+        refuse(f"--set {fixed[0]}: the script sets {' and '.join(LENGTHS)} itself")
     try:
         tasks = _tasks(args.set)
+        kernels = specialised()
     except ConfigError as e:
         refuse(str(e))
     missing = [t for t in ("valgrind", "cg_annotate") if shutil.which(t) is None]
@@ -141,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     def per_step(key: str) -> float:
         return (counts[LARGE][key] - counts[SMALL][key]) / extra
 
-    result: dict = {"adult_steps": extra, "set": args.set,
+    result: dict = {"adult_steps": extra, "set": args.set, "specialised": list(kernels),
                     "kernel_instructions_per_adult_step": round(per_step("kernel")),
                     "libm_exp_instructions_per_adult_step": round(per_step("exp"))}
     if args.caches:

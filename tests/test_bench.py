@@ -90,3 +90,12 @@ def test_instruction_count_reads_both_kinds_of_cachegrind_tables(tmp_path, monke
         else:
             assert got == {"kernel": 1000, "exp": 0, "kernel_reads": 400,
                            "kernel_l1_read_misses": 9, "kernel_l2_read_misses": 2}
+
+
+def test_instruction_count_refuses_to_be_told_the_lengths_it_sets(tmp_path):
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "instruction_count.py"),
+                          "--set", "lifetime.adulthood_steps_per_task=5"],
+                         capture_output=True, text=True)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "lifetime.adulthood_steps_per_task" in lines[0]

@@ -278,8 +278,8 @@ def test_run_files_get_the_permissions_of_ordinary_files(tmp_path):
 
 
 def test_warm_up_loads_the_kernel_for_the_runs_number_of_experts(monkeypatch):
-    """The number of experts is part of the kernel's compiled type: warming up with another
-    number would leave every pool worker to compile in its first job."""
+    """The number of experts is part of the 3-expert kernel's compiled type: warming up with
+    another number would leave every pool worker to compile in its first job."""
     from evoimrl.evolution import evaluate
     from evoimrl.lifetime import run
 

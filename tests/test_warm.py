@@ -10,6 +10,8 @@ from evoimrl.lifetime import warm
 def test_a_slow_first_call_says_it_is_compiling_and_a_later_one_is_silent(monkeypatch, capsys):
     monkeypatch.setattr(warm, "NOTICE_AFTER_S", 0.05)
     monkeypatch.setattr(warm, "_loaded", set())
+    monkeypatch.setattr(warm, "_announced", set())
+    monkeypatch.delenv(warm.SPECIALISE_ENV, raising=False)
     with warm.compile_notice("test kernel", 7):
         time.sleep(0.5)
     err = capsys.readouterr().err
@@ -64,7 +66,7 @@ def test_the_numbers_with_a_kernel_of_their_own_come_from_the_environment(monkey
     assert K.experts_tag(5, warm.specialised()).shape == (5,)  # the any-N kernel
     assert K.kernel_name(5, (3, 6)) == "any number of experts but 3 or 6"
     assert warm._served(6) == 6 and warm._served(5) == 0
-    for bad in ("0", "3,x", "33", ","):
+    for bad in ("0", "3,x", "41", ","):
         monkeypatch.setenv(warm.SPECIALISE_ENV, bad)
         with pytest.raises(ConfigError, match="EVOIMRL_SPECIALISE"):
             warm.specialised()
@@ -76,7 +78,8 @@ def test_a_bad_specialise_variable_is_refused_in_one_line_before_any_work(tmp_pa
     import sys
 
     env = {**os.environ, warm.SPECIALISE_ENV: "three"}
-    for cmd in (["-m", "evoimrl", "lifetime", "--preset", "smoke", "--reinforcers", "handcoded"],
+    out = tmp_path / "run"
+    for cmd in (["-m", "evoimrl", "evolve", "--preset", "smoke", "--out", str(out)],
                 ["-m", "evoimrl.lifetime.warm"]):
         res = subprocess.run([sys.executable, *cmd], capture_output=True, text=True, env=env,
                              cwd=tmp_path)
@@ -84,3 +87,20 @@ def test_a_bad_specialise_variable_is_refused_in_one_line_before_any_work(tmp_pa
         lines = res.stderr.strip().splitlines()
         assert len(lines) == 1 and "EVOIMRL_SPECIALISE" in lines[0] and "3,6" in lines[0]
         assert res.stdout == ""
+    assert not out.exists()  # refused before the run directory is made
+
+
+def test_a_run_warms_one_number_for_each_kernel_it_can_use(monkeypatch):
+    from evoimrl.config import load_config
+    from evoimrl.lifetime.run import kernel_numbers
+
+    monkeypatch.delenv(warm.SPECIALISE_ENV, raising=False)
+    smoke = load_config("smoke")
+    assert kernel_numbers(smoke) == [3]
+    assert kernel_numbers(load_config("smoke", overrides=["experts.n_experts=6"])) == [6]
+    evolved = load_config("smoke", overrides=["experts.max_experts=6"])  # lives with 1 to 6
+    assert kernel_numbers(evolved) == [1, 3]  # the any-N kernel (for 1), and 3's own
+    subs = load_config("smoke", overrides=["selector.sub_selectors=3"])  # 3 + 3 children
+    assert kernel_numbers(smoke, subs) == [3, 6]
+    monkeypatch.setenv(warm.SPECIALISE_ENV, "3,6")
+    assert kernel_numbers(evolved) == [1, 3, 6]

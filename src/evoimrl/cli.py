@@ -297,8 +297,9 @@ def _check_executor_args(args: argparse.Namespace) -> None:
 def _start_executor(args: argparse.Namespace, n_experts: list[int]
                     ) -> tuple[Any, Any, Any, str]:
     """(executor, Dask client or None, a factory of a new local pool or None, where): the
-    Dask cluster of --scheduler, or local workers after the kernel for each number of experts
-    is compiled or loaded here, once, before they start."""
+    Dask cluster of --scheduler, or local workers after each compiled kernel the run uses
+    (``n_experts``: one number of children per kernel, ``run.kernel_numbers``) is compiled
+    or loaded here, once, before they start; each worker then loads them all."""
     from evoimrl.evolution.executors import (
         dask_executor,
         default_workers,
@@ -314,7 +315,7 @@ def _start_executor(args: argparse.Namespace, n_experts: list[int]
         _compile_notice(args, n)
         warm_up(n)
     workers = args.workers or default_workers()
-    return (local_executor(workers, n_experts[0]), None, executor_factory(workers, n_experts[0]),
+    return (local_executor(workers, n_experts), None, executor_factory(workers, n_experts),
             f"{workers} local worker{'s' if workers > 1 else ''}")
 
 
@@ -357,8 +358,9 @@ def cmd_evolve(args: argparse.Namespace) -> int:
             return 0
     else:
         run.check_new()
-    executor, client, restart, where = _start_executor(
-        args, [cfg.experts.n_experts + cfg.selector.sub_selectors])  # the selector's children
+    from evoimrl.lifetime.run import kernel_numbers
+
+    executor, client, restart, where = _start_executor(args, kernel_numbers(cfg))
     if not args.quiet:
         print(f"evolving {cfg.evolution.generations} generations x {cfg.evolution.population} "
               f"individuals (preset {cfg.preset}, seed {seed}) on {where} -> {run.path}",
@@ -398,9 +400,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     _check_executor_args(args)
     n = sum(len(study.seeds_of(c)) for c in study.conditions)
     n_ga = sum(len(study.seeds_of(c)) for c in study.conditions if c.runner == "evolve")
+    from evoimrl.lifetime.run import kernel_numbers
+
     executor, client, _, where = _start_executor(
-        args, sorted({c.config.experts.n_experts + c.config.selector.sub_selectors
-                      for c in study.conditions}))
+        args, kernel_numbers(*(c.config for c in study.conditions)))
     _say(args, f"study {study.name}: {len(study.conditions)} conditions, {n} runs "
          f"({n_ga} GA runs, {n - n_ga} lifetimes) on {where} -> {out}")
     try:

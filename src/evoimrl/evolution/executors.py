@@ -7,7 +7,7 @@ import multiprocessing
 import os
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
@@ -22,22 +22,24 @@ def _exit_with_parent(parent: int, every: float) -> None:
             os._exit(0)
 
 
-def _pool_worker(parent: int, n_experts: int) -> None:
+def _pool_worker(parent: int, n_experts: tuple[int, ...]) -> None:
     """Initializer of a pool worker: leave when the parent process dies (a killed ``evolve``
-    would otherwise leave its workers waiting forever), then load the kernel."""
+    would otherwise leave its workers waiting forever), then load the kernels."""
     threading.Thread(target=_exit_with_parent, args=(parent, 1.0), daemon=True).start()
-    warm_up(n_experts)
+    for n in n_experts:
+        warm_up(n)
 
 
-def local_executor(workers: int, n_experts: int = 3) -> Executor:
+def local_executor(workers: int, n_experts: int | Sequence[int] = 3) -> Executor:
     """``workers`` = 1: in this process; otherwise a pool of fresh (spawned) processes that
-    load the compiled kernel (for ``n_experts`` experts) once each and exit if this process
-    dies."""
+    load the compiled kernel for each number of children in ``n_experts``
+    (``run.kernel_numbers``) once each and exit if this process dies."""
     if workers == 1:
         return InlineExecutor()
+    numbers = (n_experts,) if isinstance(n_experts, int) else tuple(n_experts)
     ctx = multiprocessing.get_context("spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker,
-                               initargs=(os.getpid(), n_experts))
+                               initargs=(os.getpid(), numbers))
 
 
 def dask_executor(address: str, timeout: float = 10.0) -> tuple[Executor, Any]:
@@ -60,5 +62,6 @@ def default_workers() -> int:
                else (os.cpu_count() or 1))
 
 
-def executor_factory(workers: int, n_experts: int = 3) -> Callable[[], Executor]:
+def executor_factory(workers: int, n_experts: int | Sequence[int] = 3
+                     ) -> Callable[[], Executor]:
     return lambda: local_executor(workers, n_experts)

@@ -390,6 +390,22 @@ def _setting(cfg: Config, world: World, trace_every: int, measures: bool = False
     return K.Setting(P, I, world.raster, world.ahead, world.lateral, world.task_array)
 
 
+def kernel_numbers(*cfgs: Config) -> list[int]:
+    """One number of the selector's children (experts.n_experts + selector.sub_selectors) for
+    each compiled kernel that runs with these configurations could use: with
+    ``experts.max_experts`` a genome lives with any number of experts from 1 to it. Warming
+    these (:func:`evoimrl.lifetime.warm.warm_up`) loads or compiles every kernel such a run
+    needs, once, before its workers start."""
+    served: dict[int, int] = {}
+    for cfg in cfgs:
+        top = cfg.experts.max_experts or cfg.experts.n_experts
+        low = 1 if cfg.experts.max_experts else cfg.experts.n_experts
+        for n in range(low, top + 1):
+            c = n + cfg.selector.sub_selectors
+            served.setdefault(K.compiled_for(c, specialised()), c)
+    return sorted(served.values())
+
+
 def run_lifetime(cfg: Config, genome: np.ndarray,
                  seed: int | np.random.SeedSequence | np.random.Generator = 0,
                  trace_every: int = 0, actors: np.ndarray | None = None,

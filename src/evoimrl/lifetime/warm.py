@@ -33,15 +33,17 @@ def _notice(what: str) -> None:
 
 
 SPECIALISE_ENV = "EVOIMRL_SPECIALISE"
+MAX_CHILDREN = 40  # 32 experts and 8 sub-selectors (the config's limits)
 
 
 def specialised() -> tuple[int, ...]:
-    """The numbers of experts with a compiled kernel of their own, N a constant in it:
-    ``EVOIMRL_SPECIALISE`` (numbers separated by commas), by default 3. Every other number
-    runs the one kernel that reads N at run time. Lives are the same bit for bit either way;
-    a kernel of its own costs one more compilation and runs faster (6 experts: 1,223 instead
-    of 1,618 instructions per adult step, docs/performance.md). Raises ConfigError for a
-    value that is not such a list."""
+    """The numbers of the selector's children N (experts.n_experts + selector.sub_selectors;
+    without sub-selectors the number of experts) with a compiled kernel of their own, N a
+    constant in it: ``EVOIMRL_SPECIALISE`` (numbers separated by commas), by default 3. Every
+    other number runs the one kernel that reads N at run time. Lives are the same bit for bit
+    either way; a kernel of its own costs one more compilation and runs faster (6 experts:
+    1,223 instead of 1,618 instructions per adult step, docs/performance.md). Raises
+    ConfigError for a value that is not such a list."""
     from evoimrl.errors import ConfigError
     from evoimrl.lifetime.kernels import SPECIALISED
 
@@ -52,8 +54,9 @@ def specialised() -> tuple[int, ...]:
         numbers = tuple(sorted({int(t) for t in raw.split(",")}))
     except ValueError:
         numbers = ()
-    if not numbers or not all(1 <= n <= 32 for n in numbers):
-        raise ConfigError(f"{SPECIALISE_ENV}={raw!r}: must be numbers of experts in [1, 32] "
+    if not numbers or not all(1 <= n <= MAX_CHILDREN for n in numbers):
+        raise ConfigError(f"{SPECIALISE_ENV}={raw!r}: must be numbers of children "
+                          f"(experts.n_experts + selector.sub_selectors) in [1, {MAX_CHILDREN}] "
                           "separated by commas (e.g. 3,6)")
     return numbers
 
