@@ -1,6 +1,7 @@
 """The compiled kernel and the plain reference follow the same trajectory and learn the same
 weights from the same random generator."""
 
+import numba
 import numpy as np
 import pytest
 
@@ -267,13 +268,8 @@ def test_the_any_n_kernel_lives_the_3_expert_kernels_life_bit_for_bit(variant):
 def test_numbers_of_experts_other_than_3_share_one_compiled_kernel():
     assert K.experts_tag(3) == (0, 0, 0)
     tags = [K.experts_tag(n) for n in (1, 2, 4, 6, 32)]
-    assert {numba_type(t) for t in tags} == {numba_type(tags[0])}
+    assert {numba.typeof(t) for t in tags} == {numba.typeof(tags[0])}
     assert [len(t) for t in tags] == [1, 2, 4, 6, 32]
     assert [K.compiled_for(n) for n in (1, 3, 6)] == [0, 3, 0]
     assert K.kernel_name(6) == "any number of experts but 3"
 
-
-def numba_type(x):
-    import numba
-
-    return numba.typeof(x)

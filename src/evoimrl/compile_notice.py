@@ -18,27 +18,22 @@ def kernel_cached(n_experts: int) -> bool | None:
     built for this machine from the current sources. ``None`` when that cannot be told (numba's
     cache layout is not a public API)."""
     try:
-        from numba.core import types
+        import numba
 
         from evoimrl.lifetime import kernels as K
         from evoimrl.lifetime.warm import specialised
 
-        own = K.compiled_for(n_experts, specialised())
-
-        def serves(tag: object) -> bool:
-            if own:
-                return getattr(tag, "count", None) == n_experts  # a tuple of N zeros
-            return isinstance(tag, types.Array)  # the any-N kernel
-
+        # the type of the kernel's last argument tells which compiled kernel a signature is
+        tag = numba.typeof(K.experts_tag(n_experts, specialised()))
         disp = K.lifetime_kernel
-        if any(serves(sig[-1]) for sig in disp.overloads):  # compiled in this process
+        if any(sig[-1] == tag for sig in disp.overloads):  # compiled in this process
             return True
         cache = disp._cache
         index = cache._cache_file._load_index()  # {} when missing or stale (source stamp)
         magic = disp.targetctx.codegen().magic_tuple()
         for key in index:  # (signature, target machine, source hashes)
             sig, target = key[0], key[1]
-            if target == magic and serves(sig[-1]):
+            if target == magic and sig[-1] == tag:
                 return True
         return False
     except Exception:  # noqa: BLE001 - a notice must never break a command

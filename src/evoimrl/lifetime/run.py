@@ -396,13 +396,14 @@ def kernel_numbers(*cfgs: Config) -> list[int]:
     ``experts.max_experts`` a genome lives with any number of experts from 1 to it. Warming
     these (:func:`evoimrl.lifetime.warm.warm_up`) loads or compiles every kernel such a run
     needs, once, before its workers start."""
+    own = specialised()
     served: dict[int, int] = {}
     for cfg in cfgs:
         top = cfg.experts.max_experts or cfg.experts.n_experts
         low = 1 if cfg.experts.max_experts else cfg.experts.n_experts
         for n in range(low, top + 1):
             c = n + cfg.selector.sub_selectors
-            served.setdefault(K.compiled_for(c, specialised()), c)
+            served.setdefault(K.compiled_for(c, own), c)
     return sorted(served.values())
 
 
@@ -443,6 +444,7 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
         raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
     world = build_world(cfg.world, cfg.robot)
     settings: dict[int, K.Setting] = {}  # per number of living experts (experts.max_experts)
+    own = specialised()
     results = []
     for g, s in zip(genomes, seeds, strict=True):
         alive = tuple(int(i) for i in existing_experts(cfg, g))
@@ -451,7 +453,7 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
         if n not in settings:
             settings[n] = _setting(cfg_g, world, trace_every)
         lane = _prepare(cfg_g, world, g, s, trace_every, None)
-        args = (settings[n], lane, K.experts_tag(n, specialised()))
+        args = (settings[n], lane, K.experts_tag(n, own))
         ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", n)
         results.append(_result(cfg_g, world, lane, K.lifetime_kernel(*args), trace_every,
                                alive=alive))

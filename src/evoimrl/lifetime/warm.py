@@ -74,8 +74,9 @@ def compile_notice(kernel: str, n_experts: int) -> Iterator[None]:
     on stderr."""
     from evoimrl.lifetime.kernels import kernel_name
 
-    key = (kernel, _served(n_experts))
-    if key in _loaded or _served(n_experts) in _announced:
+    served = _served(n_experts)
+    key = (kernel, served)
+    if key in _loaded or served in _announced:
         yield
         _loaded.add(key)
         return
