@@ -92,6 +92,15 @@ def test_instruction_count_reads_both_kinds_of_cachegrind_tables(tmp_path, monke
                            "kernel_l1_read_misses": 9, "kernel_l2_read_misses": 2}
 
 
+def test_instruction_count_refuses_a_bad_specialise_variable_first(tmp_path):
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "instruction_count.py")],
+                         capture_output=True, text=True,
+                         env={**os.environ, "EVOIMRL_SPECIALISE": "three"})
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "EVOIMRL_SPECIALISE" in lines[0]
+
+
 def test_instruction_count_refuses_to_be_told_the_lengths_it_sets(tmp_path):
     res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "instruction_count.py"),
                           "--set", "lifetime.adulthood_steps_per_task=5"],

@@ -104,3 +104,15 @@ def test_a_run_warms_one_number_for_each_kernel_it_can_use(monkeypatch):
     assert kernel_numbers(smoke, subs) == [3, 6]
     monkeypatch.setenv(warm.SPECIALISE_ENV, "3,6")
     assert kernel_numbers(evolved) == [1, 3, 6]
+
+
+def test_warm_refuses_a_number_of_experts_outside_the_configs_range(tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm", "3", "40"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "n_experts" in lines[0] and "[1, 32]" in lines[0]
+    assert res.stdout == ""
