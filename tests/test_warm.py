@@ -116,3 +116,116 @@ def test_warm_refuses_a_number_of_experts_outside_the_configs_range(tmp_path):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "n_experts" in lines[0] and "[1, 32]" in lines[0]
     assert res.stdout == ""
+
+
+PROBE = """
+import contextlib, sys
+from numba.core import caching
+from evoimrl.lifetime.warm import serialised_cache_saves
+path, who, n, lock = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4] == "1"
+f = caching.IndexDataCacheFile(path, "probe", ("stamp", 1))
+with serialised_cache_saves() if lock else contextlib.nullcontext():
+    for i in range(n):
+        f.save((who, i), (who, i))
+"""
+
+
+def test_two_processes_saving_into_one_cache_index_keep_every_entry(tmp_path):
+    """numba reads, changes and rewrites a function's cache index on every save; with the
+    saves serialised two processes saving different signatures at once lose none, and each
+    entry's data file holds its own data."""
+    import subprocess
+    import sys
+
+    from numba.core import caching
+
+    n = 150
+    procs = [subprocess.Popen([sys.executable, "-c", PROBE, str(tmp_path), who, str(n), "1"])
+             for who in ("a", "b")]
+    assert [p.wait() for p in procs] == [0, 0]
+    f = caching.IndexDataCacheFile(str(tmp_path), "probe", ("stamp", 1))
+    index = f._load_index()
+    assert len(index) == 2 * n
+    assert len(set(index.values())) == 2 * n  # one data file each
+    for key in [("a", 0), ("b", 0), ("a", n - 1), ("b", n - 1)]:
+        assert f.load(key) == key
+
+
+def test_a_save_holds_the_lock_and_the_patch_is_undone(tmp_path, monkeypatch):
+    import fcntl
+
+    from numba.core import caching
+
+    seen = []
+
+    def probe(self, key, data):
+        with open(tmp_path / warm.SAVE_LOCK, "a") as other:  # another open file: conflicts
+            try:
+                fcntl.flock(other.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                seen.append("free")
+            except BlockingIOError:
+                seen.append("held")
+
+    monkeypatch.setattr(caching.IndexDataCacheFile, "save", probe)
+    f = caching.IndexDataCacheFile(str(tmp_path), "probe", ("stamp", 1))
+    with warm.serialised_cache_saves():
+        f.save("k", "v")
+    f.save("k", "v")
+    assert seen == ["held", "free"]
+
+
+def test_kernels_that_must_compile_compile_apart_and_are_then_loaded(monkeypatch, capsys):
+    from evoimrl import compile_notice
+
+    monkeypatch.delenv(warm.SPECIALISE_ENV, raising=False)
+    monkeypatch.setattr(warm, "_announced", set())
+    cached = {3: False, 4: False, 5: False}
+    monkeypatch.setattr(compile_notice, "kernel_cached", lambda n: cached[n])
+    apart, loaded = [], []
+    monkeypatch.setattr(warm, "_compile_apart", lambda ns, jobs: apart.append((ns, jobs)))
+    monkeypatch.setattr(warm, "warm_up", loaded.append)
+    warm.warm_all([4, 3, 5], jobs=2)  # 4 and 5 run one kernel
+    assert apart == [([4, 3], 2)] and loaded == [4, 3]
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and "3 experts" in err[1] and "any number of experts but 3" in err[0]
+    apart.clear(), loaded.clear()
+    warm.warm_all([3, 4], jobs=1)  # one core: here, one after the other
+    cached[3] = True
+    warm.warm_all([3, 4], jobs=2, announce=False)  # one to compile: here
+    assert apart == [] and loaded == [3, 4, 3, 4]
+    assert capsys.readouterr().err.count("compiling") == 2  # jobs=1 announces; False: silent
+
+    def fails(ns, jobs):
+        raise RuntimeError("compiling the lifetime kernel failed for 4 children: boom")
+
+    cached[3] = False
+    monkeypatch.setattr(warm, "_compile_apart", fails)
+    loaded.clear()
+    warm.warm_all([3, 4], jobs=2, announce=False)
+    assert loaded == [3, 4]  # compiled here instead
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "boom" in err[0] and "compiling here" in err[0]
+
+
+def test_a_failing_compile_process_names_its_number():
+    with pytest.raises(RuntimeError, match=r"99 children: .*n_experts: 99 is not in \[1, 32\]"):
+        warm._compile_apart([99], 1)
+
+
+def test_the_default_warms_one_number_per_kernel(monkeypatch):
+    monkeypatch.delenv(warm.SPECIALISE_ENV, raising=False)
+    assert warm.default_numbers(cores=2) == [1, 3]
+    assert warm.default_numbers(cores=1) == [3]  # the any-N kernel: at its first use
+    monkeypatch.setenv(warm.SPECIALISE_ENV, "1,2,3,36")
+    assert warm.default_numbers(cores=2) == [1, 2, 3, 4]
+
+
+def test_warm_refuses_a_bad_number_of_jobs(tmp_path):
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm", "--jobs", "0"],
+                         capture_output=True, text=True, cwd=tmp_path)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--jobs" in lines[0]

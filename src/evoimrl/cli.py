@@ -299,7 +299,8 @@ def _start_executor(args: argparse.Namespace, n_experts: list[int]
     """(executor, Dask client or None, a factory of a new local pool or None, where): the
     Dask cluster of --scheduler, or local workers after each compiled kernel the run uses
     (``n_experts``: one number of children per kernel, ``run.kernel_numbers``) is compiled
-    or loaded here, once, before they start; each worker then loads them all."""
+    or loaded here, once, before they start (several to compile: at the same time,
+    ``warm.warm_all``); each worker then loads them all."""
     from evoimrl.evolution.executors import (
         dask_executor,
         default_workers,
@@ -310,10 +311,10 @@ def _start_executor(args: argparse.Namespace, n_experts: list[int]
     if args.scheduler:
         executor, client = dask_executor(args.scheduler)
         return executor, client, None, f"Dask scheduler {args.scheduler}"
-    from evoimrl.evolution.evaluate import warm_up
+    from evoimrl.lifetime.warm import warm_all
     for n in n_experts:
         _compile_notice(args, n)
-        warm_up(n)
+    warm_all(n_experts, announce=False)  # kernels that must compile: at the same time
     workers = args.workers or default_workers()
     return (local_executor(workers, n_experts), None, executor_factory(workers, n_experts),
             f"{workers} local worker{'s' if workers > 1 else ''}")

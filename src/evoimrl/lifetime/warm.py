@@ -6,7 +6,9 @@ well under a second. A fresh install or an edit of ``kernels.py`` means compilin
 which takes minutes: the kernel for the presets' 3 experts, and the first time another
 number of experts is used, the one kernel for every other number (``kernels.experts_tag``).
 ``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first command after
-it does not wait; a command that does have to compile says so on stderr.
+it does not wait; a command that does have to compile says so on stderr. Kernels that must
+compile compile at the same time, one process each (:func:`warm_all`), their saves into
+numba's cache taken in turn (:func:`serialised_cache_saves`).
 """
 
 from __future__ import annotations
@@ -14,9 +16,10 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import subprocess
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 # loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
@@ -120,25 +123,156 @@ def warm_up(n_experts: int = 3) -> None:
     run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
 
 
+def available_cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+SAVE_LOCK = "evoimrl-cache-save.lock"  # beside numba's index files
+
+
+@contextlib.contextmanager
+def serialised_cache_saves() -> Iterator[None]:
+    """While inside, numba's cache saves of this process take an exclusive lock (a file
+    beside the index) for the whole read-change-write of the index and the data file. Two
+    processes that save different signatures of one function at the same moment would
+    otherwise both read the index without the other's entry: the entry written first is
+    lost, and both can pick the same data file name. Inert where ``fcntl`` is missing (the
+    callers then compile one kernel at a time)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    from numba.core import caching
+
+    original = caching.IndexDataCacheFile.save
+
+    def save(self: Any, key: Any, data: Any) -> None:
+        with open(os.path.join(self._cache_path, SAVE_LOCK), "a") as lock:
+            fcntl.flock(lock.fileno(), fcntl.LOCK_EX)  # released when the file closes
+            original(self, key, data)
+
+    caching.IndexDataCacheFile.save = save
+    try:
+        yield
+    finally:
+        caching.IndexDataCacheFile.save = original
+
+
+def _can_lock() -> bool:
+    try:
+        import fcntl  # noqa: F401
+    except ImportError:  # pragma: no cover - not POSIX
+        return False
+    return True
+
+
+def _compile_apart(numbers: Sequence[int], jobs: int) -> None:
+    """Compile the kernels of ``numbers`` in up to ``jobs`` processes at a time (each
+    ``python -m evoimrl.lifetime.warm --apart N``, its cache saves serialised). Raises
+    RuntimeError naming the number and the last line of its error if one fails."""
+    running: list[tuple[int, subprocess.Popen]] = []
+    failed: list[str] = []
+    pending = list(numbers)
+
+    def reap(one: tuple[int, subprocess.Popen]) -> None:
+        n, proc = one
+        _, err = proc.communicate()
+        if proc.returncode != 0:
+            last = (err.strip().splitlines() or ["(no message)"])[-1]
+            failed.append(f"{n} children: {last}")
+
+    while pending or running:
+        while pending and len(running) < jobs:
+            n = pending.pop(0)
+            running.append((n, subprocess.Popen(
+                [sys.executable, "-m", "evoimrl.lifetime.warm", "--apart", str(n)],
+                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)))
+        reap(running.pop(0))
+    if failed:
+        raise RuntimeError("compiling the lifetime kernel failed for " + "; ".join(failed))
+
+
+def warm_all(numbers: Sequence[int], jobs: int | None = None, announce: bool = True) -> None:
+    """Load or compile the lifetime kernel of each number of children in ``numbers`` (one
+    number per compiled kernel: ``run.kernel_numbers``; the numbers are passed to
+    :func:`warm_up`). When more than one of them must compile, they compile at the same time
+    in up to ``jobs`` processes (default: the cores available), then this process loads
+    them from the cache (if a process fails, they compile here, one at a time); one kernel
+    compiles here. ``announce``: print the compile notice for each kernel that must compile
+    (a caller that printed its own, :func:`evoimrl.compile_notice.notice_compile`, passes
+    False)."""
+    from evoimrl.compile_notice import kernel_cached
+    from evoimrl.lifetime.kernels import kernel_name
+
+    one: dict[int, int] = {}
+    for n in numbers:
+        one.setdefault(_served(n), n)  # one number per kernel
+    numbers = list(one.values())
+    todo = [n for n in numbers if kernel_cached(n) is False]
+    jobs = max(1, jobs or available_cores())
+    if announce:
+        for n in todo:
+            _notice(f"lifetime kernel for {kernel_name(n, specialised())}")
+            announced(n)
+    if len(todo) > 1 and jobs > 1 and _can_lock():
+        try:
+            _compile_apart(todo, min(jobs, len(todo)))
+        except RuntimeError as e:  # compiled here instead, where an error shows in full
+            print(f"evoimrl: {e}; compiling here, one kernel at a time", file=sys.stderr,
+                  flush=True)
+    for n in numbers:
+        warm_up(n)
+
+
+def default_numbers(cores: int | None = None) -> list[int]:
+    """What ``python -m evoimrl.lifetime.warm`` (``make install``) compiles: every
+    :func:`specialised` number that a number of experts can be (at most 32) and, with 2 or
+    more ``cores`` (default: the cores available), the smallest other number, for the kernel
+    that runs every other number; the kernels then compile at the same time. On one core
+    that one is left to its first use, as compiling it would double the install's wait."""
+    own = [n for n in specialised() if n <= 32]
+    if (cores or available_cores()) < 2 and own:
+        return own
+    other = next(n for n in range(1, 33) if n not in own)
+    return sorted([*own, other])
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m evoimrl.lifetime.warm",
-                                description="Compile (or load) the lifetime kernel into "
+                                description="Compile (or load) the lifetime kernels into "
                                 "numba's cache.")
-    p.add_argument("n_experts", type=int, nargs="*", default=[3],
-                   help="numbers of experts to compile for (default 3, the presets'; any "
-                   "other number compiles the kernel that serves every other number)")
+    p.add_argument("n_experts", type=int, nargs="*",
+                   help="numbers of experts to compile for (default: 3, the presets', and "
+                   "with 2 or more cores one other number, for the kernel that serves every "
+                   "other number)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="kernels compiled at the same time, one process each (default: the "
+                   "cores available)")
+    p.add_argument("--apart", type=int, help=argparse.SUPPRESS)  # one of warm_all's processes
     args = p.parse_args(argv)
-    bad = [n for n in args.n_experts if not 1 <= n <= 32]
+    bad = [n for n in [*args.n_experts, *([args.apart] if args.apart else [])]
+           if not 1 <= n <= 32]
     if bad:
         p.exit(2, f"n_experts: {bad[0]} is not in [1, 32]\n")
+    if args.jobs is not None and args.jobs < 1:
+        p.exit(2, f"--jobs: {args.jobs} is not a positive number of processes\n")
     from evoimrl.errors import ConfigError
 
     try:
         specialised()
     except ConfigError as e:
         p.exit(2, f"{e}\n")
-    for n in args.n_experts:
-        warm_up(n)
+    if args.apart:
+        announced(args.apart)  # the parent said it
+        with serialised_cache_saves():
+            warm_up(args.apart)
+        return 0
+    warm_all(args.n_experts or default_numbers(), args.jobs)
     return 0
 
 
