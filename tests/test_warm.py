@@ -119,14 +119,15 @@ def test_warm_refuses_a_number_of_experts_outside_the_configs_range(tmp_path):
 
 
 PROBE = """
-import contextlib, sys
+import sys
 from numba.core import caching
-from evoimrl.lifetime.warm import serialised_cache_saves
+from evoimrl.lifetime.warm import install_cache_lock
 path, who, n, lock = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4] == "1"
+if lock:
+    install_cache_lock()
 f = caching.IndexDataCacheFile(path, "probe", ("stamp", 1))
-with serialised_cache_saves() if lock else contextlib.nullcontext():
-    for i in range(n):
-        f.save((who, i), (who, i))
+for i in range(n):
+    f.save((who, i), (who, i))
 """
 
 
@@ -151,10 +152,12 @@ def test_two_processes_saving_into_one_cache_index_keep_every_entry(tmp_path):
         assert f.load(key) == key
 
 
-def test_a_save_holds_the_lock_and_the_patch_is_undone(tmp_path, monkeypatch):
+def test_a_save_holds_the_lock_and_the_lock_is_installed_once(tmp_path):
     import fcntl
 
     from numba.core import caching
+
+    import evoimrl.lifetime.run  # noqa: F401 - installs the lock
 
     seen = []
 
@@ -166,12 +169,14 @@ def test_a_save_holds_the_lock_and_the_patch_is_undone(tmp_path, monkeypatch):
             except BlockingIOError:
                 seen.append("held")
 
-    monkeypatch.setattr(caching.IndexDataCacheFile, "save", probe)
     f = caching.IndexDataCacheFile(str(tmp_path), "probe", ("stamp", 1))
-    with warm.serialised_cache_saves():
-        f.save("k", "v")
-    f.save("k", "v")
+    warm._locked(probe)(f, "k", "v")
+    probe(f, "k", "v")
     assert seen == ["held", "free"]
+    save = caching.IndexDataCacheFile.save
+    assert save.evoimrl_locked
+    warm.install_cache_lock()
+    assert caching.IndexDataCacheFile.save is save  # not wrapped twice
 
 
 def test_kernels_that_must_compile_compile_apart_and_are_then_loaded(monkeypatch, capsys):

@@ -24,9 +24,11 @@ from evoimrl.genomes import (
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.childhood import SKILL_EVERY, WINDOW
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
-from evoimrl.lifetime.warm import ensure_compiled, specialised
+from evoimrl.lifetime.warm import ensure_compiled, install_cache_lock, specialised
 from evoimrl.world.robot import retina_centre
 from evoimrl.world.world import World, build_world
+
+install_cache_lock()  # processes that compile at the same time: see its docstring
 
 
 def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:

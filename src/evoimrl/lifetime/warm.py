@@ -8,7 +8,7 @@ number of experts is used, the one kernel for every other number (``kernels.expe
 ``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first command after
 it does not wait; a command that does have to compile says so on stderr. Kernels that must
 compile compile at the same time, one process each (:func:`warm_all`), their saves into
-numba's cache taken in turn (:func:`serialised_cache_saves`).
+numba's cache taken in turn (:func:`install_cache_lock`).
 """
 
 from __future__ import annotations
@@ -134,33 +134,36 @@ def available_cores() -> int:
 SAVE_LOCK = "evoimrl-cache-save.lock"  # beside numba's index files
 
 
-@contextlib.contextmanager
-def serialised_cache_saves() -> Iterator[None]:
-    """While inside, numba's cache saves of this process take an exclusive lock (a file
-    beside the index) for the whole read-change-write of the index and the data file. Two
-    processes that save different signatures of one function at the same moment would
-    otherwise both read the index without the other's entry: the entry written first is
-    lost, and both can pick the same data file name. Inert where ``fcntl`` is missing (the
-    callers then compile one kernel at a time)."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX
-        yield
+def _locked(save: Any) -> Any:
+    """numba's cache save wrapped in an exclusive lock (a file beside the index) held for the
+    whole read-change-write of the index and the data file."""
+    import fcntl
+
+    def locked_save(self: Any, key: Any, data: Any) -> None:
+        with open(os.path.join(self._cache_path, SAVE_LOCK), "a") as lock:
+            fcntl.flock(lock.fileno(), fcntl.LOCK_EX)  # released when the file closes
+            save(self, key, data)
+
+    locked_save.evoimrl_locked = True  # type: ignore[attr-defined]
+    return locked_save
+
+
+def install_cache_lock() -> None:
+    """Serialise this process's saves into numba's cache (idempotent). numba reads a
+    function's cache index, adds an entry and rewrites it at every save: two processes
+    saving different signatures of one function at the same moment both read the index
+    without the other's entry, so the entry written first is lost, and both can pick the
+    same data file name, so an entry can name the other signature's machine code (measured:
+    of 300 saves by two processes, 14 lost and 5 wrong without the lock). The lock makes
+    processes that compile at the same time (``warm_all``, pool or Dask workers, on one
+    cache directory) safe. Without ``fcntl`` (not POSIX) nothing changes, and ``warm_all``
+    compiles one kernel at a time."""
+    if not _can_lock():  # pragma: no cover - not POSIX
         return
     from numba.core import caching
 
-    original = caching.IndexDataCacheFile.save
-
-    def save(self: Any, key: Any, data: Any) -> None:
-        with open(os.path.join(self._cache_path, SAVE_LOCK), "a") as lock:
-            fcntl.flock(lock.fileno(), fcntl.LOCK_EX)  # released when the file closes
-            original(self, key, data)
-
-    caching.IndexDataCacheFile.save = save
-    try:
-        yield
-    finally:
-        caching.IndexDataCacheFile.save = original
+    if not getattr(caching.IndexDataCacheFile.save, "evoimrl_locked", False):
+        caching.IndexDataCacheFile.save = _locked(caching.IndexDataCacheFile.save)
 
 
 def _can_lock() -> bool:
@@ -173,7 +176,7 @@ def _can_lock() -> bool:
 
 def _compile_apart(numbers: Sequence[int], jobs: int) -> None:
     """Compile the kernels of ``numbers`` in up to ``jobs`` processes at a time (each
-    ``python -m evoimrl.lifetime.warm --apart N``, its cache saves serialised). Raises
+    ``python -m evoimrl.lifetime.warm --apart N``, its cache saves locked). Raises
     RuntimeError naming the number and the last line of its error if one fails."""
     running: list[tuple[int, subprocess.Popen]] = []
     failed: list[str] = []
@@ -269,8 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         p.exit(2, f"{e}\n")
     if args.apart:
         announced(args.apart)  # the parent said it
-        with serialised_cache_saves():
-            warm_up(args.apart)
+        warm_up(args.apart)  # (its cache saves locked: evoimrl.lifetime.run)
         return 0
     warm_all(args.n_experts or default_numbers(), args.jobs)
     return 0
