@@ -12,8 +12,10 @@ The life also writes the compiled ``adulthood_task``'s machine code (the object 
 keeps for its cache) and the address it was loaded at, so each counted address maps onto an
 instruction of ``objdump -d``. Per adult step: the instructions of the adult task and of the
 functions compiled with it (``adulthood_task`` and its callees in the same object), each
-function's share, and (``--asm``) the disassembly of every instruction executed at least
-``--min`` times per adult step, with its count, in address order. ``--cache`` keeps the
+function's share, the hottest runs of instructions (contiguous code executed at least
+``--min`` times per adult step: a loop, a straight stretch), and (``--asm``) the disassembly
+of every instruction executed at least ``--min`` times per adult step, with its count, in
+address order. ``--cache`` keeps the
 compiled kernel between runs (numba's cache directory for valgrind's CPU; without it, a
 temporary one: 5-10 minutes of compiling). Prints one JSON object.
 """
@@ -214,8 +216,22 @@ def main(argv: list[str] | None = None) -> int:
             last = off
         Path(args.asm).parent.mkdir(parents=True, exist_ok=True)
         Path(args.asm).write_text("\n".join(lines) + "\n")
+    blocks: list[list] = []  # runs of instructions executed >= --min times, gaps < 16 bytes
+    last = None
+    for off, _fn, n, _text in rows:
+        if n < args.min:
+            last = None
+            continue
+        if last is None or off - last > 16:
+            blocks.append([off, 0, 0.0])
+        blocks[-1][1] += 1
+        blocks[-1][2] += n
+        last = off
     result = {"adult_steps": extra, "set": args.set,
               "instructions_per_adult_step": round(total, 1),
+              "hottest_runs": [{"offset": f"{o:x}", "instructions": k,
+                                "per_adult_step": round(c, 1)}
+                               for o, k, c in sorted(blocks, key=lambda b: -b[2])[:8]],
               "by_function": {k: round(v, 1) for k, v in
                               sorted(by_function.items(), key=lambda kv: -kv[1])}}
     return emit(result, args.out)

@@ -45,6 +45,31 @@ def test_sense_key_is_the_bit_mask_of_the_active_inputs():
     assert max(seen) > 0  # the robot saw trails: the comparison is not vacuous
 
 
+@pytest.mark.parametrize("retina", [
+    (),  # 2 x 6 points, 36 inputs: the pattern (vector arithmetic), then its set bits
+    ("robot.retina_columns=[10.0, 6.0, 2.0, -2.0, -6.0]",),  # 10 points: a scalar remainder
+    ("robot.retina_rows=[16.0, 19.0, 22.0, 25.0]",)])  # 24 points, 72 inputs: branch-free
+def test_sense_reads_the_retina_of_the_plain_world_in_input_order(retina):
+    from evoimrl.world.robot import read_retina
+
+    cfg = load_config("paper", overrides=list(retina))
+    world = build_world(cfg.world, cfg.robot)
+    P, _ = kernel_params(cfg)
+    rng = np.random.default_rng(1)
+    active = np.zeros(cfg.robot.n_inputs + 4, dtype=np.uint64)
+    lit = 0
+    for _ in range(300):
+        h = rng.uniform(0, 2 * math.pi)
+        x, y = rng.uniform(30, 210, size=2)
+        pose = np.array([x, y, h, math.cos(h), math.sin(h)])
+        n = K.sense(pose, world.raster, P[K.P_INV_RES], P[K.P_PAD], world.ahead,
+                    world.lateral, active, 0.0, rng)
+        want = np.flatnonzero(read_retina(world.floor, cfg.robot, x, y, h))
+        assert active[:n].tolist() == want.tolist()
+        lit += n
+    assert lit > 300  # trails were seen: the comparison is not vacuous
+
+
 @pytest.mark.parametrize("ne", [1, 3])
 def test_adult_commands_are_the_actors_commands_and_the_table_fills_safely(ne):
     cfg = load_config("paper")

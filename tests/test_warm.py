@@ -180,12 +180,10 @@ def test_a_save_holds_the_lock_and_the_lock_is_installed_once(tmp_path):
 
 
 def test_kernels_that_must_compile_compile_apart_and_are_then_loaded(monkeypatch, capsys):
-    from evoimrl import compile_notice
-
     monkeypatch.delenv(warm.SPECIALISE_ENV, raising=False)
     monkeypatch.setattr(warm, "_announced", set())
     cached = {3: False, 4: False, 5: False}
-    monkeypatch.setattr(compile_notice, "kernel_cached", lambda n: cached[n])
+    monkeypatch.setattr(warm, "kernel_cached", lambda n: cached[n])
     apart, loaded = [], []
     monkeypatch.setattr(warm, "_compile_apart", lambda ns, jobs: apart.append((ns, jobs)))
     monkeypatch.setattr(warm, "warm_up", loaded.append)

@@ -12,32 +12,8 @@ from __future__ import annotations
 
 import sys
 
-
-def kernel_cached(n_experts: int) -> bool | None:
-    """Whether numba's on-disk cache holds the lifetime kernel for ``n_experts`` experts,
-    built for this machine from the current sources. ``None`` when that cannot be told (numba's
-    cache layout is not a public API)."""
-    try:
-        import numba
-
-        from evoimrl.lifetime import kernels as K
-        from evoimrl.lifetime.warm import specialised
-
-        # the type of the kernel's last argument tells which compiled kernel a signature is
-        tag = numba.typeof(K.experts_tag(n_experts, specialised()))
-        disp = K.lifetime_kernel
-        if any(sig[-1] == tag for sig in disp.overloads):  # compiled in this process
-            return True
-        cache = disp._cache
-        index = cache._cache_file._load_index()  # {} when missing or stale (source stamp)
-        magic = disp.targetctx.codegen().magic_tuple()
-        for key in index:  # (signature, target machine, source hashes)
-            sig, target = key[0], key[1]
-            if target == magic and sig[-1] == tag:
-                return True
-        return False
-    except Exception:  # noqa: BLE001 - a notice must never break a command
-        return None
+# re-exported: the check lives beside the kernel's warm-up, which uses it too
+from evoimrl.lifetime.warm import kernel_cached
 
 
 def notice_compile(n_experts: int, quiet: bool = False) -> bool:

@@ -36,6 +36,7 @@ from collections import namedtuple
 
 import numba
 import numpy as np
+from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
@@ -267,6 +268,59 @@ def stack_scratch(typingctx):
     return _SCRATCH_TYPE(), impl
 
 
+LANES = 4  # doubles per vector operation of row_add and row_sum (256 bits)
+
+
+def _vector_add(builder, dst, src, m):
+    """LLVM IR: dst[:m] += src[:m] (double pointers), LANES doubles per operation, then the
+    rest one by one. Each element gets the same IEEE addition as a scalar loop's."""
+    vec = ir.VectorType(ir.DoubleType(), LANES)
+    lanes = ir.Constant(m.type, LANES)
+    whole = builder.udiv(m, lanes)
+    with cgutils.for_range(builder, whole) as loop:
+        off = builder.mul(loop.index, lanes)
+        d = builder.bitcast(builder.gep(dst, [off]), vec.as_pointer())
+        v = builder.fadd(builder.load(d, align=8),
+                         builder.load(builder.bitcast(builder.gep(src, [off]),
+                                                      vec.as_pointer()), align=8))
+        builder.store(v, d, align=8)
+    with cgutils.for_range_slice(builder, builder.mul(whole, lanes), m,
+                                 ir.Constant(m.type, 1)) as (j, _):
+        d = builder.gep(dst, [j])
+        builder.store(builder.fadd(builder.load(d), builder.load(builder.gep(src, [j]))), d)
+
+
+def _row_pointer(context, builder, aty, a, r):
+    """LLVM IR: the address of a[r, 0] of the C-contiguous 2-d array a."""
+    ary = context.make_array(aty)(context, builder, a)
+    return cgutils.get_item_pointer(context, builder, aty, ary,
+                                    [r, context.get_constant(types.intp, 0)])
+
+
+@intrinsic
+def row_add(typingctx, G, r, U, m):
+    """G[r, :m] += U[:m] in vector operations (the compiler's own vectoriser leaves this
+    loop scalar: U lives in scalar registers). Lives are the same bit for bit."""
+    def impl(context, builder, signature, args):
+        u = context.make_array(signature.args[2])(context, builder, args[2])
+        _vector_add(builder, _row_pointer(context, builder, signature.args[0], args[0],
+                                          args[1]), u.data, args[3])
+        return context.get_dummy_value()
+    return types.none(G, r, U, m), impl
+
+
+@intrinsic
+def row_sum(typingctx, S, G, r, m):
+    """S[:m] += G[r, :m] in vector operations (a sum over rows into stack scratch S keeps
+    its partial sums in vector registers)."""
+    def impl(context, builder, signature, args):
+        acc = context.make_array(signature.args[0])(context, builder, args[0])
+        _vector_add(builder, acc.data, _row_pointer(context, builder, signature.args[1],
+                                                    args[1], args[2]), args[3])
+        return context.get_dummy_value()
+    return types.none(S, G, r, m), impl
+
+
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _sigmoid(z):
     return 1.0 / (1.0 + math.exp(-z))
@@ -317,11 +371,98 @@ def _raster_at(raster, x, y, c, s, ahead, lateral, inv_res, pad):
     return raster[iy, ix]
 
 
+@intrinsic
+def retina_pattern(typingctx, raster, ahead, lateral, xy, cs, scale):
+    """The input pattern of the noise-free retina (bit 3 j + c: colour c at sampling point
+    j): the sum over the points of ``(raster[iy, ix] & 7) << 3 j`` with ix = int((x + ahead
+    cos - lateral sin) inv_res + pad) and iy = int((y + ahead sin + lateral cos) inv_res +
+    pad), as :func:`_raster_at` computes them. ``xy`` = (x, y), ``cs`` = (cos, sin) of the
+    heading, ``scale`` = (inv_res, pad).
+
+    The points' coordinates are computed LANES at a time in vector instructions (the same
+    IEEE operations in the same order per point, so the same cells), the cell indices as
+    32-bit integers (a raster side is at most 10,000 cells plus its border, by the
+    configuration's check: under 2^31 cells), the rest of the points one by one. The
+    compiler does not vectorise the plain loop well: the conversion to a 64-bit index has no
+    vector instruction on AVX2, and a row of 6 points leaves most of a vector loop to its
+    scalar remainder."""
+    def impl(context, builder, signature, args):
+        rty, aty, lty = signature.args[:3]
+        ras = context.make_array(rty)(context, builder, args[0])
+        ahd = context.make_array(aty)(context, builder, args[1])
+        lat = context.make_array(lty)(context, builder, args[2])
+        def doubles(k):  # the pair as doubles, whatever number types were passed
+            pair = cgutils.unpack_tuple(builder, args[k], 2)
+            return [context.cast(builder, v, t, types.float64)
+                    for v, t in zip(pair, signature.args[k], strict=True)]
+
+        x, y = doubles(3)
+        c, s = doubles(4)
+        inv, pad = doubles(5)
+        i64, i32 = ir.IntType(64), ir.IntType(32)
+        dvec, ivec = ir.VectorType(ir.DoubleType(), LANES), ir.VectorType(i32, LANES)
+
+        def splat(v, vt):
+            out = ir.Constant(vt, ir.Undefined)
+            for k in range(LANES):
+                out = builder.insert_element(out, v, ir.Constant(i32, k))
+            return out
+
+        def cells(a, lt, xs, ys, cs_, ss, invs, pads, ity):
+            px = builder.fsub(builder.fadd(xs, builder.fmul(a, cs_)), builder.fmul(lt, ss))
+            py = builder.fadd(builder.fadd(ys, builder.fmul(a, ss)), builder.fmul(lt, cs_))
+            ix = builder.fptosi(builder.fadd(builder.fmul(px, invs), pads), ity)
+            iy = builder.fptosi(builder.fadd(builder.fmul(py, invs), pads), ity)
+            return ix, iy
+
+        def colour(flat, j):
+            cell = builder.load(builder.gep(ras.data, [builder.zext(flat, i64)]))
+            bits = builder.and_(builder.zext(cell, i64), ir.Constant(i64, 7))
+            return builder.shl(bits, builder.mul(j, ir.Constant(i64, 3)))
+
+        points = cgutils.unpack_tuple(builder, ahd.shape, 1)[0]
+        row = builder.trunc(cgutils.unpack_tuple(builder, ras.strides, 2)[0], i32)  # bytes
+        vx, vy, vc, vs, vinv, vpad = (splat(v, dvec) for v in (x, y, c, s, inv, pad))
+        vrow = splat(row, ivec)
+        key = cgutils.alloca_once_value(builder, ir.Constant(i64, 0))
+        lanes = ir.Constant(i64, LANES)
+        groups = builder.udiv(points, lanes)
+        with cgutils.for_range(builder, groups) as loop:
+            j0 = builder.mul(loop.index, lanes)
+            a = builder.load(builder.bitcast(builder.gep(ahd.data, [j0]), dvec.as_pointer()),
+                             align=8)
+            lt = builder.load(builder.bitcast(builder.gep(lat.data, [j0]), dvec.as_pointer()),
+                              align=8)
+            ix, iy = cells(a, lt, vx, vy, vc, vs, vinv, vpad, ivec)
+            flat = builder.add(builder.mul(iy, vrow), ix)
+            acc = builder.load(key)
+            for k in range(LANES):
+                acc = builder.or_(acc, colour(builder.extract_element(flat, ir.Constant(i32, k)),
+                                              builder.add(j0, ir.Constant(i64, k))))
+            builder.store(acc, key)
+        with cgutils.for_range_slice(builder, builder.mul(groups, lanes), points,
+                                     ir.Constant(i64, 1)) as (j, _):
+            ix, iy = cells(builder.load(builder.gep(ahd.data, [j])),
+                           builder.load(builder.gep(lat.data, [j])), x, y, c, s, inv, pad, i32)
+            builder.store(builder.or_(builder.load(key),
+                                      colour(builder.add(builder.mul(iy, row), ix), j)), key)
+        return builder.load(key)
+    return types.int64(raster, ahead, lateral, xy, cs, scale), impl
+
+
+@intrinsic
+def _trailing_zeros(typingctx, m):
+    """The index of the lowest set bit of the (non-zero) int64 ``m``: one instruction."""
+    def impl(context, builder, signature, args):
+        return builder.cttz(args[0], ir.Constant(ir.IntType(1), 1))
+    return types.int64(types.int64), impl
+
+
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng):
-    """Write the indices of the active receptors into ``active``; return (their number, the
-    input pattern as a bit mask: bit i set when input i is active, meaningful for up to 63
-    inputs).
+    """Write the indices of the active receptors into ``active``, in increasing order; return
+    (their number, the input pattern as a bit mask: bit i set when input i is active,
+    meaningful for up to 63 inputs).
 
     ``pose`` is (x, y, heading, cos heading, sin heading). Input ``3 * j + c`` is colour c at
     sampling point j (near row first, left to right). ``raster`` is the floor with a border of
@@ -348,6 +489,15 @@ def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, 
                     active[np.uint64(n)] = 3 * j + col
                     n += 1
                     key |= 1 << (3 * j + col)
+    elif 3 * ahead.shape[0] <= 63:
+        # the pattern first (vector arithmetic: retina_pattern), then the active inputs from
+        # its set bits, lowest first (a few instructions per active input, about 4 of 36)
+        key = retina_pattern(raster, ahead, lateral, (x, y), (c, s), (inv_res, pad))
+        m = key
+        while m != 0:
+            active[np.uint64(n)] = _trailing_zeros(m)
+            n += 1
+            m &= m - 1
     else:
         for j in range(ahead.shape[0]):
             b = _raster_at(raster, x, y, c, s, ahead[j], lateral[j], inv_res, pad)
@@ -822,9 +972,7 @@ def _sums(G, active, n, S, ne):
     for j in range(2 * ne + 2):
         S[j] = G[b, j]
     for i in range(n):
-        r = active[i]
-        for j in range(2 * ne + 2):
-            S[j] += G[r, j]
+        row_sum(S, G, active[i], 2 * ne + 2)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -879,13 +1027,9 @@ def learn_and_score(G, ts, cur, n_cur, nxt, n_nxt, probs, k, reward, terminal, v
     gv = 1.0 / cv
     U[2 * ne] = -bv * gv
     U[2 * ne + 1] = gv
-    b = G.shape[0] - 1
-    for j in range(2 * ne + 2):
-        G[b, j] += U[j]
+    row_add(G, G.shape[0] - 1, U, 2 * ne + 2)
     for i in range(n_cur):
-        r = cur[i]
-        for j in range(2 * ne + 2):
-            G[r, j] += U[j]
+        row_add(G, cur[i], U, 2 * ne + 2)
     S = grad
     _sums(G, nxt, n_nxt, S, ne)
     sw = S[2 * ne]

@@ -64,6 +64,32 @@ def specialised() -> tuple[int, ...]:
     return numbers
 
 
+def kernel_cached(n_experts: int) -> bool | None:
+    """Whether numba's on-disk cache holds the lifetime kernel for ``n_experts`` experts,
+    built for this machine from the current sources. ``None`` when that cannot be told (numba's
+    cache layout is not a public API)."""
+    try:
+        import numba
+
+        from evoimrl.lifetime import kernels as K
+
+        # the type of the kernel's last argument tells which compiled kernel a signature is
+        tag = numba.typeof(K.experts_tag(n_experts, specialised()))
+        disp = K.lifetime_kernel
+        if any(sig[-1] == tag for sig in disp.overloads):  # compiled in this process
+            return True
+        cache = disp._cache
+        index = cache._cache_file._load_index()  # {} when missing or stale (source stamp)
+        magic = disp.targetctx.codegen().magic_tuple()
+        for key in index:  # (signature, target machine, source hashes)
+            sig, target = key[0], key[1]
+            if target == magic and sig[-1] == tag:
+                return True
+        return False
+    except Exception:  # noqa: BLE001 - a notice must never break a command
+        return None
+
+
 def _served(n_experts: int) -> int:
     from evoimrl.lifetime.kernels import compiled_for
 
@@ -209,7 +235,6 @@ def warm_all(numbers: Sequence[int], jobs: int | None = None, announce: bool = T
     compiles here. ``announce``: print the compile notice for each kernel that must compile
     (a caller that printed its own, :func:`evoimrl.compile_notice.notice_compile`, passes
     False)."""
-    from evoimrl.compile_notice import kernel_cached
     from evoimrl.lifetime.kernels import kernel_name
 
     one: dict[int, int] = {}
@@ -279,4 +304,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # run as the imported module, not as __main__: the rest of the package imports
+    # evoimrl.lifetime.warm, and the notices' bookkeeping must be that module's
+    from evoimrl.lifetime.warm import main as _main
+
+    sys.exit(_main())
