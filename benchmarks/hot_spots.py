@@ -66,17 +66,29 @@ def _dump_code(path: str, cache: str) -> None:
     with index.open("rb") as f:
         pickle.load(f)  # numba's version
         _, overloads = pickle.loads(f.read())
-    key, data = sorted(overloads.items(),
+    lived = set(K.lifetime_kernel.overloads)  # the kernels this life ran
+    key, data = sorted(((k, d) for k, d in overloads.items() if k[0] in lived),
                        key=lambda kv: not isinstance(kv[0][0][-1], types.UniTuple))[0]
     code = _elf(pickle.loads((index.parent / data).read_bytes()))
     Path(path + ".o").write_bytes(code)
-    symbols = subprocess.run(["objdump", "-t", path + ".o"], check=True, capture_output=True,
-                             text=True).stdout
+    symbols = _run(["objdump", "-t", path + ".o"]).stdout
     name = next(line.split()[-1] for line in symbols.splitlines()
                 if " F " in line and _short(line.split()[-1]) == "adulthood_task")
     cres = next(c for s, c in K.lifetime_kernel.overloads.items() if s == key[0])
     address = cres.library.get_pointer_to_function(name)
     Path(path + ".json").write_text(json.dumps({"symbol": name, "address": address}))
+
+
+def _run(cmd: list[str], **kwargs) -> subprocess.CompletedProcess:
+    """subprocess.run with check: a failure ends the script with one line (the command's
+    last line of error output), exit code 1, not a traceback."""
+    try:
+        return subprocess.run(cmd, check=True, capture_output=True, text=True, **kwargs)
+    except subprocess.CalledProcessError as e:
+        last = (e.stderr or "").strip().splitlines()[-1:] or ["(no error output)"]
+        print(f"{Path(sys.argv[0]).name}: {Path(cmd[0]).name} failed: {last[0]}",
+              file=sys.stderr)
+        raise SystemExit(1) from None
 
 
 def _counts(path: Path) -> dict[int, int]:
@@ -99,15 +111,13 @@ def _counts(path: Path) -> dict[int, int]:
 def _disassembly(obj: Path) -> tuple[dict[str, int], list[tuple[int, str]]]:
     """(function symbol -> offset in .ltext, [(offset, instruction text)]) of the object."""
     symbols = {}
-    for line in subprocess.run(["objdump", "-t", str(obj)], check=True, capture_output=True,
-                               text=True).stdout.splitlines():
+    for line in _run(["objdump", "-t", str(obj)]).stdout.splitlines():
         parts = line.split()
         if len(parts) >= 6 and parts[2] == "F" and parts[3] == ".ltext":
             symbols[parts[-1]] = int(parts[0], 16)
     code = []
-    for line in subprocess.run(["objdump", "-d", "--no-show-raw-insn", "-M", "intel",
-                                "-j", ".ltext", str(obj)], check=True, capture_output=True,
-                               text=True).stdout.splitlines():
+    for line in _run(["objdump", "-d", "--no-show-raw-insn", "-M", "intel", "-j", ".ltext",
+                      str(obj)]).stdout.splitlines():
         m = re.match(r"\s+([0-9a-f]+):\s+(.*)", line)
         if m:  # jump targets as offsets, without the long mangled names
             text = re.sub(r"<[^>]*?(\+0x[0-9a-f]+)?>", lambda t: f"<{t.group(1) or ''}>",
@@ -165,18 +175,16 @@ def main(argv: list[str] | None = None) -> int:
         env = dict(os.environ, NUMBA_CPU_NAME="haswell", NUMBA_CPU_FEATURES=FEATURES,
                    NUMBA_CACHE_DIR=cache)
         print("compiling (or loading) the kernel for valgrind's CPU ...", file=sys.stderr)
-        subprocess.run(me + ["--life", str(SMALL), *sets], env=env, check=True,
-                       capture_output=True)
+        _run(me + ["--life", str(SMALL), *sets], env=env)
         per: dict[int, dict[int, int]] = {}
         where: dict[int, dict] = {}
         for steps in (SMALL, LARGE):
             print(f"valgrind, {steps} adult steps per task ...", file=sys.stderr)
             out = Path(tmp) / f"cg.{steps}"
             dump = str(Path(tmp) / f"code.{steps}")
-            subprocess.run(["valgrind", "--tool=callgrind", "--dump-instr=yes",
-                            "--compress-pos=no", "--compress-strings=no",
-                            f"--callgrind-out-file={out}", *me, "--life", str(steps),
-                            "--dump", dump, *sets], env=env, check=True, capture_output=True)
+            _run(["valgrind", "--tool=callgrind", "--dump-instr=yes", "--compress-pos=no",
+                  "--compress-strings=no", f"--callgrind-out-file={out}", *me, "--life",
+                  str(steps), "--dump", dump, *sets], env=env)
             per[steps] = _counts(out)
             where[steps] = json.loads(Path(dump + ".json").read_text())
         symbols, code = _disassembly(Path(str(Path(tmp) / f"code.{LARGE}") + ".o"))

@@ -37,12 +37,17 @@ def test_bench_reports_speed_and_memory_of_a_full_lifetime():
 ])
 def test_kernel_ab_refuses_bad_arguments_in_one_line(args, field, tmp_path):
     """Before any checkout or compile: exit 2, one line naming the argument, no file."""
-    out = tmp_path / "ab.json"
-    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "kernel_ab.py"), *args,
+    _refused("kernel_ab.py", args, field, tmp_path)
+
+
+def _refused(script, args, field, tmp_path):
+    """The benchmark script refuses ``args``: exit 2, one line naming ``field``, no file."""
+    out = tmp_path / "out.json"
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args,
                           "--out", str(out)], capture_output=True, text=True)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and field in lines[0]
+    assert len(lines) == 1 and field in lines[0], res.stderr
     assert not out.exists()
 
 
@@ -108,3 +113,24 @@ def test_instruction_count_refuses_to_be_told_the_lengths_it_sets(tmp_path):
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "lifetime.adulthood_steps_per_task" in lines[0]
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--set", "experts.n_experts=0"], "experts.n_experts"),
+    (["--set", "lifetime.fitness_window=5"], "lifetime.fitness_window"),
+    (["--min", "-1"], "--min"),
+])
+def test_hot_spots_refuses_bad_arguments_first(tmp_path, args, field):
+    _refused("hot_spots.py", args, field, tmp_path)
+
+
+def test_hot_spots_reads_callgrinds_instruction_counts(tmp_path):
+    """Cost lines 'ADDRESS LINE COUNT' add up per address; the line after a call is the
+    callee's inclusive cost and is skipped."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import hot_spots
+
+    f = tmp_path / "cg.out"
+    f.write_text("positions: instr line\nevents: Ir\nfn=0x10\n0x10 0 5\n0x14 0 2\n"
+                 "calls=1 0x99 0\n0x14 0 1000\n0x10 0 3\n")
+    assert dict(hot_spots._counts(f)) == {0x10: 8, 0x14: 2}

@@ -207,3 +207,32 @@ def test_the_stack_scratch_holds_the_largest_selector_the_config_allows():
         with pytest.raises(ConfigError):
             load_config("paper", overrides=[bad])
     assert K.STACK_SCRATCH >= 2 * (32 + 8) + 5
+
+
+def test_the_vector_intrinsics_add_rows_and_refuse_arrays_they_would_misread():
+    import numba
+    from numba.core.errors import TypingError
+
+    @numba.njit
+    def add(G, r, U, m):
+        K.row_add(G, r, U, m)
+
+    @numba.njit
+    def acc(S, G, r, m):
+        K.row_sum(S, G, r, m)
+
+    rng = np.random.default_rng(2)
+    G, U = rng.normal(size=(3, 10)), rng.normal(size=10)
+    for m in (10, 8, 6, 3):  # whole vectors of 4 and the rest one by one
+        want = G.copy()
+        want[1, :m] += U[:m]
+        add(G, 1, U, m)
+        assert np.array_equal(G, want)
+        S = rng.normal(size=10)
+        before = S.copy()
+        acc(S, G, 2, m)
+        assert np.array_equal(S[:m], before[:m] + G[2, :m]) and np.array_equal(S[m:], before[m:])
+    with pytest.raises(TypingError):
+        add(G[:, ::2], 0, U, 4)  # not contiguous: the intrinsic would read the wrong numbers
+    with pytest.raises(TypingError):
+        acc(S, G.T, 0, 2)

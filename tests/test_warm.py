@@ -119,37 +119,47 @@ def test_warm_refuses_a_number_of_experts_outside_the_configs_range(tmp_path):
 
 
 PROBE = """
-import sys
+import os, sys, time
 from numba.core import caching
 from evoimrl.lifetime.warm import install_cache_lock
 path, who, n, lock = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4] == "1"
 if lock:
     install_cache_lock()
 f = caching.IndexDataCacheFile(path, "probe", ("stamp", 1))
+open(os.path.join(path, "ready." + who), "w").close()
+while not os.path.exists(os.path.join(path, "go")):  # both start saving together
+    time.sleep(0.001)
 for i in range(n):
     f.save((who, i), (who, i))
 """
 
 
-def test_two_processes_saving_into_one_cache_index_keep_every_entry(tmp_path):
-    """numba reads, changes and rewrites a function's cache index on every save; with the
-    saves serialised two processes saving different signatures at once lose none, and each
-    entry's data file holds its own data."""
+def race(path, n, lock):
+    """Two processes saving n entries each into one numba cache index at the same moment;
+    returns (entries kept, entries whose data file holds another entry's data)."""
     import subprocess
     import sys
+    import time
 
     from numba.core import caching
 
-    n = 150
-    procs = [subprocess.Popen([sys.executable, "-c", PROBE, str(tmp_path), who, str(n), "1"])
-             for who in ("a", "b")]
+    procs = [subprocess.Popen([sys.executable, "-c", PROBE, str(path), who, str(n),
+                               "1" if lock else "0"]) for who in ("a", "b")]
+    while not all((path / f"ready.{who}").exists() for who in ("a", "b")):
+        time.sleep(0.01)
+    (path / "go").touch()
     assert [p.wait() for p in procs] == [0, 0]
-    f = caching.IndexDataCacheFile(str(tmp_path), "probe", ("stamp", 1))
+    f = caching.IndexDataCacheFile(str(path), "probe", ("stamp", 1))
     index = f._load_index()
-    assert len(index) == 2 * n
-    assert len(set(index.values())) == 2 * n  # one data file each
-    for key in [("a", 0), ("b", 0), ("a", n - 1), ("b", n - 1)]:
-        assert f.load(key) == key
+    return len(index), sum(1 for key in index if f.load(key) != key)
+
+
+def test_two_processes_saving_into_one_cache_index_keep_every_entry(tmp_path):
+    """numba reads, changes and rewrites a function's cache index on every save; with the
+    saves locked, two processes saving different signatures at the same moment lose none,
+    and each entry's data file holds its own data. (Without the lock they lose entries:
+    results/compile_time/cache_race_2026-12-17.json, `python tests/test_warm.py`.)"""
+    assert race(tmp_path, 150, lock=True) == (300, 0)
 
 
 def test_a_save_holds_the_lock_and_the_lock_is_installed_once(tmp_path):
@@ -173,10 +183,11 @@ def test_a_save_holds_the_lock_and_the_lock_is_installed_once(tmp_path):
     warm._locked(probe)(f, "k", "v")
     probe(f, "k", "v")
     assert seen == ["held", "free"]
-    save = caching.IndexDataCacheFile.save
-    assert save.evoimrl_locked
+    save, load = caching.IndexDataCacheFile.save, caching.IndexDataCacheFile.load
+    assert save.evoimrl_locked and load.evoimrl_locked  # loads take the lock shared
     warm.install_cache_lock()
     assert caching.IndexDataCacheFile.save is save  # not wrapped twice
+    assert caching.IndexDataCacheFile.load is load
 
 
 def test_kernels_that_must_compile_compile_apart_and_are_then_loaded(monkeypatch, capsys):
@@ -221,14 +232,33 @@ def test_the_default_warms_one_number_per_kernel(monkeypatch):
     assert warm.default_numbers(cores=1) == [3]  # the any-N kernel: at its first use
     monkeypatch.setenv(warm.SPECIALISE_ENV, "1,2,3,36")
     assert warm.default_numbers(cores=2) == [1, 2, 3, 4]
+    monkeypatch.setenv(warm.SPECIALISE_ENV, ",".join(map(str, range(1, 33))))
+    assert warm.default_numbers(cores=2) == list(range(1, 33))  # no other kernel left
 
 
-def test_warm_refuses_a_bad_number_of_jobs(tmp_path):
+@pytest.mark.parametrize("args, field", [(["--jobs", "0"], "--jobs"),
+                                         (["--apart", "0"], "n_experts")])
+def test_warm_refuses_bad_arguments(tmp_path, args, field):
     import subprocess
     import sys
 
-    res = subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm", "--jobs", "0"],
+    res = subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm", *args],
                          capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--jobs" in lines[0]
+    assert len(lines) == 1 and field in lines[0]
+
+
+if __name__ == "__main__":  # the race without and with the lock, 5 times each
+    import json
+    import tempfile
+    from pathlib import Path
+
+    out = {}
+    for lock in (False, True):
+        runs = []
+        for _ in range(5):
+            with tempfile.TemporaryDirectory() as d:
+                runs.append(race(Path(d), 150, lock))
+        out["locked" if lock else "unlocked"] = [{"kept": k, "wrong_data": w} for k, w in runs]
+    print(json.dumps(out, indent=1))

@@ -233,7 +233,8 @@ def workspace(n_experts, n_weights):
     """Scratch space of one lifetime (:class:`Work`); the kernel allocates nothing."""
     m = 2 * n_experts + 5  # (pi, z) and 2 N + 2 packed columns, with room to spare
     ckeys, cvals = actor_cache(n_experts)
-    # active-index buffers get 3 spare slots for the branch-free writes of sense()
+    # active-index buffers get 3 spare slots for the branch-free writes of sense() (more than
+    # 63 inputs)
     # (unsigned: input indices; numba indexes with them without a negative-index wraparound)
     return Work(bufs=np.zeros((4, n_weights + 3), dtype=np.uint64), probs=np.zeros(m),
                 probs_prev=np.zeros(m), grad=np.zeros(m), y=np.zeros(2),
@@ -297,10 +298,29 @@ def _row_pointer(context, builder, aty, a, r):
                                     [r, context.get_constant(types.intp, 0)])
 
 
+def _contiguous(*arrays, ndims, dtype=types.float64):
+    """Typing guard of the vector intrinsics, which read memory by plain offsets: every array
+    C-contiguous with the given dimensions and element type (else numba's typing fails, not
+    the arithmetic)."""
+    return all(isinstance(a, types.Array) and a.layout == "C" and a.ndim == d and a.dtype == dtype
+               for a, d in zip(arrays, ndims, strict=True))
+
+
+def _integers(*values):
+    return all(isinstance(v, types.Integer) for v in values)
+
+
+def _number_pairs(*values):
+    return all(isinstance(v, types.BaseTuple) and len(v) == 2
+               and all(isinstance(t, (types.Integer, types.Float)) for t in v) for v in values)
+
+
 @intrinsic
 def row_add(typingctx, G, r, U, m):
     """G[r, :m] += U[:m] in vector operations (the compiler's own vectoriser leaves this
     loop scalar: U lives in scalar registers). Lives are the same bit for bit."""
+    if not (_contiguous(G, U, ndims=(2, 1)) and _integers(r, m)):
+        return None
     def impl(context, builder, signature, args):
         u = context.make_array(signature.args[2])(context, builder, args[2])
         _vector_add(builder, _row_pointer(context, builder, signature.args[0], args[0],
@@ -313,6 +333,8 @@ def row_add(typingctx, G, r, U, m):
 def row_sum(typingctx, S, G, r, m):
     """S[:m] += G[r, :m] in vector operations (a sum over rows into stack scratch S keeps
     its partial sums in vector registers)."""
+    if not (_contiguous(S, G, ndims=(1, 2)) and _integers(r, m)):
+        return None
     def impl(context, builder, signature, args):
         acc = context.make_array(signature.args[0])(context, builder, args[0])
         _vector_add(builder, acc.data, _row_pointer(context, builder, signature.args[1],
@@ -386,6 +408,9 @@ def retina_pattern(typingctx, raster, ahead, lateral, xy, cs, scale):
     compiler does not vectorise the plain loop well: the conversion to a 64-bit index has no
     vector instruction on AVX2, and a row of 6 points leaves most of a vector loop to its
     scalar remainder."""
+    if not (_contiguous(raster, ndims=(2,), dtype=types.uint8)
+            and _contiguous(ahead, lateral, ndims=(1, 1)) and _number_pairs(xy, cs, scale)):
+        return None
     def impl(context, builder, signature, args):
         rty, aty, lty = signature.args[:3]
         ras = context.make_array(rty)(context, builder, args[0])

@@ -24,7 +24,7 @@ from typing import Any
 
 # loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
 NOTICE_AFTER_S = 3.0
-EXPECTED = "2 to 7 minutes on an idle 2-core machine, longer on a busy one"
+EXPECTED = "2 to 9 minutes on an idle 2-core machine, longer on a busy one"
 
 _loaded: set[tuple[str, int]] = set()
 _announced: set[int] = set()
@@ -160,36 +160,49 @@ def available_cores() -> int:
 SAVE_LOCK = "evoimrl-cache-save.lock"  # beside numba's index files
 
 
-def _locked(save: Any) -> Any:
-    """numba's cache save wrapped in an exclusive lock (a file beside the index) held for the
-    whole read-change-write of the index and the data file."""
+def _locked(method: Any, exclusive: bool = True) -> Any:
+    """numba's cache ``save`` (``exclusive``) or ``load`` (shared) wrapped in a lock on a file
+    beside the index, held for the whole call: a save reads, changes and rewrites the index
+    and then writes the data file; a load reads the index, then the data file it names."""
     import fcntl
 
-    def locked_save(self: Any, key: Any, data: Any) -> None:
-        with open(os.path.join(self._cache_path, SAVE_LOCK), "a") as lock:
-            fcntl.flock(lock.fileno(), fcntl.LOCK_EX)  # released when the file closes
-            save(self, key, data)
+    mode = fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH
 
-    locked_save.evoimrl_locked = True  # type: ignore[attr-defined]
-    return locked_save
+    def locked(self: Any, *args: Any) -> Any:
+        try:
+            lock = open(os.path.join(self._cache_path, SAVE_LOCK), "a")  # noqa: SIM115
+        except OSError:  # a cache numba cannot write into anyway: as numba would
+            return method(self, *args)
+        with lock:
+            fcntl.flock(lock.fileno(), mode)  # released when the file closes
+            return method(self, *args)
+
+    locked.evoimrl_locked = True  # type: ignore[attr-defined]
+    return locked
 
 
 def install_cache_lock() -> None:
-    """Serialise this process's saves into numba's cache (idempotent). numba reads a
-    function's cache index, adds an entry and rewrites it at every save: two processes
-    saving different signatures of one function at the same moment both read the index
-    without the other's entry, so the entry written first is lost, and both can pick the
-    same data file name, so an entry can name the other signature's machine code (measured:
-    of 300 saves by two processes, 14 lost and 5 wrong without the lock). The lock makes
-    processes that compile at the same time (``warm_all``, pool or Dask workers, on one
-    cache directory) safe. Without ``fcntl`` (not POSIX) nothing changes, and ``warm_all``
-    compiles one kernel at a time."""
+    """Make this process's saves into numba's cache take turns with other processes' saves
+    and loads (idempotent). numba reads a function's cache index, adds an entry and rewrites
+    it at every save, then writes the data file: two processes saving different signatures
+    of one function at the same moment both read the index without the other's entry, so the
+    entry written first is lost, and both can pick the same data file name, so an entry can
+    name the other signature's machine code (measured: of 300 saves by two processes, 21-110
+    lost and 8-23 wrong without the lock, results/compile_time/cache_race_2026-12-17.json); and a
+    load between a save's index and its data file can read a data file left by older
+    sources. Saves take an exclusive lock, loads a shared one, so processes that compile at
+    the same time (``warm_all``, pool or Dask workers, on one cache directory) are safe.
+    Without ``fcntl`` (not POSIX) nothing changes, and ``warm_all`` compiles one kernel at a
+    time."""
     if not _can_lock():  # pragma: no cover - not POSIX
         return
     from numba.core import caching
 
-    if not getattr(caching.IndexDataCacheFile.save, "evoimrl_locked", False):
-        caching.IndexDataCacheFile.save = _locked(caching.IndexDataCacheFile.save)
+    cls = caching.IndexDataCacheFile
+    if not getattr(cls.save, "evoimrl_locked", False):
+        cls.save = _locked(cls.save)
+    if not getattr(cls.load, "evoimrl_locked", False):
+        cls.load = _locked(cls.load, exclusive=False)
 
 
 def _can_lock() -> bool:
@@ -204,6 +217,12 @@ def _compile_apart(numbers: Sequence[int], jobs: int) -> None:
     """Compile the kernels of ``numbers`` in up to ``jobs`` processes at a time (each
     ``python -m evoimrl.lifetime.warm --apart N``, its cache saves locked). Raises
     RuntimeError naming the number and the last line of its error if one fails."""
+    import evoimrl
+
+    # the children import this very package, wherever this process found it
+    root = os.path.dirname(os.path.dirname(os.path.abspath(evoimrl.__file__)))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        [root, *filter(None, [os.environ.get("PYTHONPATH")])]))
     running: list[tuple[int, subprocess.Popen]] = []
     failed: list[str] = []
     pending = list(numbers)
@@ -220,7 +239,7 @@ def _compile_apart(numbers: Sequence[int], jobs: int) -> None:
             n = pending.pop(0)
             running.append((n, subprocess.Popen(
                 [sys.executable, "-m", "evoimrl.lifetime.warm", "--apart", str(n)],
-                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)))
+                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)))
         reap(running.pop(0))
     if failed:
         raise RuntimeError("compiling the lifetime kernel failed for " + "; ".join(failed))
@@ -266,8 +285,8 @@ def default_numbers(cores: int | None = None) -> list[int]:
     own = [n for n in specialised() if n <= 32]
     if (cores or available_cores()) < 2 and own:
         return own
-    other = next(n for n in range(1, 33) if n not in own)
-    return sorted([*own, other])
+    other = next((n for n in range(1, 33) if n not in own), None)
+    return sorted(own if other is None else [*own, other])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -283,7 +302,7 @@ def main(argv: list[str] | None = None) -> int:
                    "cores available)")
     p.add_argument("--apart", type=int, help=argparse.SUPPRESS)  # one of warm_all's processes
     args = p.parse_args(argv)
-    bad = [n for n in [*args.n_experts, *([args.apart] if args.apart else [])]
+    bad = [n for n in [*args.n_experts, *([] if args.apart is None else [args.apart])]
            if not 1 <= n <= 32]
     if bad:
         p.exit(2, f"n_experts: {bad[0]} is not in [1, 32]\n")
@@ -295,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         specialised()
     except ConfigError as e:
         p.exit(2, f"{e}\n")
-    if args.apart:
+    if args.apart is not None:
         announced(args.apart)  # the parent said it
         warm_up(args.apart)  # (its cache saves locked: evoimrl.lifetime.run)
         return 0
