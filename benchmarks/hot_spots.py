@@ -26,7 +26,6 @@ import argparse
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -34,7 +33,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from _emit import emit, refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
-from instruction_count import FEATURES, LARGE, LENGTHS, SMALL, _life, _tasks
+from instruction_count import LARGE, SMALL, _life, checked_tasks, valgrind_env
 
 
 def _elf(obj: object) -> bytes | None:
@@ -154,26 +153,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.dump:
             _dump_code(args.dump, os.environ["NUMBA_CACHE_DIR"])
         return 0
-    from evoimrl.errors import ConfigError
-
-    fixed = [s for s in args.set if s.split("=")[0].strip() in LENGTHS]
-    if fixed:
-        refuse(f"--set {fixed[0]}: the script sets {' and '.join(LENGTHS)} itself")
     if args.min < 0:
         refuse(f"--min: {args.min} is not a count >= 0")
-    try:
-        tasks = _tasks(args.set)
-    except ConfigError as e:
-        refuse(str(e))
-    missing = [t for t in ("valgrind", "objdump") if shutil.which(t) is None]
-    if missing:
-        refuse(f"needs {' and '.join(missing)} on the PATH")
+    tasks = checked_tasks(args.set, ("valgrind", "objdump"))
     me = [sys.executable, str(Path(__file__).resolve())]
     sets = [f"--set={s}" for s in args.set]
     with tempfile.TemporaryDirectory() as tmp:
         cache = args.cache or str(Path(tmp) / "cache")
-        env = dict(os.environ, NUMBA_CPU_NAME="haswell", NUMBA_CPU_FEATURES=FEATURES,
-                   NUMBA_CACHE_DIR=cache)
+        env = valgrind_env(cache)
         print("compiling (or loading) the kernel for valgrind's CPU ...", file=sys.stderr)
         _run(me + ["--life", str(SMALL), *sets], env=env)
         per: dict[int, dict[int, int]] = {}

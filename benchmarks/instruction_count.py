@@ -99,6 +99,31 @@ def _counts(path: Path) -> dict[str, int]:
     return counts
 
 
+def checked_tasks(sets: list[str], tools: tuple[str, ...]) -> int:
+    """Before any work: refuse (one line, exit 2) a ``--set`` of a length this script sets,
+    a bad configuration, or a missing tool; return the configuration's number of tasks."""
+    from evoimrl.errors import ConfigError
+
+    fixed = [s for s in sets if s.split("=")[0].strip() in LENGTHS]
+    if fixed:
+        refuse(f"--set {fixed[0]}: the script sets {' and '.join(LENGTHS)} itself")
+    try:
+        tasks = _tasks(sets)
+    except ConfigError as e:
+        refuse(str(e))
+    missing = [t for t in tools if shutil.which(t) is None]
+    if missing:
+        refuse(f"needs {' and '.join(missing)} on the PATH (install valgrind)")
+    return tasks
+
+
+def valgrind_env(cache: str) -> dict[str, str]:
+    """The environment of the lives counted: the kernel compiled for valgrind's virtual CPU,
+    cached in ``cache`` (numba's cache is keyed on the CPU)."""
+    return dict(os.environ, NUMBA_CPU_NAME="haswell", NUMBA_CPU_FEATURES=FEATURES,
+                NUMBA_CACHE_DIR=cache)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", help="also write the JSON object to this file")
@@ -114,24 +139,17 @@ def main(argv: list[str] | None = None) -> int:
     from evoimrl.errors import ConfigError
     from evoimrl.lifetime.warm import specialised
 
-    fixed = [s for s in args.set if s.split("=")[0].strip() in LENGTHS]
-    if fixed:
-        refuse(f"--set {fixed[0]}: the script sets {' and '.join(LENGTHS)} itself")
+    tasks = checked_tasks(args.set, ("valgrind", "cg_annotate"))
     try:
-        tasks = _tasks(args.set)
         kernels = specialised()
     except ConfigError as e:
         refuse(str(e))
-    missing = [t for t in ("valgrind", "cg_annotate") if shutil.which(t) is None]
-    if missing:
-        refuse(f"needs {' and '.join(missing)} on the PATH (install valgrind)")
     me = [sys.executable, str(Path(__file__).resolve())]
     sets = [f"--set={s}" for s in args.set]
     sim = ["--cache-sim=yes", "--branch-sim=no", *CACHES] if args.caches else \
         ["--cache-sim=no", "--branch-sim=yes"]
     with tempfile.TemporaryDirectory() as tmp:
-        env = dict(os.environ, NUMBA_CPU_NAME="haswell", NUMBA_CPU_FEATURES=FEATURES,
-                   NUMBA_CACHE_DIR=str(Path(tmp) / "cache"))
+        env = valgrind_env(str(Path(tmp) / "cache"))
         print("compiling the kernel for valgrind's CPU ...", file=sys.stderr)
         subprocess.run(me + ["--life", str(SMALL), *sets], env=env, check=True,
                        capture_output=True)

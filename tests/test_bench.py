@@ -64,13 +64,7 @@ def test_instruction_count_says_it_needs_valgrind(tmp_path):
     (["--set", "world.floor=moon"], "world.floor"),
 ])
 def test_instruction_count_refuses_a_bad_configuration_first(tmp_path, args, field):
-    out = tmp_path / "count.json"
-    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "instruction_count.py"),
-                          *args, "--out", str(out)], capture_output=True, text=True)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and field in lines[0], res.stderr
-    assert not out.exists()
+    _refused("instruction_count.py", args, field, tmp_path)
 
 
 def test_instruction_count_reads_both_kinds_of_cachegrind_tables(tmp_path, monkeypatch):

@@ -312,9 +312,8 @@ def _start_executor(args: argparse.Namespace, n_experts: list[int]
         executor, client = dask_executor(args.scheduler)
         return executor, client, None, f"Dask scheduler {args.scheduler}"
     from evoimrl.lifetime.warm import warm_all
-    for n in n_experts:
-        _compile_notice(args, n)
-    warm_all(n_experts, announce=False)  # kernels that must compile: at the same time
+    # kernels that must compile: announced, then compiled at the same time
+    warm_all(n_experts, announce=not getattr(args, "quiet", False))
     workers = args.workers or default_workers()
     return (local_executor(workers, n_experts), None, executor_factory(workers, n_experts),
             f"{workers} local worker{'s' if workers > 1 else ''}")

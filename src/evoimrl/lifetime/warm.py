@@ -22,6 +22,11 @@ import threading
 from collections.abc import Iterator, Sequence
 from typing import Any
 
+try:
+    import fcntl  # the lock on numba's cache (install_cache_lock)
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None
+
 # loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
 NOTICE_AFTER_S = 3.0
 EXPECTED = "2 to 9 minutes on an idle 2-core machine, longer on a busy one"
@@ -164,8 +169,6 @@ def _locked(method: Any, exclusive: bool = True) -> Any:
     """numba's cache ``save`` (``exclusive``) or ``load`` (shared) wrapped in a lock on a file
     beside the index, held for the whole call: a save reads, changes and rewrites the index
     and then writes the data file; a load reads the index, then the data file it names."""
-    import fcntl
-
     mode = fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH
 
     def locked(self: Any, *args: Any) -> Any:
@@ -194,7 +197,7 @@ def install_cache_lock() -> None:
     the same time (``warm_all``, pool or Dask workers, on one cache directory) are safe.
     Without ``fcntl`` (not POSIX) nothing changes, and ``warm_all`` compiles one kernel at a
     time."""
-    if not _can_lock():  # pragma: no cover - not POSIX
+    if fcntl is None:  # pragma: no cover - not POSIX
         return
     from numba.core import caching
 
@@ -203,14 +206,6 @@ def install_cache_lock() -> None:
         cls.save = _locked(cls.save)
     if not getattr(cls.load, "evoimrl_locked", False):
         cls.load = _locked(cls.load, exclusive=False)
-
-
-def _can_lock() -> bool:
-    try:
-        import fcntl  # noqa: F401
-    except ImportError:  # pragma: no cover - not POSIX
-        return False
-    return True
 
 
 def _compile_apart(numbers: Sequence[int], jobs: int) -> None:
@@ -266,7 +261,7 @@ def warm_all(numbers: Sequence[int], jobs: int | None = None, announce: bool = T
         for n in todo:
             _notice(f"lifetime kernel for {kernel_name(n, specialised())}")
             announced(n)
-    if len(todo) > 1 and jobs > 1 and _can_lock():
+    if len(todo) > 1 and jobs > 1 and fcntl is not None:
         try:
             _compile_apart(todo, min(jobs, len(todo)))
         except RuntimeError as e:  # compiled here instead, where an error shows in full
