@@ -35,8 +35,10 @@ run: $(STAMP)  ## the paper's experiment (paper preset), then its figures and re
 	@echo "         $(BIN)/evoimrl diagnose $(RUN_DIR)   # its experts' skills and learning curves"
 	@echo "         $(BIN)/evoimrl animate $(RUN_DIR) --phase T0 --out robot.gif"
 
-test: $(STAMP)  ## the test suite
-	$(BIN)/python -m pytest
+TEST_JOBS ?= auto
+
+test: $(STAMP)  ## the test suite, one process per core (TEST_JOBS=0: in this process)
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadfile
 
 $(EXAMPLES): $(STAMP)
 	# torch pinned to the CPU build this machine class carries on disk
