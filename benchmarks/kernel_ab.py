@@ -1,7 +1,7 @@
 """Two versions of the lifetime kernel timed against each other, alternating.
 
     python benchmarks/kernel_ab.py BEFORE AFTER [--rounds R] [--set SECTION.KEY=VALUE ...]
-                                   [--preset NAME] [--out FILE.json]
+                                   [--preset NAME] [--in-process] [--out FILE.json]
 
 BEFORE and AFTER are each a git revision of this repository (checked out into a temporary
 worktree, its kernel compiled there first: 2 to 7 minutes each) or a directory holding a
@@ -11,6 +11,17 @@ checkout (its ``src/`` is used as it is, so compile it beforehand, e.g. with
 fresh processes, so a slow spell of the machine hits both; the machine should be otherwise
 idle. Prints one JSON object (and writes it to ``--out``): per version its ``ns_per_step`` and
 ``ns_per_step_single`` of every round, their medians, and the ratio of the medians.
+
+``--in-process``: one process instead, with BEFORE's package and AFTER's
+``lifetime/kernels.py`` loaded beside it as a module of its own, lives the bench lifetime
+(hand-coded reinforcers) ``R`` times with each kernel, lifetime by lifetime in alternating
+order, each life with its own seed and the same seed for both kernels. Each pair of lives is
+then a few tenths of a second apart, so the pair meets the same machine (a machine whose speed
+drifts from minute to minute, or differs from core to core, otherwise hides a change of a
+few per cent); ``same_lives`` says whether the two kernels lived them bit for bit alike. It
+needs the two kernels to take the same arguments (``Setting``, ``Lane`` and their parts with
+the same fields). AFTER's kernel compiles in that process the first time (5-10 minutes; numba
+caches it beside AFTER's sources under the module's own name).
 """
 
 from __future__ import annotations
@@ -60,7 +71,8 @@ def _source(ref: str, tmp: Path, name: str) -> tuple[Path, str]:
     if Path(ref).is_dir():
         rev = subprocess.run(["git", "-C", ref, "describe", "--always", "--dirty"],
                              capture_output=True, text=True).stdout.strip()
-        return Path(ref).resolve() / "src", rev or str(Path(ref).resolve())
+        where = str(Path(ref).resolve())
+        return Path(ref).resolve() / "src", f"{where} ({rev})" if rev else where
     rev = _revision(ref)
     tree = tmp / name
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev],
@@ -71,6 +83,124 @@ def _source(ref: str, tmp: Path, name: str) -> tuple[Path, str]:
     return tree / "src", rev
 
 
+def _in_process(srcs: list[tuple[Path, str]], args: argparse.Namespace) -> dict:
+    """``--in-process``: the alternating lives in one process with BEFORE's package."""
+    (before, b_label), (after, a_label) = srcs
+    env = dict(os.environ, PYTHONPATH=str(before))
+    differs = _differing_argument(before, after)
+    if differs:
+        refuse(f"--in-process: {differs} differs between the two kernels; time them in "
+               "separate processes (without it)")
+    sets = [a for s in args.set for a in ("--set", s)]
+    print(f"{args.rounds} lives with each kernel in one process (AFTER's kernel compiles "
+          "there the first time: 5-10 minutes) ...", file=sys.stderr)
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "x", "x", "--lives",
+                          str(after), "--rounds",
+                          str(args.rounds), "--preset", args.preset, *sets], env=env,
+                         capture_output=True, text=True)
+    if out.returncode != 0:
+        tail = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
+        if out.returncode == 2:  # a refusal, already one line naming this script
+            print(tail, file=sys.stderr)
+            raise SystemExit(2)
+        refuse(f"the in-process comparison failed: {tail}")
+    return {"preset": args.preset, "set": args.set, "rounds": args.rounds,
+            "in_process": True, "machine": _cpu(), "cpus": os.cpu_count(),
+            "before": b_label, "after": a_label, **json.loads(out.stdout.strip().splitlines()[-1])}
+
+
+def _kernels_module(src: Path, name: str):
+    """``src``'s ``evoimrl/lifetime/kernels.py`` as module ``name`` (numba compiles nothing
+    until a kernel is called)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, src / "evoimrl" / "lifetime" /
+                                                  "kernels.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _differing_argument(before: Path, after: Path) -> str | None:
+    """The first named tuple of BEFORE's kernel module that AFTER's lacks or defines with
+    other fields (the arguments ``--in-process`` converts), or None."""
+    try:
+        b, a = _kernels_module(before, "_kab_before"), _kernels_module(after, "_kab_after")
+    except Exception as e:  # noqa: BLE001 (a broken checkout: say so in one line)
+        return f"loading the kernels ({type(e).__name__}: {e})"
+    for name, cls in vars(b).items():
+        if isinstance(cls, type) and issubclass(cls, tuple) and hasattr(cls, "_fields"):
+            other = getattr(a, name, None)
+            if getattr(other, "_fields", None) != cls._fields:
+                return name
+    return None
+
+
+class ArgumentsDifferError(Exception):
+    """The two kernels take different arguments."""
+
+
+def _convert(value, K):
+    """``value`` with every named tuple (``Setting``, ``Lane``, ``Work`` ...) rebuilt as the
+    class of the same name of kernel module ``K``."""
+    if isinstance(value, tuple) and hasattr(value, "_fields"):
+        cls = getattr(K, type(value).__name__, None)
+        if cls is None or cls._fields != value._fields:
+            raise ArgumentsDifferError(f"{type(value).__name__} differs between the two kernels")
+        return cls(*(_convert(v, K) for v in value))
+    return value
+
+
+def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
+    """The lives of ``--in-process``, in this process (BEFORE's package on the path)."""
+    import time
+
+    from evoimrl.config import load_config
+    from evoimrl.genomes import handcoded_genome
+    from evoimrl.lifetime import kernels as KB
+    from evoimrl.lifetime.run import _prepare, _setting
+    from evoimrl.world.world import build_world
+
+    KA = _kernels_module(after, "evoimrl_after_kernels")
+    cfg = load_config(preset, overrides=(*BENCH_STEPS, *sets))
+    world = build_world(cfg.world, cfg.robot)
+    genome = handcoded_genome(cfg)
+    nc = cfg.experts.n_experts + cfg.selector.sub_selectors
+    tag = KB.experts_tag(nc)
+    steps = cfg.childhood_steps + len(world.tasks) * cfg.lifetime.adulthood_steps_per_task
+    kernels = {"before": KB, "after": KA}
+
+    def life(K, seed: int) -> tuple[float, list]:
+        lane = _prepare(cfg, world, genome, seed, 0, None)
+        setting = _setting(cfg, world, 0)
+        if K is KA:
+            lane = _convert(lane, KA)._replace(work=KA.workspace(nc, cfg.robot.n_inputs + 1))
+            setting = _convert(setting, KA)
+        t = time.perf_counter()
+        K.lifetime_kernel(setting, lane, tag)
+        ns = (time.perf_counter() - t) / steps * 1e9
+        return ns, [lane.successes.tolist(), lane.SU.tolist(), lane.su.tolist()]
+
+    for K in kernels.values():  # compile or load
+        life(K, 0)
+    ns: dict[str, list[float]] = {"before": [], "after": []}
+    same = True
+    for r in range(rounds):
+        lives = {}
+        for key in (("before", "after") if r % 2 == 0 else ("after", "before")):
+            t, lives[key] = life(kernels[key], 1000 + r)
+            ns[key].append(round(t, 1))
+        same = same and lives["before"] == lives["after"]
+    ratios = [round(a / b, 3) for a, b in zip(ns["after"], ns["before"], strict=True)]
+    return {"ns_per_step": ns, "after_over_before_per_life": ratios,
+            "after_over_before_median": statistics.median(ratios), "same_lives": same}
+
+
+BENCH_STEPS = ("lifetime.childhood_steps_per_expert=20000",  # the bench lifetime's
+               "lifetime.adulthood_steps_per_task=100000", "lifetime.fitness_window=50000")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("before", help="git revision or checkout directory")
@@ -79,8 +209,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--preset", default="paper", help="bench preset (default paper)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override passed to evoimrl bench (repeatable)")
+    p.add_argument("--in-process", action="store_true",
+                   help="both kernels in one process, alternating life by life")
     p.add_argument("--out", help="also write the JSON object to this file")
+    p.add_argument("--lives", help=argparse.SUPPRESS)  # (--in-process: AFTER's kernels.py)
     args = p.parse_args(argv)
+    if args.lives:
+        try:
+            print(json.dumps(_alternate(Path(args.lives), args.rounds, args.preset, args.set)))
+        except ArgumentsDifferError as e:
+            refuse(f"--in-process: {e}; time them in separate processes (without it)")
+        return 0
     if args.rounds < 1:
         refuse("--rounds: must be >= 1")
     for name, ref in (("before", args.before), ("after", args.after)):
@@ -95,6 +234,8 @@ def main(argv: list[str] | None = None) -> int:
         try:
             srcs = [_source(args.before, Path(tmp), "before"),
                     _source(args.after, Path(tmp), "after")]
+            if args.in_process:
+                return emit(_in_process(srcs, args), args.out)
             runs: dict[str, list[dict]] = {"before": [], "after": []}
             for i in range(args.rounds):
                 for key, (src, _) in zip(("before", "after"), srcs, strict=True):

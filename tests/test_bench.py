@@ -40,6 +40,16 @@ def test_kernel_ab_refuses_bad_arguments_in_one_line(args, field, tmp_path):
     _refused("kernel_ab.py", args, field, tmp_path)
 
 
+def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path):
+    """--in-process needs the two kernels' named-tuple arguments to have the same fields."""
+    other = tmp_path / "other" / "src" / "evoimrl" / "lifetime"
+    other.mkdir(parents=True)
+    (other / "kernels.py").write_text("from collections import namedtuple\n"
+                                      "Lane = namedtuple('Lane', 'a b')\n")
+    _refused("kernel_ab.py", [str(ROOT), str(tmp_path / "other"), "--in-process",
+                              "--rounds", "1"], "differs between the two kernels", tmp_path)
+
+
 def _refused(script, args, field, tmp_path):
     """The benchmark script refuses ``args``: exit 2, one line naming ``field``, no file."""
     out = tmp_path / "out.json"
