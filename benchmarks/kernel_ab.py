@@ -65,9 +65,10 @@ def _revision(ref: str) -> str | None:
     return out.stdout.strip() if out.returncode == 0 else None
 
 
-def _source(ref: str, tmp: Path, name: str) -> tuple[Path, str]:
+def _source(ref: str, tmp: Path, name: str, compile: bool = True) -> tuple[Path, str]:
     """The ``src`` directory of a checkout, and its label (the revision; ``-dirty`` when a
-    directory's checkout has uncommitted changes)."""
+    directory's checkout has uncommitted changes). A revision is checked out and, with
+    ``compile``, its kernel compiled."""
     if Path(ref).is_dir():
         rev = subprocess.run(["git", "-C", ref, "describe", "--always", "--dirty"],
                              capture_output=True, text=True).stdout.strip()
@@ -77,9 +78,10 @@ def _source(ref: str, tmp: Path, name: str) -> tuple[Path, str]:
     tree = tmp / name
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev],
                    check=True, capture_output=True)
-    env = dict(os.environ, PYTHONPATH=str(tree / "src"))
-    print(f"compiling the kernel of {rev} ...", file=sys.stderr)
-    subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm"], env=env, check=True)
+    if compile:
+        env = dict(os.environ, PYTHONPATH=str(tree / "src"))
+        print(f"compiling the kernel of {rev} ...", file=sys.stderr)
+        subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm"], env=env, check=True)
     return tree / "src", rev
 
 
@@ -233,7 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         try:
             srcs = [_source(args.before, Path(tmp), "before"),
-                    _source(args.after, Path(tmp), "after")]
+                    # (--in-process compiles AFTER's kernel in its own process)
+                    _source(args.after, Path(tmp), "after", compile=not args.in_process)]
             if args.in_process:
                 return emit(_in_process(srcs, args), args.out)
             runs: dict[str, list[dict]] = {"before": [], "after": []}
