@@ -214,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--in-process", action="store_true",
                    help="both kernels in one process, alternating life by life")
     p.add_argument("--out", help="also write the JSON object to this file")
-    p.add_argument("--lives", help=argparse.SUPPRESS)  # (--in-process: AFTER's kernels.py)
+    p.add_argument("--lives", help=argparse.SUPPRESS)  # (--in-process: AFTER's src directory)
     args = p.parse_args(argv)
     if args.lives:
         try:
