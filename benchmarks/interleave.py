@@ -35,10 +35,8 @@ import numba
 import numpy as np
 from _emit import refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
 
+from evoimrl.bench import bench_steps
 from evoimrl.lifetime import kernels as K
-
-BENCH_SETS = ("lifetime.childhood_steps_per_expert=20000",
-              "lifetime.adulthood_steps_per_task=100000", "lifetime.fitness_window=50000")
 
 
 @numba.njit(inline="always", _nrt=False, error_model="numpy")
@@ -128,7 +126,7 @@ def time_modes(modes: list[str], repeats: int) -> dict[str, dict]:
     from evoimrl.lifetime.run import _prepare, _setting
     from evoimrl.world.world import build_world
 
-    cfg = load_config("paper", overrides=BENCH_SETS)
+    cfg = load_config("paper", overrides=bench_steps())
     if cfg.selector.actor_trace <= 0 or cfg.selector.critic_trace <= 0:
         raise SystemExit("interleave: the pair loop covers the packed selector path only")
     world = build_world(cfg.world, cfg.robot)
@@ -179,6 +177,8 @@ def main(argv: list[str] | None = None) -> int:
     modes = args.modes.split(",")
     if any(m not in ("single", "pair", "phases") for m in modes):
         refuse(f"--modes takes single, pair, phases; got {args.modes!r}")
+    if args.repeats < 1 or args.rounds < 1:
+        refuse("--repeats and --rounds: must be >= 1")
     if args.in_process:  # one round, in this (fresh) process
         print(json.dumps(time_modes(modes, args.repeats)))
         return 0

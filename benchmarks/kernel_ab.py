@@ -96,7 +96,8 @@ def _in_process(srcs: list[tuple[Path, str]], args: argparse.Namespace) -> dict:
     sets = [a for s in args.set for a in ("--set", s)]
     print(f"{args.rounds} lives with each kernel in one process (AFTER's kernel compiles "
           "there the first time: 5-10 minutes) ...", file=sys.stderr)
-    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "x", "x", "--lives",
+    out = subprocess.run([sys.executable, str(Path(__file__).resolve()), args.before,
+                          args.after, "--lives",
                           str(after), "--rounds",
                           str(args.rounds), "--preset", args.preset, *sets], env=env,
                          capture_output=True, text=True)
@@ -139,18 +140,11 @@ def _differing_argument(before: Path, after: Path) -> str | None:
     return None
 
 
-class ArgumentsDifferError(Exception):
-    """The two kernels take different arguments."""
-
-
 def _convert(value, K):
     """``value`` with every named tuple (``Setting``, ``Lane``, ``Work`` ...) rebuilt as the
-    class of the same name of kernel module ``K``."""
+    class of the same name of kernel module ``K`` (the same fields: :func:`_differing_argument`)."""
     if isinstance(value, tuple) and hasattr(value, "_fields"):
-        cls = getattr(K, type(value).__name__, None)
-        if cls is None or cls._fields != value._fields:
-            raise ArgumentsDifferError(f"{type(value).__name__} differs between the two kernels")
-        return cls(*(_convert(v, K) for v in value))
+        return getattr(K, type(value).__name__)(*(_convert(v, K) for v in value))
     return value
 
 
@@ -158,6 +152,7 @@ def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
     """The lives of ``--in-process``, in this process (BEFORE's package on the path)."""
     import time
 
+    from evoimrl.bench import bench_steps
     from evoimrl.config import load_config
     from evoimrl.genomes import handcoded_genome
     from evoimrl.lifetime import kernels as KB
@@ -165,7 +160,7 @@ def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
     from evoimrl.world.world import build_world
 
     KA = _kernels_module(after, "evoimrl_after_kernels")
-    cfg = load_config(preset, overrides=(*BENCH_STEPS, *sets))
+    cfg = load_config(preset, overrides=(*bench_steps(), *sets))
     world = build_world(cfg.world, cfg.robot)
     genome = handcoded_genome(cfg)
     nc = cfg.experts.n_experts + cfg.selector.sub_selectors
@@ -199,10 +194,6 @@ def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
             "after_over_before_median": statistics.median(ratios), "same_lives": same}
 
 
-BENCH_STEPS = ("lifetime.childhood_steps_per_expert=20000",  # the bench lifetime's
-               "lifetime.adulthood_steps_per_task=100000", "lifetime.fitness_window=50000")
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("before", help="git revision or checkout directory")
@@ -216,11 +207,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", help="also write the JSON object to this file")
     p.add_argument("--lives", help=argparse.SUPPRESS)  # (--in-process: AFTER's src directory)
     args = p.parse_args(argv)
-    if args.lives:
-        try:
-            print(json.dumps(_alternate(Path(args.lives), args.rounds, args.preset, args.set)))
-        except ArgumentsDifferError as e:
-            refuse(f"--in-process: {e}; time them in separate processes (without it)")
+    if args.lives:  # (the two kernels' arguments were compared by the calling process)
+        print(json.dumps(_alternate(Path(args.lives), args.rounds, args.preset, args.set)))
         return 0
     if args.rounds < 1:
         refuse("--rounds: must be >= 1")

@@ -50,6 +50,20 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
                               "--rounds", "1"], "differs between the two kernels", tmp_path)
 
 
+@pytest.mark.parametrize("args, field", [
+    (["--modes", "single,both"], "--modes"),
+    (["--repeats", "0"], "--repeats"),
+    (["--rounds", "0"], "--rounds"),
+])
+def test_interleave_refuses_bad_arguments_in_one_line(args, field):
+    """Before any compile: exit 2, one line naming the argument."""
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "interleave.py"), *args],
+                         capture_output=True, text=True)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], res.stderr
+
+
 def _refused(script, args, field, tmp_path):
     """The benchmark script refuses ``args``: exit 2, one line naming ``field``, no file."""
     out = tmp_path / "out.json"

@@ -103,17 +103,23 @@ def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0,
             "ns_per_step_single_median": statistics.median(alone) / steps * 1e9}
 
 
+def bench_steps(child_per_expert: int = 20_000, adult_per_task: int = 100_000
+                ) -> tuple[str, ...]:
+    """The overrides that shorten a lifetime to the bench lifetime's length (by default 1/5 of
+    the paper's, in its proportion)."""
+    return (f"lifetime.childhood_steps_per_expert={child_per_expert}",
+            f"lifetime.adulthood_steps_per_task={adult_per_task}",
+            f"lifetime.fitness_window={min(adult_per_task, 50_000)}")
+
+
 def run_bench(preset: str = "paper", overrides: tuple[str, ...] = (), repeats: int = 5,
               child_per_expert: int = 20_000, adult_per_task: int = 100_000,
               compile: bool = True, memory: bool = True,
               batch: int = DEFAULT_BATCH, config_file: str | None = None) -> dict[str, Any]:
     """``config_file`` (a TOML file, as ``--config``) applies after the preset, then the
     reduced step counts, then ``overrides``."""
-    cfg = load_config(preset, config_file, overrides=(
-        f"lifetime.childhood_steps_per_expert={child_per_expert}",
-        f"lifetime.adulthood_steps_per_task={adult_per_task}",
-        f"lifetime.fitness_window={min(adult_per_task, 50_000)}",
-        *overrides))
+    cfg = load_config(preset, config_file,
+                      overrides=(*bench_steps(child_per_expert, adult_per_task), *overrides))
     out: dict[str, Any] = {"preset": preset, "n_experts": cfg.experts.n_experts,
                            "repeats": repeats}
     out.update(time_kernel(cfg, repeats, batch=batch))
