@@ -20,8 +20,9 @@ then a few tenths of a second apart, so the pair meets the same machine (a machi
 drifts from minute to minute, or differs from core to core, otherwise hides a change of a
 few per cent); ``same_lives`` says whether the two kernels lived them bit for bit alike. It
 needs the two kernels to take the same arguments (``Setting``, ``Lane`` and their parts with
-the same fields). AFTER's kernel compiles in that process the first time (5-10 minutes; numba
-caches it beside AFTER's sources under the module's own name).
+the same fields). AFTER's kernel compiles in that process the first time (5-10 minutes):
+the module is a copy of AFTER's file in the user's cache directory
+(``~/.cache/evoimrl/kernel_ab/``), where numba caches it, so AFTER's own cache is not touched.
 """
 
 from __future__ import annotations
@@ -98,7 +99,7 @@ def _in_process(srcs: list[tuple[Path, str]], args: argparse.Namespace) -> dict:
           "there the first time: 5-10 minutes) ...", file=sys.stderr)
     out = subprocess.run([sys.executable, str(Path(__file__).resolve()), args.before,
                           args.after, "--lives",
-                          str(after), "--rounds",
+                          str(private_copy(after)), "--rounds",
                           str(args.rounds), "--preset", args.preset, *sets], env=env,
                          capture_output=True, text=True)
     if out.returncode != 0:
@@ -112,13 +113,36 @@ def _in_process(srcs: list[tuple[Path, str]], args: argparse.Namespace) -> dict:
             "before": b_label, "after": a_label, **json.loads(out.stdout.strip().splitlines()[-1])}
 
 
-def _kernels_module(src: Path, name: str):
-    """``src``'s ``evoimrl/lifetime/kernels.py`` as module ``name`` (numba compiles nothing
-    until a kernel is called)."""
+def _kernels_file(src: Path) -> Path:
+    return src / "evoimrl" / "lifetime" / "kernels.py"
+
+
+def private_copy(after: Path) -> Path:
+    """AFTER's ``kernels.py`` copied into a directory of its own under the user's cache
+    directory, named by the file's content, for ``--in-process`` to load as a module of
+    another name. numba names a function's cache index by the source file and the function,
+    not by the module, so the renamed module loaded from AFTER's own file would add entries
+    to AFTER's index that the package cannot load; from the copy, numba caches beside the
+    copy (and a second comparison with the same kernel loads it from there)."""
+    import hashlib
+    import shutil
+
+    src = _kernels_file(after)
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    home = base / "evoimrl" / "kernel_ab" / hashlib.sha256(src.read_bytes()).hexdigest()[:16]
+    home.mkdir(parents=True, exist_ok=True)
+    copy = home / "evoimrl_after_kernels.py"
+    if not copy.exists():
+        shutil.copy2(src, copy)
+    return copy
+
+
+def _kernels_module(path: Path, name: str):
+    """The kernel module's file ``path`` as module ``name`` (numba compiles nothing until a
+    kernel is called)."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location(name, src / "evoimrl" / "lifetime" /
-                                                  "kernels.py")
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
@@ -129,7 +153,8 @@ def _differing_argument(before: Path, after: Path) -> str | None:
     """The first named tuple of BEFORE's kernel module that AFTER's lacks or defines with
     other fields (the arguments ``--in-process`` converts), or None."""
     try:
-        b, a = _kernels_module(before, "_kab_before"), _kernels_module(after, "_kab_after")
+        b = _kernels_module(_kernels_file(before), "_kab_before")
+        a = _kernels_module(_kernels_file(after), "_kab_after")
     except Exception as e:  # noqa: BLE001 (a broken checkout: say so in one line)
         return f"loading the kernels ({type(e).__name__}: {e})"
     for name, cls in vars(b).items():
@@ -149,7 +174,8 @@ def _convert(value, K):
 
 
 def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
-    """The lives of ``--in-process``, in this process (BEFORE's package on the path)."""
+    """The lives of ``--in-process``, in this process (BEFORE's package on the path;
+    ``after``: :func:`private_copy` of AFTER's kernel module)."""
     import time
 
     from evoimrl.bench import bench_steps
@@ -159,7 +185,7 @@ def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
     from evoimrl.lifetime.run import _prepare, _setting
     from evoimrl.world.world import build_world
 
-    KA = _kernels_module(after, "evoimrl_after_kernels")
+    KA = _kernels_module(after, "evoimrl_after_kernels")  # (a private copy of the file)
     cfg = load_config(preset, overrides=(*bench_steps(), *sets))
     world = build_world(cfg.world, cfg.robot)
     genome = handcoded_genome(cfg)
@@ -205,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--in-process", action="store_true",
                    help="both kernels in one process, alternating life by life")
     p.add_argument("--out", help="also write the JSON object to this file")
-    p.add_argument("--lives", help=argparse.SUPPRESS)  # (--in-process: AFTER's src directory)
+    p.add_argument("--lives", help=argparse.SUPPRESS)  # (--in-process: private_copy(AFTER))
     args = p.parse_args(argv)
     if args.lives:  # (the two kernels' arguments were compared by the calling process)
         print(json.dumps(_alternate(Path(args.lives), args.rounds, args.preset, args.set)))

@@ -64,6 +64,23 @@ def test_interleave_refuses_bad_arguments_in_one_line(args, field):
     assert len(lines) == 1 and field in lines[0], res.stderr
 
 
+def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkeypatch):
+    """The renamed kernel module is a copy in the user's cache directory, so numba never
+    writes its entries into the checkout's own cache index (which the package loads)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("kernel_ab", ROOT / "benchmarks" /
+                                                  "kernel_ab.py")
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    kab = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(kab)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    copy = kab.private_copy(ROOT / "src")
+    assert copy.is_relative_to(tmp_path / "cache") and copy.name == "evoimrl_after_kernels.py"
+    assert copy.read_bytes() == (ROOT / "src" / "evoimrl" / "lifetime" / "kernels.py").read_bytes()
+    assert kab.private_copy(ROOT / "src") == copy  # the same kernel: the same copy (and cache)
+
+
 def _refused(script, args, field, tmp_path):
     """The benchmark script refuses ``args``: exit 2, one line naming ``field``, no file."""
     out = tmp_path / "out.json"
