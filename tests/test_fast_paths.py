@@ -236,3 +236,60 @@ def test_the_vector_intrinsics_add_rows_and_refuse_arrays_they_would_misread():
         add(G[:, ::2], 0, U, 4)  # not contiguous: the intrinsic would read the wrong numbers
     with pytest.raises(TypingError):
         acc(S, G.T, 0, 2)
+
+
+def test_exp_in_line_and_in_vector_instructions_is_libms_exp_bit_for_bit():
+    import numba
+    from numba.core.errors import TypingError
+
+    @numba.njit
+    def vexp(a, m):
+        K.exp_inplace(a, m)
+
+    @numba.njit
+    def libm(a):  # numba's math.exp: a call of the C library's exp
+        for i in range(a.shape[0]):
+            a[i] = math.exp(a[i])
+
+    @numba.njit
+    def one_by_one(a):
+        for i in range(a.shape[0]):
+            a[i] = K.exp_inline(a[i])
+
+    def bits(x, m=None):
+        a, b, c = x.copy(), x.copy(), x.copy()
+        vexp(a, len(a) if m is None else m)
+        libm(b)
+        one_by_one(c)
+        assert same(c, b)
+        return a, b
+
+    def same(a, b):
+        nan = np.isnan(b)
+        return (np.array_equal(np.isnan(a), nan)
+                and np.array_equal(a[~nan].view(np.uint64), b[~nan].view(np.uint64)))
+
+    rng = np.random.default_rng(3)
+    edges = [0.0, -0.0, 5e-324, -5e-324, 2.0 ** -54, -2.0 ** -54, 2.0 ** -55, 1e-17, 1.0, -1.0,
+             -708.5, -745.1, -746.0, 709.7, 710.0, 511.999, -511.999, 512.0, -512.0, 1000.0,
+             -1000.0, np.inf, -np.inf, np.nan]
+    assert same(*bits(np.array(edges)))
+    # the softmax's arguments (z - max z <= 0), wide ranges, and arbitrary bit patterns
+    for x in (rng.uniform(-40.0, 0.0, 400_000), rng.normal(0.0, 3.0, 400_000),
+              rng.uniform(-800.0, 800.0, 400_000),
+              rng.integers(0, 2 ** 64, 400_000, dtype=np.uint64).view(np.float64)):
+        assert same(*bits(x))
+    # whole vectors and a last, partial one; the array past m is left as it was
+    for m in range(10):
+        x = rng.uniform(-5.0, 0.0, 12)
+        a, b = bits(x, m)
+        assert same(a[:m], b[:m]) and np.array_equal(a[m:], x[m:])
+    # the table is glibc's: 2^(k/128) = H (1 + T)
+    t = np.array(K.EXP_TABLE, dtype=np.uint64)
+    k = np.arange(128)
+    h = (t[1::2] + (k.astype(np.uint64) << np.uint64(45))).view(np.float64)
+    assert np.allclose(h * (1.0 + t[0::2].view(np.float64)), 2.0 ** (k / 128), rtol=1e-15)
+    with pytest.raises(TypingError):
+        vexp(np.zeros((2, 4)), 4)  # a 2-d array: the intrinsic would read it as one row
+    with pytest.raises(TypingError):
+        one_by_one(np.zeros(3, dtype=np.float32))

@@ -26,13 +26,20 @@ Design rules:
   input pattern (:func:`adult_commands`) and the selector's update is fused with its next
   choice (:func:`learn_and_score`) on a packed copy of the selector, one row of 2 N + 2
   numbers per input (:func:`pack_selector`). Both give the plain functions' results to rounding;
-  the tests check them against those functions and the whole kernel against the reference.
+  the tests check them against those functions and the whole kernel against the reference;
+- ``exp`` is glibc's algorithm (the variant this machine's libm runs, with fused multiply-adds)
+  in line (:func:`exp_inline`) and, for the selector's N outputs, in vector instructions
+  (:func:`exp_inplace`): the same values as libm's ``exp`` bit for bit, tested, without the
+  calls.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 from collections import namedtuple
+from decimal import Decimal, localcontext
+from fractions import Fraction
 
 import numba
 import numpy as np
@@ -343,9 +350,162 @@ def row_sum(typingctx, S, G, r, m):
     return types.none(S, G, r, m), impl
 
 
+def _double_bits(x):
+    return int.from_bytes(struct.pack("<d", x), "little")
+
+
+def _exp_table(n=128):
+    """glibc's table for exp (sysdeps/ieee754/dbl-64/e_exp_data.c), computed: for k < n,
+    2^(k/n) = H (1 + T) with H the double nearest 2^(k/n) and T the double nearest the rest;
+    entry 2 k holds the bits of T, entry 2 k + 1 those of H less k << 45 (the exponent that
+    :func:`exp_inplace` adds back)."""
+    table = []
+    with localcontext() as ctx:
+        ctx.prec = 60
+        ln2 = Decimal(2).ln()
+        for k in range(n):
+            e = Fraction((ln2 * k / n).exp())
+            h = float(e)
+            table += [_double_bits(float(e / Fraction(h) - 1)),
+                      (_double_bits(h) - (k << 45)) % 2**64]
+    return table
+
+
+EXP_TABLE = _exp_table()
+# glibc's constants for exp: N / ln 2, the rounding shift 1.5 2^52, -ln 2 / N in two parts,
+# the polynomial's coefficients of r^2 .. r^5
+EXP_INV_LN2_N, EXP_SHIFT, EXP_NEG_LN2_HI_N, EXP_NEG_LN2_LO_N = (float.fromhex(h) for h in (
+    "0x1.71547652b82fep7", "0x1.8p52", "-0x1.62e42fefa0000p-8", "-0x1.cf79abc9e3b3ap-47"))
+EXP_POLY = tuple(float.fromhex(h) for h in (
+    "0x1.ffffffffffdbdp-2", "0x1.555555555543cp-3", "0x1.55555cf172b91p-5",
+    "0x1.1111167a4d017p-7"))
+
+
+def _exp_vector(builder, x):
+    """LLVM IR: exp of each lane of the double vector ``x`` by the algorithm of glibc's exp
+    as this machine's libm runs it (the FMA variant: each ``fma`` below is one of its fused
+    operations), so each lane is what libm's exp returns, bit for bit. Returns the vector and
+    an i1 that is set when some lane has |x| >= 512 or is not finite: its result here is not
+    libm's (glibc scales those apart), and the caller calls libm for it. Lanes with
+    |x| < 2^-54 get 1 + x, as in glibc."""
+    dv = x.type
+    n = dv.count
+    i64 = ir.IntType(64)
+    i32 = ir.IntType(32)
+    iv = ir.VectorType(i64, n)
+    module = builder.module
+    fma = cgutils.get_or_insert_function(module, ir.FunctionType(dv, [dv, dv, dv]),
+                                         f"llvm.fma.v{n}f64")
+    table = module.globals.get("evoimrl_exp_table")
+    if table is None:
+        tty = ir.ArrayType(i64, len(EXP_TABLE))
+        table = ir.GlobalVariable(module, tty, "evoimrl_exp_table")
+        table.initializer = ir.Constant(tty, EXP_TABLE)
+        table.global_constant = True
+        table.linkage = "internal"
+
+    def splat(t, v):
+        return ir.Constant(t, [ir.Constant(t.element, v)] * n)
+
+    abstop = builder.and_(builder.lshr(builder.bitcast(x, iv), splat(iv, 52)), splat(iv, 0x7FF))
+    tiny = builder.icmp_unsigned("<", abstop, splat(iv, 0x3C9))  # |x| < 2^-54
+    large = builder.icmp_unsigned(">=", abstop, splat(iv, 0x408))  # |x| >= 512, inf, nan
+    kd = builder.call(fma, [x, splat(dv, EXP_INV_LN2_N), splat(dv, EXP_SHIFT)])
+    ki = builder.bitcast(kd, iv)
+    kd = builder.fsub(kd, splat(dv, EXP_SHIFT))
+    r = builder.call(fma, [kd, splat(dv, EXP_NEG_LN2_HI_N), x])
+    r = builder.call(fma, [kd, splat(dv, EXP_NEG_LN2_LO_N), r])
+    idx = builder.shl(builder.and_(ki, splat(iv, 127)), splat(iv, 1))
+    tail = hi = ir.Constant(iv, ir.Undefined)
+    zero = ir.Constant(i32, 0)
+    for k in range(n):
+        lane = ir.Constant(i32, k)
+        j = builder.extract_element(idx, lane)
+        tail = builder.insert_element(tail, builder.load(builder.gep(table, [zero, j])), lane)
+        j = builder.add(j, ir.Constant(i64, 1))
+        hi = builder.insert_element(hi, builder.load(builder.gep(table, [zero, j])), lane)
+    scale = builder.bitcast(builder.add(hi, builder.shl(ki, splat(iv, 45))), dv)
+    c2, c3, c4, c5 = (splat(dv, c) for c in EXP_POLY)
+    r2 = builder.fmul(r, r)
+    p23 = builder.call(fma, [r, c3, c2])
+    head = builder.fadd(builder.bitcast(tail, dv), r)
+    p45 = builder.call(fma, [r, c5, c4])
+    tmp = builder.call(fma, [p23, r2, head])
+    tmp = builder.call(fma, [builder.fmul(r2, r2), p45, tmp])
+    y = builder.call(fma, [scale, tmp, scale])
+    y = builder.select(tiny, builder.fadd(x, splat(dv, 1.0)), y)
+    some = builder.icmp_unsigned("!=", builder.bitcast(large, ir.IntType(n)),
+                                 ir.Constant(ir.IntType(n), 0))
+    return y, some
+
+
+@intrinsic
+def exp_inplace(typingctx, a, m):
+    """a[:m] = exp(a[:m]), LANES at a time in vector instructions (:func:`_exp_vector`),
+    each value what libm's exp gives, bit for bit (``tests/test_fast_paths.py``): the
+    softmax's N calls of libm's exp were about 50 instructions each with the call."""
+    if not (_contiguous(a, ndims=(1,)) and _integers(m)):
+        return None
+    def impl(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        m = args[1]
+        dv = ir.VectorType(ir.DoubleType(), LANES)
+        i32 = ir.IntType(32)
+        libm_exp = builder.module.declare_intrinsic("llvm.exp", [ir.DoubleType()])
+        lanes = ir.Constant(m.type, LANES)
+        groups = builder.udiv(builder.add(m, ir.Constant(m.type, LANES - 1)), lanes)
+        with cgutils.for_range(builder, groups) as loop:
+            j0 = builder.mul(loop.index, lanes)
+            slots = []
+            for k in range(LANES):
+                j = builder.add(j0, ir.Constant(m.type, k))
+                slots.append((builder.gep(ary.data, [j]), builder.icmp_signed("<", j, m)))
+            xs = cgutils.alloca_once_value(builder, ir.Constant(dv, [ir.Constant(
+                ir.DoubleType(), 0.0)] * LANES))
+            for k, (ptr, inside) in enumerate(slots):  # the last group: lanes past m are 0
+                with builder.if_then(inside, likely=True):
+                    builder.store(builder.insert_element(builder.load(xs), builder.load(ptr),
+                                                         ir.Constant(i32, k)), xs)
+            x = builder.load(xs)
+            y, some = _exp_vector(builder, x)
+            ys = cgutils.alloca_once_value(builder, y)
+            with builder.if_then(some, likely=False):
+                z = ir.Constant(dv, ir.Undefined)
+                for k in range(LANES):
+                    lane = ir.Constant(i32, k)
+                    z = builder.insert_element(
+                        z, builder.call(libm_exp, [builder.extract_element(x, lane)]), lane)
+                builder.store(z, ys)
+            y = builder.load(ys)
+            for k, (ptr, inside) in enumerate(slots):
+                with builder.if_then(inside, likely=True):
+                    builder.store(builder.extract_element(y, ir.Constant(i32, k)), ptr)
+        return context.get_dummy_value()
+    return types.none(a, m), impl
+
+
+@intrinsic
+def exp_inline(typingctx, x):
+    """exp(x) of a double in line (:func:`_exp_vector` on one lane), libm's value bit for bit
+    without the call."""
+    if x != types.float64:
+        return None
+    def impl(context, builder, signature, args):
+        v1 = ir.VectorType(ir.DoubleType(), 1)
+        lane = ir.Constant(ir.IntType(32), 0)
+        y, some = _exp_vector(builder, builder.insert_element(ir.Constant(v1, ir.Undefined),
+                                                              args[0], lane))
+        out = cgutils.alloca_once_value(builder, builder.extract_element(y, lane))
+        with builder.if_then(some, likely=False):
+            libm_exp = builder.module.declare_intrinsic("llvm.exp", [ir.DoubleType()])
+            builder.store(builder.call(libm_exp, [args[0]]), out)
+        return builder.load(out)
+    return types.float64(x), impl
+
+
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def _sigmoid(z):
-    return 1.0 / (1.0 + math.exp(-z))
+    return 1.0 / (1.0 + exp_inline(-z))
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -739,9 +899,12 @@ def choose(policy, ne, probs, rng):
     receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi, then
     the logits z (``probs[N:2N]``) for the entropy bonus."""
     total = 0.0
-    if policy == 0:
+    if policy == 0:  # sigmoid(z) = 1 / (1 + exp(-z)), the exps in vector instructions
         for k in range(ne):
-            probs[k] = _sigmoid(probs[k])
+            probs[k] = -probs[k]
+        exp_inplace(probs, ne)
+        for k in range(ne):
+            probs[k] = 1.0 / (1.0 + probs[k])
             total += probs[k]
     else:
         zmax = probs[0]
@@ -749,7 +912,9 @@ def choose(policy, ne, probs, rng):
             zmax = max(zmax, probs[k])
         for k in range(ne):
             probs[ne + k] = probs[k]
-            probs[k] = math.exp(probs[k] - zmax)
+            probs[k] = probs[k] - zmax
+        exp_inplace(probs, ne)
+        for k in range(ne):
             total += probs[k]
         for k in range(ne):
             probs[k] /= total
