@@ -4,6 +4,7 @@ refused argument as one line on stderr."""
 from __future__ import annotations
 
 import json
+import platform
 import sys
 from pathlib import Path
 
@@ -23,3 +24,14 @@ def refuse(message: str) -> None:
     """Stop before any work: ``script: message`` on one line of stderr, exit code 2."""
     print(f"{Path(sys.argv[0]).name}: {message}", file=sys.stderr)
     raise SystemExit(2)
+
+
+def cpu() -> str:
+    """The processor's model name (from /proc/cpuinfo where there is one)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()

@@ -30,26 +30,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
 
-from _emit import emit, refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+from _emit import cpu, emit, refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _bench(src: Path, extra: list[str]) -> dict:
@@ -109,7 +98,7 @@ def _in_process(srcs: list[tuple[Path, str]], args: argparse.Namespace) -> dict:
             raise SystemExit(2)
         refuse(f"the in-process comparison failed: {tail}")
     return {"preset": args.preset, "set": args.set, "rounds": args.rounds,
-            "in_process": True, "machine": _cpu(), "cpus": os.cpu_count(),
+            "in_process": True, "machine": cpu(), "cpus": os.cpu_count(),
             "before": b_label, "after": a_label, **json.loads(out.stdout.strip().splitlines()[-1])}
 
 
@@ -266,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
                     subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
                                     str(Path(tmp) / name)], check=False, capture_output=True)
     result: dict = {"preset": args.preset, "set": args.set, "rounds": args.rounds,
-                    "machine": _cpu(),
+                    "machine": cpu(),
                     "cpus": os.cpu_count()}
     for key, (_, label) in zip(("before", "after"), srcs, strict=True):
         ns = [round(r["ns_per_step"], 1) for r in runs[key]]

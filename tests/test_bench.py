@@ -169,3 +169,11 @@ def test_hot_spots_reads_callgrinds_instruction_counts(tmp_path):
     f.write_text("positions: instr line\nevents: Ir\nfn=0x10\n0x10 0 5\n0x14 0 2\n"
                  "calls=1 0x99 0\n0x14 0 1000\n0x10 0 3\n")
     assert dict(hot_spots._counts(f)) == {0x10: 8, 0x14: 2}
+
+
+def test_exp_values_refuses_a_bad_count_in_one_line():
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "exp_values.py"),
+                          "--values", "0"], capture_output=True, text=True)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--values" in lines[0], res.stderr
