@@ -270,6 +270,14 @@ def test_exp_in_line_and_in_vector_instructions_is_libms_exp_bit_for_bit():
                 and np.array_equal(a[~nan].view(np.uint64), b[~nan].view(np.uint64)))
 
     rng = np.random.default_rng(3)
+    # the algorithm in plain Python, each fused operation rounded once (exact rationals)
+    x = np.concatenate([rng.uniform(-40.0, 0.0, 3000), rng.uniform(-511.0, 511.0, 3000),
+                        rng.uniform(-1e-12, 1e-12, 500)])
+    a = x.copy()
+    vexp(a, len(a))
+    assert np.array_equal(a, [_glibc_exp(v) for v in x])
+    if not _libm_is_glibc_fma():
+        pytest.skip("this machine's libm is not glibc's exp with fused multiply-adds")
     edges = [0.0, -0.0, 5e-324, -5e-324, 2.0 ** -54, -2.0 ** -54, 2.0 ** -55, 1e-17, 1.0, -1.0,
              -708.5, -745.1, -746.0, 709.7, 710.0, 511.999, -511.999, 512.0, -512.0, 1000.0,
              -1000.0, np.inf, -np.inf, np.nan]
@@ -293,3 +301,43 @@ def test_exp_in_line_and_in_vector_instructions_is_libms_exp_bit_for_bit():
         vexp(np.zeros((2, 4)), 4)  # a 2-d array: the intrinsic would read it as one row
     with pytest.raises(TypingError):
         one_by_one(np.zeros(3, dtype=np.float32))
+
+
+def _fma(a, b, c):
+    from fractions import Fraction
+
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+def _glibc_exp(x):
+    """glibc's exp (FMA variant) for |x| < 512 in plain Python: the kernel's algorithm."""
+    import struct
+
+    if abs(x) < 2.0 ** -54:
+        return 1.0 + x
+    kd = _fma(x, K.EXP_INV_LN2_N, K.EXP_SHIFT)
+    ki = struct.unpack("<Q", struct.pack("<d", kd))[0]
+    kd -= K.EXP_SHIFT
+    r = _fma(kd, K.EXP_NEG_LN2_LO_N, _fma(kd, K.EXP_NEG_LN2_HI_N, x))
+    i = 2 * (ki % 128)
+    tail = struct.unpack("<d", struct.pack("<Q", K.EXP_TABLE[i]))[0]
+    scale = struct.unpack("<d", struct.pack("<Q", (K.EXP_TABLE[i + 1] + (ki << 45)) % 2 ** 64))[0]
+    c2, c3, c4, c5 = K.EXP_POLY
+    r2 = r * r
+    tmp = _fma(r2 * r2, _fma(r, c5, c4), _fma(_fma(r, c3, c2), r2, tail + r))
+    return _fma(scale, tmp, scale)
+
+
+def _libm_is_glibc_fma():
+    """glibc 2.28 or later (its exp is this algorithm) on a processor with FMA and AVX2 (the
+    variant it runs there)."""
+    import platform
+    from pathlib import Path
+
+    lib, version = platform.libc_ver()
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split()
+    except OSError:
+        return False
+    return (lib == "glibc" and tuple(int(v) for v in version.split(".")[:2]) >= (2, 28)
+            and "fma" in flags and "avx2" in flags)
