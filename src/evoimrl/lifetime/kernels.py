@@ -357,8 +357,8 @@ def _double_bits(x):
 def _exp_table(n=128):
     """glibc's table for exp (sysdeps/ieee754/dbl-64/e_exp_data.c), computed: for k < n,
     2^(k/n) = H (1 + T) with H the double nearest 2^(k/n) and T the double nearest the rest;
-    entry 2 k holds the bits of T, entry 2 k + 1 those of H less k << 45 (the exponent that
-    :func:`exp_inplace` adds back)."""
+    entry 2 k holds the bits of T, entry 2 k + 1 those of H less k << 45, which
+    :func:`_exp_vector` adds back with the exponent (the rounded x N / ln 2 shifted by 45)."""
     table = []
     with localcontext() as ctx:
         ctx.prec = 60
@@ -443,7 +443,7 @@ def _exp_vector(builder, x):
 def exp_inplace(typingctx, a, m):
     """a[:m] = exp(a[:m]), LANES at a time in vector instructions (:func:`_exp_vector`),
     each value what libm's exp gives, bit for bit (``tests/test_fast_paths.py``): the
-    softmax's N calls of libm's exp were about 50 instructions each with the call."""
+    softmax's N calls of libm's exp were 42 instructions each in libm, plus the call."""
     if not (_contiguous(a, ndims=(1,)) and _integers(m)):
         return None
     def impl(context, builder, signature, args):
