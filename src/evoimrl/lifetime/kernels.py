@@ -384,10 +384,9 @@ EXP_POLY = tuple(float.fromhex(h) for h in (
 def _exp_vector(builder, x):
     """LLVM IR: exp of each lane of the double vector ``x`` by the algorithm of glibc's exp
     as this machine's libm runs it (the FMA variant: each ``fma`` below is one of its fused
-    operations), so each lane is what libm's exp returns, bit for bit. Returns the vector and
-    an i1 that is set when some lane has |x| >= 512 or is not finite: its result here is not
-    libm's (glibc scales those apart), and the caller calls libm for it. Lanes with
-    |x| < 2^-54 get 1 + x, as in glibc."""
+    operations), so each lane is what libm's exp returns, bit for bit. When some lane has
+    |x| >= 512 or is not finite (glibc scales those apart), libm is called for the lanes
+    instead. Lanes with |x| < 2^-54 get 1 + x, as in glibc."""
     dv = x.type
     n = dv.count
     i64 = ir.IntType(64)
@@ -436,7 +435,16 @@ def _exp_vector(builder, x):
     y = builder.select(tiny, builder.fadd(x, splat(dv, 1.0)), y)
     some = builder.icmp_unsigned("!=", builder.bitcast(large, ir.IntType(n)),
                                  ir.Constant(ir.IntType(n), 0))
-    return y, some
+    out = cgutils.alloca_once_value(builder, y)
+    with builder.if_then(some, likely=False):  # libm for every lane
+        libm_exp = module.declare_intrinsic("llvm.exp", [ir.DoubleType()])
+        z = ir.Constant(dv, ir.Undefined)
+        for k in range(n):
+            lane = ir.Constant(i32, k)
+            z = builder.insert_element(
+                z, builder.call(libm_exp, [builder.extract_element(x, lane)]), lane)
+        builder.store(z, out)
+    return builder.load(out)
 
 
 @intrinsic
@@ -451,7 +459,6 @@ def exp_inplace(typingctx, a, m):
         m = args[1]
         dv = ir.VectorType(ir.DoubleType(), LANES)
         i32 = ir.IntType(32)
-        libm_exp = builder.module.declare_intrinsic("llvm.exp", [ir.DoubleType()])
         lanes = ir.Constant(m.type, LANES)
         groups = builder.udiv(builder.add(m, ir.Constant(m.type, LANES - 1)), lanes)
         with cgutils.for_range(builder, groups) as loop:
@@ -466,17 +473,7 @@ def exp_inplace(typingctx, a, m):
                 with builder.if_then(inside, likely=True):
                     builder.store(builder.insert_element(builder.load(xs), builder.load(ptr),
                                                          ir.Constant(i32, k)), xs)
-            x = builder.load(xs)
-            y, some = _exp_vector(builder, x)
-            ys = cgutils.alloca_once_value(builder, y)
-            with builder.if_then(some, likely=False):
-                z = ir.Constant(dv, ir.Undefined)
-                for k in range(LANES):
-                    lane = ir.Constant(i32, k)
-                    z = builder.insert_element(
-                        z, builder.call(libm_exp, [builder.extract_element(x, lane)]), lane)
-                builder.store(z, ys)
-            y = builder.load(ys)
+            y = _exp_vector(builder, builder.load(xs))
             for k, (ptr, inside) in enumerate(slots):
                 with builder.if_then(inside, likely=True):
                     builder.store(builder.extract_element(y, ir.Constant(i32, k)), ptr)
@@ -493,13 +490,9 @@ def exp_inline(typingctx, x):
     def impl(context, builder, signature, args):
         v1 = ir.VectorType(ir.DoubleType(), 1)
         lane = ir.Constant(ir.IntType(32), 0)
-        y, some = _exp_vector(builder, builder.insert_element(ir.Constant(v1, ir.Undefined),
-                                                              args[0], lane))
-        out = cgutils.alloca_once_value(builder, builder.extract_element(y, lane))
-        with builder.if_then(some, likely=False):
-            libm_exp = builder.module.declare_intrinsic("llvm.exp", [ir.DoubleType()])
-            builder.store(builder.call(libm_exp, [args[0]]), out)
-        return builder.load(out)
+        y = _exp_vector(builder, builder.insert_element(ir.Constant(v1, ir.Undefined), args[0],
+                                                        lane))
+        return builder.extract_element(y, lane)
     return types.float64(x), impl
 
 
