@@ -177,3 +177,17 @@ def test_exp_values_refuses_a_bad_count_in_one_line():
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "--values" in lines[0], res.stderr
+
+
+@pytest.mark.skipif(__import__("platform").machine().lower() not in ("x86_64", "amd64"),
+                    reason="the clock's chain is x86-64 assembly")
+def test_primitives_clock_chain_computes_its_additions():
+    """The chain the clock is timed on really performs ADDS dependent additions per call:
+    1 doubled 4 x 3 times is 2^12, and 16 calls (64 doublings) wrap to 0."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import primitives
+
+    primitives.binding.initialize_native_asmparser()
+    assert primitives._add_chain(3) == 1 << (primitives.ADDS * 3)
+    assert primitives._add_chain(0) == 1
+    assert primitives._add_chain(64 // primitives.ADDS) == 0
