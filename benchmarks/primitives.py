@@ -6,42 +6,19 @@ Reports ns per call of: ``exp`` in a dependent chain (its latency, as on the ker
 of work from one step to the next), ``sin`` and ``cos`` of one angle in a dependent chain, and
 one uniform and one normal draw from the numpy generator the kernel uses (throughput: draws do
 not depend on the robot's state). On x86-64 also the core's clock while it runs
-(``clock_ghz``): a chain of dependent integer additions, one cycle each, in inline assembly
-the compiler cannot shorten. Prints one JSON object.
+(``clock_ghz``, :func:`evoimrl.clock.clock_ghz`). Prints one JSON object.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import platform
 import time
 
 import numba
 import numpy as np
-from llvmlite import binding, ir
-from numba import types
-from numba.extending import intrinsic
 
-ADDS = 4  # dependent additions per call of _adds
-
-
-@intrinsic
-def _adds(typingctx, x):
-    """``x`` doubled ADDS times by ADDS dependent additions (x86-64 inline assembly)."""
-    def impl(context, builder, signature, args):
-        fty = ir.FunctionType(ir.IntType(64), [ir.IntType(64)])
-        asm = ir.InlineAsm(fty, "\n\t".join(["addq $0, $0"] * ADDS), "=r,0", side_effect=True)
-        return builder.call(asm, [args[0]])
-    return types.int64(types.int64), impl
-
-
-@numba.njit(_nrt=False, error_model="numpy")
-def _add_chain(n):
-    x = np.int64(1)
-    for _ in range(n):
-        x = _adds(x)
-    return x
+from evoimrl.clock import clock_ghz
 
 
 @numba.njit(_nrt=False, error_model="numpy")
@@ -89,15 +66,9 @@ def main(n: int = 10_000_000, repeats: int = 3) -> dict[str, float]:
             fn(*args, n)
             best = min(best, time.perf_counter() - t)
         out[name] = round(best / n * 1e9, 2)
-    if platform.machine().lower() in ("x86_64", "amd64"):
-        binding.initialize_native_asmparser()  # (numba does not: inline assembly needs it)
-        _add_chain(10)
-        best = math.inf
-        for _ in range(repeats):
-            t = time.perf_counter()
-            _add_chain(n)
-            best = min(best, time.perf_counter() - t)
-        out["clock_ghz"] = round(ADDS * n / best / 1e9, 3)
+    ghz = clock_ghz(n, repeats)
+    if ghz is not None:
+        out["clock_ghz"] = round(ghz, 3)
     return out
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from evoimrl import clock
 from evoimrl.bench import format_bench, run_bench
 from evoimrl.evolution.evaluate import DEFAULT_BATCH
 
@@ -28,6 +29,13 @@ def test_bench_reports_speed_and_memory_of_a_full_lifetime():
     text = format_bench(r)
     assert "ns per step" in text and "ns per step alone" in text and "full lifetime RSS" in text
     assert "start-up" not in text
+    if clock.available():  # a clock no processor has means the chain was not timed as written
+        assert 0.2 < r["clock_ghz"] < 8.0
+        # the fewest cycles of a run: between the best ns at 0.2 and at 8 GHz
+        assert 0.2 * r["ns_per_step"] <= r["cycles_per_step"] <= 8.0 * r["ns_per_step"]
+        assert "cycles per step" in text
+    else:
+        assert "cycles_per_step" not in r
 
 
 @pytest.mark.parametrize("args, field", [
@@ -179,15 +187,11 @@ def test_exp_values_refuses_a_bad_count_in_one_line():
     assert len(lines) == 1 and "--values" in lines[0], res.stderr
 
 
-@pytest.mark.skipif(__import__("platform").machine().lower() not in ("x86_64", "amd64"),
-                    reason="the clock's chain is x86-64 assembly")
-def test_primitives_clock_chain_computes_its_additions():
+@pytest.mark.skipif(not clock.available(), reason="the clock's chain is x86-64 assembly")
+def test_clock_chain_computes_its_additions():
     """The chain the clock is timed on really performs ADDS dependent additions per call:
-    1 doubled 4 x 3 times is 2^12, and 16 calls (64 doublings) wrap to 0."""
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    import primitives
-
-    primitives.binding.initialize_native_asmparser()
-    assert primitives._add_chain(3) == 1 << (primitives.ADDS * 3)
-    assert primitives._add_chain(0) == 1
-    assert primitives._add_chain(64 // primitives.ADDS) == 0
+    1 doubled 4 x 3 times is 2^12, and 64 doublings wrap to 0."""
+    clock.binding.initialize_native_asmparser()
+    assert clock.add_chain(3) == 1 << (clock.ADDS * 3)
+    assert clock.add_chain(0) == 1
+    assert clock.add_chain(64 // clock.ADDS) == 0

@@ -12,7 +12,7 @@ import pytest
 SRC = Path(__file__).parents[1] / "src" / "evoimrl"
 
 LAYERS = {
-    "errors": 0, "presets": 0, "progress": 0,
+    "errors": 0, "presets": 0, "progress": 0, "clock": 0,
     "world": 1,
     "config": 2,
     "learners": 3, "genomes": 3,

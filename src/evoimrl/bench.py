@@ -7,7 +7,10 @@ of steps with the paper's childhood : adulthood proportion:
   divided by all its steps is what a GA user gets (``ns_per_step``; ``--batch`` for another
   size);
   ``ns_per_step_single`` is one lifetime alone (``run_lifetime``, as ``evoimrl lifetime``).
-  Best and median of several warm runs, the two modes alternating;
+  Best and median of several warm runs, the two modes alternating. On x86-64 also the
+  core's clock, measured just before each run in the GA's mode (``clock_ghz``, the median;
+  :mod:`evoimrl.clock`), and ``cycles_per_step``, the fewest of those runs' ns per step x
+  clock: what changes of the clock do not move (a core busy with other work still does);
 - compile time of a fresh process with an empty numba cache (cold) and with the cache filled
   (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime;
 - the peak memory (max RSS) of a fresh process running one batch of full-length lifetimes
@@ -27,6 +30,7 @@ import tempfile
 import time
 from typing import Any
 
+from evoimrl.clock import clock_ghz
 from evoimrl.config import Config, load_config
 from evoimrl.evolution.evaluate import DEFAULT_BATCH
 
@@ -86,9 +90,10 @@ def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0,
     steps = cfg.childhood_steps + n_tasks * cfg.lifetime.adulthood_steps_per_task
     run_lifetimes(cfg, [genome] * batch, list(range(batch)))  # compile or load from cache
     run_lifetime(cfg, genome, seed)
-    together, alone = [], []
+    together, alone, clocks = [], [], []
     for r in range(repeats):
         seeds = [seed + batch * r + i for i in range(batch)]
+        clocks.append(clock_ghz())
         t = time.perf_counter()
         run_lifetimes(cfg, [genome] * batch, seeds)
         together.append((time.perf_counter() - t) / batch)
@@ -96,11 +101,16 @@ def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0,
         run_lifetime(cfg, genome, seeds[0])
         alone.append(time.perf_counter() - t)
     best = min(together)
-    return {"steps": float(steps), "batch": float(batch), "ns_per_step": best / steps * 1e9,
-            "ns_per_step_median": statistics.median(together) / steps * 1e9,
-            "steps_per_second": steps / best,
-            "ns_per_step_single": min(alone) / steps * 1e9,
-            "ns_per_step_single_median": statistics.median(alone) / steps * 1e9}
+    out = {"steps": float(steps), "batch": float(batch), "ns_per_step": best / steps * 1e9,
+           "ns_per_step_median": statistics.median(together) / steps * 1e9,
+           "steps_per_second": steps / best,
+           "ns_per_step_single": min(alone) / steps * 1e9,
+           "ns_per_step_single_median": statistics.median(alone) / steps * 1e9}
+    if clocks[0] is not None:  # x86-64: the cycles of each run at the clock measured before it
+        out["clock_ghz"] = statistics.median(clocks)
+        out["cycles_per_step"] = min(t / steps * 1e9 * g for t, g in zip(together, clocks,
+                                                                         strict=True))
+    return out
 
 
 def bench_steps(child_per_expert: int = 20_000, adult_per_task: int = 100_000
@@ -143,6 +153,9 @@ def format_bench(r: dict[str, Any]) -> str:
         f"  ns per step alone  {r['ns_per_step_single']:8.1f}   (median "
         f"{r['ns_per_step_single_median']:.1f}; one lifetime, as evoimrl lifetime)",
     ]
+    if "cycles_per_step" in r:
+        lines.append(f"  cycles per step    {r['cycles_per_step']:8.1f}   (clock "
+                     f"{r['clock_ghz']:.2f} GHz, measured before each run)")
     if "compile_cold_s" in r:
         lines.append(f"  start-up, cold     {r['compile_cold_s']:8.2f} s  (empty numba cache)")
         lines.append(f"  start-up, cached   {r['compile_cached_s']:8.2f} s")
