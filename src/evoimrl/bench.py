@@ -10,7 +10,7 @@ of steps with the paper's childhood : adulthood proportion:
   Best and median of several warm runs, the two modes alternating. On x86-64 also the
   core's clock, measured just before each run in the GA's mode (``clock_ghz``, the median;
   :mod:`evoimrl.clock`), and ``cycles_per_step``, the fewest of those runs' ns per step x
-  clock: what changes of the clock do not move (a core busy with other work still does);
+  clock: what changes of the clock do not move (the machine's slow spells still do);
 - compile time of a fresh process with an empty numba cache (cold) and with the cache filled
   (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime;
 - the peak memory (max RSS) of a fresh process running one batch of full-length lifetimes
