@@ -191,7 +191,6 @@ def test_exp_values_refuses_a_bad_count_in_one_line():
 def test_clock_chain_computes_its_additions():
     """The chain the clock is timed on really performs ADDS dependent additions per call:
     1 doubled 4 x 3 times is 2^12, and 64 doublings wrap to 0."""
-    clock.binding.initialize_native_asmparser()
     assert clock.add_chain(3) == 1 << (clock.ADDS * 3)
     assert clock.add_chain(0) == 1
     assert clock.add_chain(64 // clock.ADDS) == 0

@@ -22,6 +22,8 @@ from numba.extending import intrinsic
 
 ADDS = 4  # dependent additions per call of _adds
 
+binding.initialize_native_asmparser()  # numba does not, and inline assembly needs it
+
 
 def available() -> bool:
     """Whether this processor runs the chain (x86-64)."""
@@ -53,7 +55,6 @@ def clock_ghz(additions: int = 20_000_000, repeats: int = 3) -> float | None:
     the fastest (about 7 ms each at 3 GHz); None on a processor other than x86-64."""
     if not available():
         return None
-    binding.initialize_native_asmparser()  # (numba does not: inline assembly needs it)
     n = max(1, additions // ADDS)
     add_chain(1)  # compile
     best = math.inf
