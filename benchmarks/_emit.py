@@ -3,10 +3,13 @@ refused argument as one line on stderr."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import platform
 import sys
 from pathlib import Path
+
+from evoimrl.cli import _positive as positive  # noqa: F401 (an integer >= 1, as the CLI's)
 
 
 def emit(result: dict, out: str | None) -> int:
@@ -35,3 +38,10 @@ def cpu() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine()
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose refusals are one line (:func:`refuse`), not a usage block."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        refuse(message)

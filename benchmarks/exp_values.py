@@ -13,13 +13,12 @@ value, best of 5: a loop of independent values, so throughput). Prints one JSON 
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 
 import numba
 import numpy as np
-from _emit import cpu, emit, refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+from _emit import Parser, cpu, emit, refuse  # benchmarks/_emit.py (run as benchmarks/X.py)
 
 from evoimrl.lifetime import kernels as K
 
@@ -48,7 +47,7 @@ def _differ(a: np.ndarray, b: np.ndarray) -> int:
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--values", type=int, default=10_000_000, help="values of each kind")
     ap.add_argument("--out", help="also write the JSON object to this file")
     args = ap.parse_args()

@@ -12,15 +12,15 @@ Prints one JSON object.
 
 from __future__ import annotations
 
-import argparse
 import json
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from _emit import Parser, positive, refuse  # benchmarks/_emit.py (run as python benchmarks/X.py)
 
-from evoimrl.config import load_config
+from evoimrl.config import ConfigError, load_config
 from evoimrl.evolution.evaluate import InlineExecutor, warm_up
 from evoimrl.evolution.executors import local_executor
 from evoimrl.evolution.ga import next_generation
@@ -47,13 +47,16 @@ def bookkeeping_seconds(cfg, run: RunDir, seed: int, g: int, names: list[str]) -
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = Parser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="quick")
-    ap.add_argument("--generations", type=int, default=2)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--generations", type=positive, default=2)
+    ap.add_argument("--workers", type=positive, default=2)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
-    cfg = load_config(a.preset, overrides=[f"evolution.generations={a.generations}"])
+    try:
+        cfg = load_config(a.preset, overrides=[f"evolution.generations={a.generations}"])
+    except ConfigError as e:
+        refuse(str(e))
     n = cfg.experts.n_experts
     warm_up(n)
     with tempfile.TemporaryDirectory() as d:

@@ -33,7 +33,7 @@ import time
 
 import numba
 import numpy as np
-from _emit import refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+from _emit import Parser, positive, refuse  # benchmarks/_emit.py
 
 from evoimrl.bench import bench_steps
 from evoimrl.lifetime import kernels as K
@@ -167,9 +167,9 @@ def time_modes(modes: list[str], repeats: int) -> dict[str, dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeats", type=int, default=5)
-    p.add_argument("--rounds", type=int, default=2)
+    p = Parser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=positive, default=5)
+    p.add_argument("--rounds", type=positive, default=2)
     p.add_argument("--modes", default="single,pair",
                    help="comma-separated: single, pair (step by step), phases (phase by phase)")
     p.add_argument("--in-process", action="store_true", help=argparse.SUPPRESS)
@@ -177,8 +177,6 @@ def main(argv: list[str] | None = None) -> int:
     modes = args.modes.split(",")
     if any(m not in ("single", "pair", "phases") for m in modes):
         refuse(f"--modes takes single, pair, phases; got {args.modes!r}")
-    if args.repeats < 1 or args.rounds < 1:
-        refuse("--repeats and --rounds: must be >= 1")
     if args.in_process:  # one round, in this (fresh) process
         print(json.dumps(time_modes(modes, args.repeats)))
         return 0

@@ -36,7 +36,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _emit import cpu, emit, refuse  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+from _emit import Parser, cpu, emit, positive, refuse  # benchmarks/_emit.py
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -44,8 +44,11 @@ ROOT = Path(__file__).resolve().parent.parent
 def _bench(src: Path, extra: list[str]) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src))
     out = subprocess.run([sys.executable, "-m", "evoimrl", "bench", "--no-compile", "--json",
-                          *extra], env=env, check=True, capture_output=True, text=True).stdout
-    return json.loads(out)
+                          *extra], env=env, capture_output=True, text=True)
+    if out.returncode != 0:  # (e.g. an option the checkout's own bench refuses)
+        tail = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
+        refuse(f"evoimrl bench of {src.parent} failed: {tail}")
+    return json.loads(out.stdout)
 
 
 def _revision(ref: str) -> str | None:
@@ -210,10 +213,10 @@ def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p = Parser(description=__doc__.splitlines()[0])
     p.add_argument("before", help="git revision or checkout directory")
     p.add_argument("after", help="git revision or checkout directory")
-    p.add_argument("--rounds", type=int, default=3, help="alternating rounds (default 3)")
+    p.add_argument("--rounds", type=positive, default=3, help="alternating rounds (default 3)")
     p.add_argument("--preset", default="paper", help="bench preset (default paper)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override passed to evoimrl bench (repeatable)")
@@ -225,8 +228,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.lives:  # (the two kernels' arguments were compared by the calling process)
         print(json.dumps(_alternate(Path(args.lives), args.rounds, args.preset, args.set)))
         return 0
-    if args.rounds < 1:
-        refuse("--rounds: must be >= 1")
+    try:  # the bench lifetime's configuration, before any checkout or compile
+        from evoimrl.bench import bench_steps
+        from evoimrl.config import ConfigError, load_config
+
+        load_config(args.preset, overrides=(*bench_steps(), *args.set))
+    except ConfigError as e:
+        refuse(f"--preset/--set: {e}")
     for name, ref in (("before", args.before), ("after", args.after)):
         if Path(ref).is_dir():
             if not (Path(ref) / "src" / "evoimrl").is_dir():

@@ -1,6 +1,6 @@
 """Cost of the operations a lifetime step is made of, compiled the way the kernel is.
 
-    python benchmarks/primitives.py
+    python benchmarks/primitives.py [--n CALLS] [--repeats R]
 
 Reports ns per call of: ``exp`` in a dependent chain (its latency, as on the kernel's chain
 of work from one step to the next), ``sin`` and ``cos`` of one angle in a dependent chain, and
@@ -17,8 +17,9 @@ import time
 
 import numba
 import numpy as np
+from _emit import Parser, positive  # benchmarks/_emit.py (run as python benchmarks/X.py)
 
-from evoimrl.clock import clock_ghz
+from evoimrl.clock import MIN_ADDITIONS, clock_ghz
 
 
 @numba.njit(_nrt=False, error_model="numpy")
@@ -66,11 +67,15 @@ def main(n: int = 10_000_000, repeats: int = 3) -> dict[str, float]:
             fn(*args, n)
             best = min(best, time.perf_counter() - t)
         out[name] = round(best / n * 1e9, 2)
-    ghz = clock_ghz(n, repeats)
+    ghz = clock_ghz(max(n, MIN_ADDITIONS), repeats)
     if ghz is not None:
         out["clock_ghz"] = round(ghz, 3)
     return out
 
 
 if __name__ == "__main__":
-    print(json.dumps(main()))
+    ap = Parser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=positive, default=10_000_000, help="calls timed per case")
+    ap.add_argument("--repeats", type=positive, default=3, help="timings per case, the fastest")
+    a = ap.parse_args()
+    print(json.dumps(main(a.n, a.repeats)))

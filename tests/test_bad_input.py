@@ -178,6 +178,9 @@ CASES = [
      "termination"),
     (["bench", "--repeats", "0"], "--repeats"),
     (["bench", "--repeats", "-2"], "--repeats"),
+    # valid for the preset, not for the bench's shortened lifetime: refused before the notice
+    (["bench", "--no-compile", "--set", "lifetime.fitness_window=200000"],
+     "the bench lifetime sets"),
     (["evolve", *S, "--workers", "0", "--out", "{d}/never"], "must be an integer >= 1"),
     (["evolve", *S, "--workers", "-1", "--out", "{d}/never"], "must be an integer >= 1"),
     (["animate", *H, "--steps", "0", "--out", "{d}/a.gif"], "--steps"),

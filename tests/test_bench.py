@@ -33,6 +33,11 @@ def test_bench_reports_speed_and_memory_of_a_full_lifetime():
         assert 0.2 < r["clock_ghz"] < 8.0
         # the fewest cycles of a run: between the best ns at 0.2 and at 8 GHz
         assert 0.2 * r["ns_per_step"] <= r["cycles_per_step"] <= 8.0 * r["ns_per_step"]
+        # reproducible from the runs it reports: each run's ns at the clock measured before it
+        assert len(r["clock_ghz_runs"]) == len(r["ns_per_step_runs"]) == 2
+        assert min(r["ns_per_step_runs"]) == r["ns_per_step"]
+        runs = zip(r["ns_per_step_runs"], r["clock_ghz_runs"], strict=True)
+        assert r["cycles_per_step"] == min(t * g for t, g in runs)
         assert "cycles per step" in text
     else:
         assert "cycles_per_step" not in r
@@ -40,8 +45,12 @@ def test_bench_reports_speed_and_memory_of_a_full_lifetime():
 
 @pytest.mark.parametrize("args, field", [
     (["HEAD", "HEAD", "--rounds", "0"], "--rounds"),
+    (["HEAD", "HEAD", "--rounds", "x"], "--rounds"),
     (["no-such-revision", "HEAD"], "before"),
     (["HEAD", "tests"], "after"),
+    (["HEAD"], "after"),
+    (["HEAD", "HEAD", "--preset", "nope"], "preset"),  # the bench's configuration, up front
+    (["HEAD", "HEAD", "--set", "lifetime.fitness_window=200000"], "lifetime.fitness_window"),
 ])
 def test_kernel_ab_refuses_bad_arguments_in_one_line(args, field, tmp_path):
     """Before any checkout or compile: exit 2, one line naming the argument, no file."""
@@ -58,14 +67,19 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
                               "--rounds", "1"], "differs between the two kernels", tmp_path)
 
 
-@pytest.mark.parametrize("args, field", [
-    (["--modes", "single,both"], "--modes"),
-    (["--repeats", "0"], "--repeats"),
-    (["--rounds", "0"], "--rounds"),
+@pytest.mark.parametrize("script, args, field", [
+    ("interleave.py", ["--modes", "single,both"], "--modes"),
+    ("interleave.py", ["--repeats", "0"], "--repeats"),
+    ("interleave.py", ["--repeats", "x"], "--repeats"),
+    ("interleave.py", ["--rounds", "0"], "--rounds"),
+    ("primitives.py", ["--repeats", "0"], "--repeats"),
+    ("primitives.py", ["--n", "-5"], "--n"),
+    ("ga_scaling.py", ["--workers", "0"], "--workers"),
+    ("ga_scaling.py", ["--preset", "nope"], "preset"),
 ])
-def test_interleave_refuses_bad_arguments_in_one_line(args, field):
+def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     """Before any compile: exit 2, one line naming the argument."""
-    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "interleave.py"), *args],
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args],
                          capture_output=True, text=True)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
@@ -194,3 +208,16 @@ def test_clock_chain_computes_its_additions():
     assert clock.add_chain(3) == 1 << (clock.ADDS * 3)
     assert clock.add_chain(0) == 1
     assert clock.add_chain(64 // clock.ADDS) == 0
+
+
+def test_clock_refuses_meaningless_arguments_and_gives_none_without_the_jit(monkeypatch):
+    """Too few additions would time the call, not the chain; no repeat, no time. With numba's
+    JIT disabled the chain cannot run, and the clock is then absent, not an error."""
+    with pytest.raises(ValueError, match="repeats"):
+        clock.clock_ghz(repeats=0)
+    with pytest.raises(ValueError, match="additions"):
+        clock.clock_ghz(additions=1)
+    import numba
+
+    monkeypatch.setattr(numba.config, "DISABLE_JIT", True)
+    assert clock.clock_ghz() is None

@@ -1,5 +1,5 @@
-"""Imports run one way: errors/presets <- world <- config <- learners <- lifetime <- evolution
-<- studies <- plots, envs, bench, CLI. Read from the source (every import, also inside
+"""Imports run one way: errors/presets/progress/clock <- world <- config <- learners <- lifetime
+<- evolution <- studies <- plots, envs, bench, CLI. Read from the source (every import, also inside
 functions; ``if TYPE_CHECKING:`` blocks are annotations only and do not count)."""
 
 from __future__ import annotations

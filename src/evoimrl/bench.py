@@ -10,7 +10,9 @@ of steps with the paper's childhood : adulthood proportion:
   Best and median of several warm runs, the two modes alternating. On x86-64 also the
   core's clock, measured just before each run in the GA's mode (``clock_ghz``, the median;
   :mod:`evoimrl.clock`), and ``cycles_per_step``, the fewest of those runs' ns per step x
-  clock: what changes of the clock do not move (the machine's slow spells still do);
+  clock: what changes of the clock do not move (the machine's slow spells still do); each
+  run's clock and ns per step are kept too (``clock_ghz_runs``, ``ns_per_step_runs``).
+  Left out where the clock cannot be measured (:func:`evoimrl.clock.clock_ghz`);
 - compile time of a fresh process with an empty numba cache (cold) and with the cache filled
   (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime;
 - the peak memory (max RSS) of a fresh process running one batch of full-length lifetimes
@@ -78,7 +80,7 @@ def compile_times() -> tuple[float, float]:
 
 
 def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0,
-                batch: int = DEFAULT_BATCH) -> dict[str, float]:
+                batch: int = DEFAULT_BATCH) -> dict[str, Any]:
     """Wall time of ``repeats`` warm batches of ``batch`` lifetimes of ``cfg`` and of
     ``repeats`` single lifetimes, alternating; ns per step of the best and median of each."""
     from evoimrl.genomes import handcoded_genome
@@ -106,10 +108,12 @@ def time_kernel(cfg: Config, repeats: int = 5, seed: int = 0,
            "steps_per_second": steps / best,
            "ns_per_step_single": min(alone) / steps * 1e9,
            "ns_per_step_single_median": statistics.median(alone) / steps * 1e9}
-    if clocks[0] is not None:  # x86-64: the cycles of each run at the clock measured before it
+    if all(g is not None for g in clocks):  # the cycles of each run at the clock before it
+        ns = [t / steps * 1e9 for t in together]
         out["clock_ghz"] = statistics.median(clocks)
-        out["cycles_per_step"] = min(t / steps * 1e9 * g for t, g in zip(together, clocks,
-                                                                         strict=True))
+        out["cycles_per_step"] = min(t * g for t, g in zip(ns, clocks, strict=True))
+        out["clock_ghz_runs"] = clocks
+        out["ns_per_step_runs"] = ns
     return out
 
 
@@ -154,8 +158,9 @@ def format_bench(r: dict[str, Any]) -> str:
         f"{r['ns_per_step_single_median']:.1f}; one lifetime, as evoimrl lifetime)",
     ]
     if "cycles_per_step" in r:
-        lines.append(f"  cycles per step    {r['cycles_per_step']:8.1f}   (clock "
-                     f"{r['clock_ghz']:.2f} GHz, measured before each run)")
+        lines.append(f"  cycles per step    {r['cycles_per_step']:8.1f}   (fewest; clock "
+                     f"median {r['clock_ghz']:.2f} GHz, {min(r['clock_ghz_runs']):.2f}-"
+                     f"{max(r['clock_ghz_runs']):.2f}, measured before each run)")
     if "compile_cold_s" in r:
         lines.append(f"  start-up, cold     {r['compile_cold_s']:8.2f} s  (empty numba cache)")
         lines.append(f"  start-up, cached   {r['compile_cached_s']:8.2f} s")

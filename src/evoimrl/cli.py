@@ -268,10 +268,14 @@ def cmd_lifetime(args: argparse.Namespace) -> int:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from evoimrl.bench import format_bench, run_bench
+    from evoimrl.bench import bench_steps, format_bench, run_bench
 
     preset = args.preset or "paper"
-    cfg = load_config(preset, args.config, args.overrides)  # validate before timing
+    load_config(preset, args.config, args.overrides)  # the user's values, validated first
+    try:  # then the configuration the bench runs (its shortened lifetime), before timing
+        cfg = load_config(preset, args.config, (*bench_steps(), *args.overrides))
+    except ConfigError as e:
+        raise ConfigError(f"{e} (the bench lifetime sets {', '.join(bench_steps())})") from None
     _compile_notice(args, cfg.experts.n_experts + cfg.selector.sub_selectors)
     if not args.no_compile:
         print("evoimrl: bench also times a cold compile and a full lifetime in fresh processes "
@@ -655,7 +659,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="time the compiled lifetime kernel (ns per step)",
                        description="Time the lifetime of the configuration on a reduced number "
-                       "of steps: ns per step, steps per second, compile time cold and cached.")
+                       "of steps: ns per step (per core in evolve's jobs, and one lifetime "
+                       "alone), steps per second; on x86-64 the core's clock and the cycles "
+                       "per step; compile time cold and cached and the memory of a full "
+                       "lifetime (both skipped with --no-compile).")
     _add_config_args(b)
     b.add_argument("--repeats", type=_positive, default=5, help="timed runs (default 5)")
     b.add_argument("--batch", type=_positive, default=None,

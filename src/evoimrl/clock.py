@@ -6,7 +6,8 @@ each on every x86-64 processor, which the compiler can neither shorten nor vecto
 ``ns per step x GHz`` is the cycles a step took: a number that does not move with the clock.
 It still moves in a virtual machine's slow spells (on the project's machine the same
 lifetime took 450 to 610 cycles per step from one spell to the next at about the same clock:
-docs/performance.md). On other processors :func:`clock_ghz` returns None."""
+docs/performance.md). On other processors, or when the chain cannot be compiled or run (e.g.
+with ``NUMBA_DISABLE_JIT``), :func:`clock_ghz` returns None."""
 
 from __future__ import annotations
 
@@ -21,13 +22,22 @@ from numba import types
 from numba.extending import intrinsic
 
 ADDS = 4  # dependent additions per call of _adds
-
-binding.initialize_native_asmparser()  # numba does not, and inline assembly needs it
+MIN_ADDITIONS = 1_000_000  # below this the call's own overhead is a visible part of the time
+_ready: list[bool] = []  # whether the assembly parser is initialised (filled on first use)
 
 
 def available() -> bool:
-    """Whether this processor runs the chain (x86-64)."""
-    return platform.machine().lower() in ("x86_64", "amd64")
+    """Whether this processor runs the chain (x86-64) and LLVM's assembly parser, which numba
+    does not initialise and inline assembly needs, could be initialised (once, here)."""
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    if not _ready:
+        try:
+            binding.initialize_native_asmparser()
+            _ready.append(True)
+        except (AttributeError, RuntimeError):  # an llvmlite without it
+            _ready.append(False)
+    return _ready[0]
 
 
 @intrinsic
@@ -41,25 +51,39 @@ def _adds(typingctx, x):
 
 
 @numba.njit(_nrt=False, error_model="numpy")
-def add_chain(n):
-    """1 doubled ADDS x ``n`` times, one dependent addition after the other (wraps to 0 after
-    64 doublings)."""
+def _chain(n):
     x = np.int64(1)
     for _ in range(n):
         x = _adds(x)
     return x
 
 
-def clock_ghz(additions: int = 20_000_000, repeats: int = 3) -> float | None:
-    """The core's clock in GHz: ``additions`` dependent additions timed ``repeats`` times,
-    the fastest (about 7 ms each at 3 GHz); None on a processor other than x86-64."""
+def add_chain(n: int) -> int:
+    """1 doubled ADDS x ``n`` times, one dependent addition after the other (wraps to 0 after
+    64 doublings). Raises RuntimeError where the chain cannot run (:func:`available`)."""
     if not available():
+        raise RuntimeError("the addition chain needs x86-64 and LLVM's assembly parser")
+    return int(_chain(n))
+
+
+def clock_ghz(additions: int = 20_000_000, repeats: int = 3) -> float | None:
+    """The core's clock in GHz: ``additions`` (>= MIN_ADDITIONS) dependent additions timed
+    ``repeats`` (>= 1) times, the fastest (about 7 ms each at 3 GHz). None when the chain
+    cannot be compiled or run here: another processor than x86-64, numba's JIT disabled, or
+    a failure of the compiler (the clock is an extra of a benchmark, never its end)."""
+    if repeats < 1 or additions < MIN_ADDITIONS:
+        raise ValueError(f"clock_ghz: repeats must be >= 1 and additions >= {MIN_ADDITIONS:,}, "
+                         f"got {repeats} and {additions}")
+    if not available() or numba.config.DISABLE_JIT:
         return None
-    n = max(1, additions // ADDS)
-    add_chain(1)  # compile
-    best = math.inf
-    for _ in range(repeats):
-        t = time.perf_counter()
-        add_chain(n)
-        best = min(best, time.perf_counter() - t)
-    return ADDS * n / best / 1e9
+    n = additions // ADDS
+    try:
+        add_chain(1)  # compile
+        best = math.inf
+        for _ in range(repeats):
+            t = time.perf_counter()
+            add_chain(n)
+            best = min(best, time.perf_counter() - t)
+    except Exception:  # noqa: BLE001 (inline assembly the compiler refuses: no clock)
+        return None
+    return ADDS * n / best / 1e9 if best > 0 else None
