@@ -21,7 +21,7 @@ import sys
 import tempfile
 import time
 
-from _emit import Parser, emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+from _emit import Parser, emit  # benchmarks/_emit.py
 
 
 def _child(n_experts: int) -> dict:

@@ -18,7 +18,7 @@ import time
 
 import numba
 import numpy as np
-from _emit import Parser, cpu, emit, refuse  # benchmarks/_emit.py (run as benchmarks/X.py)
+from _emit import Parser, cpu, emit, refuse  # benchmarks/_emit.py
 
 from evoimrl.lifetime import kernels as K
 

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _emit import Parser, positive, refuse  # benchmarks/_emit.py (run as python benchmarks/X.py)
+from _emit import Parser, positive, refuse  # benchmarks/_emit.py
 
 from evoimrl.config import ConfigError, load_config
 from evoimrl.evolution.evaluate import InlineExecutor, warm_up

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from _emit import Parser, emit  # benchmarks/_emit.py (scripts run as python benchmarks/X.py)
+from _emit import Parser, emit  # benchmarks/_emit.py
 
 from evoimrl.config import load_config
 from evoimrl.genomes import handcoded_genome, random_genome

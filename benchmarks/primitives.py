@@ -17,7 +17,7 @@ import time
 
 import numba
 import numpy as np
-from _emit import Parser, positive  # benchmarks/_emit.py (run as python benchmarks/X.py)
+from _emit import Parser, positive  # benchmarks/_emit.py
 
 from evoimrl.clock import MIN_ADDITIONS, clock_ghz
 
