@@ -9,8 +9,6 @@ import platform
 import sys
 from pathlib import Path
 
-from evoimrl.cli import _positive as positive  # noqa: F401 (an integer >= 1, as the CLI's)
-
 
 def emit(result: dict, out: str | None) -> int:
     """Print ``result`` as indented JSON and, with ``out``, write it there too (its folder
@@ -45,3 +43,10 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         refuse(message)
+
+
+def positive(text: str) -> int:
+    """An argument's ``type``: an integer >= 1 (the scripts import no evoimrl for it)."""
+    if not text.strip().isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return int(text)

@@ -41,14 +41,38 @@ from _emit import Parser, cpu, emit, positive, refuse  # benchmarks/_emit.py
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _bench(src: Path, extra: list[str]) -> dict:
+def _bench(src: Path, label: str, extra: list[str]) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src))
     out = subprocess.run([sys.executable, "-m", "evoimrl", "bench", "--no-compile", "--json",
                           *extra], env=env, capture_output=True, text=True)
     if out.returncode != 0:  # (e.g. an option the checkout's own bench refuses)
         tail = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
-        refuse(f"evoimrl bench of {src.parent} failed: {tail}")
+        print(f"{Path(sys.argv[0]).name}: evoimrl bench of {label} failed: {tail}",
+              file=sys.stderr)
+        raise SystemExit(1)
     return json.loads(out.stdout)
+
+
+_CHECK = """import sys
+from evoimrl.bench import bench_steps
+from evoimrl.config import ConfigError, load_config
+try:
+    load_config(sys.argv[1], overrides=(*bench_steps(), *sys.argv[2:]))
+except ConfigError as e:
+    print(e, file=sys.stderr)
+    sys.exit(2)
+"""
+
+
+def _config_refusal(src: Path, preset: str, sets: list[str]) -> str | None:
+    """Why the package in ``src`` refuses the bench lifetime of ``preset`` with ``sets``
+    (one line), or None."""
+    out = subprocess.run([sys.executable, "-c", _CHECK, preset, *sets],
+                         env=dict(os.environ, PYTHONPATH=str(src)), capture_output=True,
+                         text=True)
+    if out.returncode == 0:
+        return None
+    return (out.stderr.strip().splitlines() or ["(no message)"])[-1]
 
 
 def _revision(ref: str) -> str | None:
@@ -228,13 +252,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.lives:  # (the two kernels' arguments were compared by the calling process)
         print(json.dumps(_alternate(Path(args.lives), args.rounds, args.preset, args.set)))
         return 0
-    try:  # the bench lifetime's configuration, before any checkout or compile
-        from evoimrl.bench import bench_steps
-        from evoimrl.config import ConfigError, load_config
-
-        load_config(args.preset, overrides=(*bench_steps(), *args.set))
-    except ConfigError as e:
-        refuse(f"--preset/--set: {e}")
     for name, ref in (("before", args.before), ("after", args.after)):
         if Path(ref).is_dir():
             if not (Path(ref) / "src" / "evoimrl").is_dir():
@@ -242,6 +259,13 @@ def main(argv: list[str] | None = None) -> int:
         elif _revision(ref) is None:
             refuse(f"{name}: {ref!r} is neither a checkout directory nor a revision of "
                     f"this repository")
+    # the bench lifetime's configuration, before any checkout or compile: as BEFORE's checkout
+    # reads it when BEFORE is a directory, else as this checkout does (a revision's own
+    # evoimrl bench checks it again)
+    src = Path(args.before).resolve() / "src" if Path(args.before).is_dir() else ROOT / "src"
+    why = _config_refusal(src, args.preset, args.set)
+    if why:
+        refuse(f"--preset/--set: {why}")
     extra = ["--preset", args.preset] + [a for s in args.set for a in ("--set", s)]
     with tempfile.TemporaryDirectory() as tmp:
         try:
@@ -252,8 +276,8 @@ def main(argv: list[str] | None = None) -> int:
                 return emit(_in_process(srcs, args), args.out)
             runs: dict[str, list[dict]] = {"before": [], "after": []}
             for i in range(args.rounds):
-                for key, (src, _) in zip(("before", "after"), srcs, strict=True):
-                    runs[key].append(_bench(src, extra))
+                for key, (src, label) in zip(("before", "after"), srcs, strict=True):
+                    runs[key].append(_bench(src, label, extra))
                 print(f"round {i + 1}: before {runs['before'][-1]['ns_per_step']:.1f}, "
                       f"after {runs['after'][-1]['ns_per_step']:.1f} ns per step",
                       file=sys.stderr)

@@ -49,7 +49,7 @@ def test_bench_reports_speed_and_memory_of_a_full_lifetime():
     (["no-such-revision", "HEAD"], "before"),
     (["HEAD", "tests"], "after"),
     (["HEAD"], "after"),
-    (["HEAD", "HEAD", "--preset", "nope"], "preset"),  # the bench's configuration, up front
+    (["HEAD", "HEAD", "--preset", "nope"], "'nope'"),  # the bench's configuration, up front
     (["HEAD", "HEAD", "--set", "lifetime.fitness_window=200000"], "lifetime.fitness_window"),
 ])
 def test_kernel_ab_refuses_bad_arguments_in_one_line(args, field, tmp_path):
@@ -213,11 +213,27 @@ def test_clock_chain_computes_its_additions():
 def test_clock_refuses_meaningless_arguments_and_gives_none_without_the_jit(monkeypatch):
     """Too few additions would time the call, not the chain; no repeat, no time. With numba's
     JIT disabled the chain cannot run, and the clock is then absent, not an error."""
-    with pytest.raises(ValueError, match="repeats"):
+    with pytest.raises(ValueError, match="repeats must be >= 1, got 0"):
         clock.clock_ghz(repeats=0)
-    with pytest.raises(ValueError, match="additions"):
+    with pytest.raises(ValueError, match="additions must be >= 1,000,000, got 1"):
         clock.clock_ghz(additions=1)
     import numba
 
     monkeypatch.setattr(numba.config, "DISABLE_JIT", True)
     assert clock.clock_ghz() is None
+
+
+def test_the_clock_is_measured_on_x86_64():
+    """On x86-64 with an llvmlite that can parse assembly the clock must be there: a change
+    that loses it (the parser no longer initialised, say) would otherwise only drop
+    ``clock_ghz`` and ``cycles_per_step`` from the bench, and the tests above would take
+    their other branch."""
+    import platform
+
+    from llvmlite import binding
+
+    if platform.machine().lower() not in ("x86_64", "amd64") or not hasattr(
+            binding, "initialize_native_asmparser"):
+        pytest.skip("not an x86-64 machine with LLVM's assembly parser")
+    assert clock.available()
+    assert 0.2 < clock.clock_ghz() < 8.0

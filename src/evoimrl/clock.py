@@ -5,9 +5,9 @@ timed here on a chain of dependent integer additions in x86-64 inline assembly, 
 each on every x86-64 processor, which the compiler can neither shorten nor vectorise. So
 ``ns per step x GHz`` is the cycles a step took: a number that does not move with the clock.
 It still moves in a virtual machine's slow spells (on the project's machine the same
-lifetime took 450 to 610 cycles per step from one spell to the next at about the same clock:
-docs/performance.md). On other processors, or when the chain cannot be compiled or run (e.g.
-with ``NUMBA_DISABLE_JIT``), :func:`clock_ghz` returns None."""
+lifetime took 450 to 610 cycles per step from one spell to the next, while the clock moved by
+less than a tenth: docs/performance.md). On other processors, or when the chain cannot be
+compiled or run (e.g. with ``NUMBA_DISABLE_JIT``), :func:`clock_ghz` returns None."""
 
 from __future__ import annotations
 
@@ -71,9 +71,10 @@ def clock_ghz(additions: int = 20_000_000, repeats: int = 3) -> float | None:
     ``repeats`` (>= 1) times, the fastest (about 7 ms each at 3 GHz). None when the chain
     cannot be compiled or run here: another processor than x86-64, numba's JIT disabled, or
     a failure of the compiler (the clock is an extra of a benchmark, never its end)."""
-    if repeats < 1 or additions < MIN_ADDITIONS:
-        raise ValueError(f"clock_ghz: repeats must be >= 1 and additions >= {MIN_ADDITIONS:,}, "
-                         f"got {repeats} and {additions}")
+    if repeats < 1:
+        raise ValueError(f"clock_ghz: repeats must be >= 1, got {repeats}")
+    if additions < MIN_ADDITIONS:
+        raise ValueError(f"clock_ghz: additions must be >= {MIN_ADDITIONS:,}, got {additions}")
     if not available() or numba.config.DISABLE_JIT:
         return None
     n = additions // ADDS

@@ -1,0 +1,79 @@
+"""An adult step's instructions by kind, from the counted disassembly of ``hot_spots.py``.
+
+    python benchmarks/hot_spots.py --asm FILE.txt
+    python benchmarks/instruction_kinds.py FILE.txt [--out FILE.json]
+
+Each line of ``FILE.txt`` (offset, function, executions per adult step, instruction; only
+instructions executed at least ``hot_spots.py --min`` times per step) is put in one kind by
+its mnemonic and operands, first match first: an operand on the stack (``[rsp...]``: a
+``mov`` to it is a spill, a ``mov`` from it a reload, any other instruction with such an
+operand a reload folded into it), an operand addressed from ``rbp`` (the arguments' fields
+the function reads from its caller's frame: arrays' data pointers and sizes), a jump, a
+compare or test, a floating-point or vector instruction (``v...``; split into scalar
+doubles, 256-bit and other), any other instruction. Prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from pathlib import Path
+
+from _emit import Parser, emit, refuse  # benchmarks/_emit.py
+
+
+def kinds(lines: list[str]) -> dict:
+    """Executions per adult step by kind, of the listing's instruction lines."""
+    kind: Counter = Counter()
+    vec: Counter = Counter()
+    listed = 0.0
+    for line in lines:
+        parts = line.split(None, 3)
+        if line.startswith("#") or len(parts) < 4:
+            continue
+        count, ins = float(parts[2]), parts[3].strip()
+        listed += count
+        op, _, args = ins.partition(" ")
+        first = args.split(",")[0]
+        if "[rsp" in args:
+            if op.startswith(("mov", "vmov")):
+                kind["spills (stores to the stack)" if "[rsp" in first else
+                     "reloads (loads from the stack)"] += count
+            else:
+                kind["reloads folded into other instructions (a stack operand)"] += count
+        elif re.search(r"\[rbp\+0x", args):
+            kind["arguments' fields read from the caller's frame (rbp)"] += count
+        elif op.startswith("j"):
+            kind["jumps and branches"] += count
+        elif op in ("cmp", "test"):
+            kind["compares and tests"] += count
+        elif op.startswith("v"):
+            kind["floating-point and vector instructions"] += count
+            vec["256-bit (ymm)" if "ymm" in args else
+                "scalar doubles (...sd)" if op.endswith("sd") else "128-bit and other"] += count
+        else:
+            kind["other scalar instructions"] += count
+    return {"listed_per_adult_step": round(listed, 1),
+            "by_kind": {k: round(v, 1) for k, v in kind.most_common()},
+            "floating_point_and_vector_split": {k: round(v, 1) for k, v in vec.most_common()}}
+
+
+def main() -> int:
+    p = Parser(description=__doc__.splitlines()[0])
+    p.add_argument("asm", help="the listing of hot_spots.py --asm")
+    p.add_argument("--out", help="also write the JSON object to this file")
+    args = p.parse_args()
+    path = Path(args.asm)
+    if not path.is_file():
+        refuse(f"asm: {args.asm} is not a file (write it with hot_spots.py --asm)")
+    try:
+        lines = path.read_text().splitlines()
+    except (OSError, UnicodeDecodeError) as e:
+        refuse(f"asm: {args.asm} cannot be read as text ({type(e).__name__})")
+    if not lines or not lines[0].startswith("# instructions per adult step"):
+        refuse(f"asm: {args.asm} is not a listing of hot_spots.py --asm")
+    return emit(kinds(lines), args.out)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
