@@ -237,3 +237,36 @@ def test_the_clock_is_measured_on_x86_64():
         pytest.skip("not an x86-64 machine with LLVM's assembly parser")
     assert clock.available()
     assert 0.2 < clock.clock_ghz() < 8.0
+
+
+def test_instruction_kinds_sorts_a_listing_by_kind(tmp_path):
+    """Each counted instruction lands in one kind, by its mnemonic and operands."""
+    listing = tmp_path / "asm.txt"
+    listing.write_text(
+        "# instructions per adult step of the compiled adult task (9.0 in all), executed\n"
+        " 10  adulthood_task  1.00  mov    QWORD PTR [rsp+0x10],rdx\n"  # spill
+        " 14  adulthood_task  2.00  mov    rax,QWORD PTR [rsp+0x18]\n"  # reload
+        " 18  adulthood_task  1.00  cmp    rdx,QWORD PTR [rsp+0x20]\n"  # folded reload
+        " 1c  adulthood_task  1.00  mov    r10,QWORD PTR [rbp+0x6b8]\n"  # argument field
+        " 20  adulthood_task  1.00  jne    2b180 <+0x48a0>\n"
+        " 24  adulthood_task  1.00  vaddpd ymm6,ymm6,ymm7\n"
+        " 28  adulthood_task  1.00  vmulsd xmm0,xmm1,xmm2\n"
+        " 2c  adulthood_task  1.00  shlx   rsi,rsi,rax\n")
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "instruction_kinds.py"),
+                          str(listing)], capture_output=True, text=True, check=True)
+    import json
+
+    r = json.loads(res.stdout)
+    assert r["listed_per_adult_step"] == 9.0
+    k = r["by_kind"]
+    assert k["spills (stores to the stack)"] == 1.0
+    assert k["reloads (loads from the stack)"] == 2.0
+    assert k["reloads folded into other instructions (a stack operand)"] == 1.0
+    assert k["arguments' fields read from the caller's frame (rbp)"] == 1.0
+    assert k["jumps and branches"] == 1.0 and k["other scalar instructions"] == 1.0
+    assert k["floating-point and vector instructions"] == 2.0
+    assert r["floating_point_and_vector_split"] == {"256-bit (ymm)": 1.0,
+                                                    "scalar doubles (...sd)": 1.0}
+    other = tmp_path / "other.txt"
+    other.write_text("not a listing\n")
+    _refused("instruction_kinds.py", [str(other)], "asm", tmp_path)
