@@ -41,13 +41,18 @@ from _emit import Parser, cpu, emit, positive, refuse  # benchmarks/_emit.py
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def _last_line(stderr: str) -> str:
+    """A failed child's last line on stderr (its one-line refusal, or the end of its error)."""
+    return (stderr.strip().splitlines() or ["(no message)"])[-1]
+
+
 def _bench(src: Path, label: str, extra: list[str]) -> dict:
     env = dict(os.environ, PYTHONPATH=str(src))
     out = subprocess.run([sys.executable, "-m", "evoimrl", "bench", "--no-compile", "--json",
                           *extra], env=env, capture_output=True, text=True)
     if out.returncode != 0:  # (e.g. an option the checkout's own bench refuses)
-        tail = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
-        print(f"{Path(sys.argv[0]).name}: evoimrl bench of {label} failed: {tail}",
+        print(f"{Path(sys.argv[0]).name}: evoimrl bench of {label} failed: "
+              f"{_last_line(out.stderr)}",
               file=sys.stderr)
         raise SystemExit(1)
     return json.loads(out.stdout)
@@ -72,7 +77,7 @@ def _config_refusal(src: Path, preset: str, sets: list[str]) -> str | None:
                          text=True)
     if out.returncode == 0:
         return None
-    return (out.stderr.strip().splitlines() or ["(no message)"])[-1]
+    return _last_line(out.stderr)
 
 
 def _revision(ref: str) -> str | None:
@@ -119,7 +124,7 @@ def _in_process(srcs: list[tuple[Path, str]], args: argparse.Namespace) -> dict:
                           str(args.rounds), "--preset", args.preset, *sets], env=env,
                          capture_output=True, text=True)
     if out.returncode != 0:
-        tail = (out.stderr.strip().splitlines() or ["(no message)"])[-1]
+        tail = _last_line(out.stderr)
         if out.returncode == 2:  # a refusal, already one line naming this script
             print(tail, file=sys.stderr)
             raise SystemExit(2)

@@ -76,14 +76,12 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
     ("primitives.py", ["--n", "-5"], "--n"),
     ("ga_scaling.py", ["--workers", "0"], "--workers"),
     ("ga_scaling.py", ["--preset", "nope"], "preset"),
+    ("compile_time.py", ["x"], "n_experts"),
+    ("pattern_repeats.py", ["--seed", "x"], "--seed"),
 ])
 def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     """Before any compile: exit 2, one line naming the argument."""
-    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args],
-                         capture_output=True, text=True)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and field in lines[0], res.stderr
+    _refused(script, args, field)
 
 
 def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkeypatch):
@@ -103,15 +101,16 @@ def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkey
     assert kab.private_copy(ROOT / "src") == copy  # the same kernel: the same copy (and cache)
 
 
-def _refused(script, args, field, tmp_path):
-    """The benchmark script refuses ``args``: exit 2, one line naming ``field``, no file."""
-    out = tmp_path / "out.json"
+def _refused(script, args, field, tmp_path=None):
+    """The benchmark script refuses ``args``: exit 2, one line naming ``field``; with
+    ``tmp_path`` (a script that takes ``--out``), no file written."""
+    out = tmp_path / "out.json" if tmp_path else None
     res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args,
-                          "--out", str(out)], capture_output=True, text=True)
+                          *(["--out", str(out)] if out else [])], capture_output=True, text=True)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0], res.stderr
-    assert not out.exists()
+    assert out is None or not out.exists()
 
 
 def test_instruction_count_says_it_needs_valgrind(tmp_path):
@@ -194,11 +193,7 @@ def test_hot_spots_reads_callgrinds_instruction_counts(tmp_path):
 
 
 def test_exp_values_refuses_a_bad_count_in_one_line():
-    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "exp_values.py"),
-                          "--values", "0"], capture_output=True, text=True)
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--values" in lines[0], res.stderr
+    _refused("exp_values.py", ["--values", "0"], "--values")
 
 
 @pytest.mark.skipif(not clock.available(), reason="the clock's chain is x86-64 assembly")

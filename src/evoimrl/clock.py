@@ -11,6 +11,7 @@ compiled or run (e.g. with ``NUMBA_DISABLE_JIT``), :func:`clock_ghz` returns Non
 
 from __future__ import annotations
 
+import functools
 import math
 import platform
 import time
@@ -23,21 +24,19 @@ from numba.extending import intrinsic
 
 ADDS = 4  # dependent additions per call of _adds
 MIN_ADDITIONS = 1_000_000  # below this the call's own overhead is a visible part of the time
-_ready: list[bool] = []  # whether the assembly parser is initialised (filled on first use)
 
 
+@functools.cache
 def available() -> bool:
     """Whether this processor runs the chain (x86-64) and LLVM's assembly parser, which numba
     does not initialise and inline assembly needs, could be initialised (once, here)."""
     if platform.machine().lower() not in ("x86_64", "amd64"):
         return False
-    if not _ready:
-        try:
-            binding.initialize_native_asmparser()
-            _ready.append(True)
-        except (AttributeError, RuntimeError):  # an llvmlite without it
-            _ready.append(False)
-    return _ready[0]
+    try:
+        binding.initialize_native_asmparser()
+    except (AttributeError, RuntimeError):  # an llvmlite without it
+        return False
+    return True
 
 
 @intrinsic
@@ -79,11 +78,11 @@ def clock_ghz(additions: int = 20_000_000, repeats: int = 3) -> float | None:
         return None
     n = additions // ADDS
     try:
-        add_chain(1)  # compile
+        _chain(1)  # compile
         best = math.inf
         for _ in range(repeats):
             t = time.perf_counter()
-            add_chain(n)
+            _chain(n)
             best = min(best, time.perf_counter() - t)
     except Exception:  # noqa: BLE001 (inline assembly the compiler refuses: no clock)
         return None
