@@ -11,6 +11,14 @@ operand a reload folded into it), an operand addressed from ``rbp`` (the argumen
 the function reads from its caller's frame: arrays' data pointers and sizes), a jump, a
 compare or test, a floating-point or vector instruction (``v...``; split into scalar
 doubles, 256-bit and other), any other instruction. Prints one JSON object.
+
+``lanes_bound``: the most that lifetimes in the LANES lanes of one vector (AVX2: 4 doubles)
+could share, as instructions saved per lifetime's step and as a fraction of the step's
+instructions (the listing's "(N in all)"): first every scalar double at 1/LANES of its
+cost, then also every other scalar instruction, then also a quarter of the 256-bit
+instructions (the softmax's 3 exps of one lifetime fill 3 of a vector's 4 lanes; 4 lifetimes'
+12 would fill 3 vectors instead of 4). All are upper bounds: addresses, probes and loops
+that differ from lane to lane cannot be shared, and lanes add gathers and masks.
 """
 
 from __future__ import annotations
@@ -20,6 +28,8 @@ from collections import Counter
 from pathlib import Path
 
 from _emit import Parser, emit, refuse  # benchmarks/_emit.py
+
+LANES = 4  # doubles in one AVX2 vector
 
 
 def kinds(lines: list[str]) -> dict:
@@ -53,9 +63,25 @@ def kinds(lines: list[str]) -> dict:
                 "scalar doubles (...sd)" if op.endswith("sd") else "128-bit and other"] += count
         else:
             kind["other scalar instructions"] += count
-    return {"listed_per_adult_step": round(listed, 1),
-            "by_kind": {k: round(v, 1) for k, v in kind.most_common()},
-            "floating_point_and_vector_split": {k: round(v, 1) for k, v in vec.most_common()}}
+    out = {"listed_per_adult_step": round(listed, 1),
+           "by_kind": {k: round(v, 1) for k, v in kind.most_common()},
+           "floating_point_and_vector_split": {k: round(v, 1) for k, v in vec.most_common()}}
+    total = re.search(r"\(([0-9.]+) in all\)", lines[0]) if lines else None
+    if total:
+        step = float(total.group(1))
+        share = 1.0 - 1.0 / LANES
+        first = share * vec["scalar doubles (...sd)"]
+        second = first + share * kind["other scalar instructions"]
+        third = second + vec["256-bit (ymm)"] / LANES
+        out["lanes_bound"] = {
+            "lanes": LANES, "instructions_per_adult_step": step,
+            "saved_scalar_doubles_shared": round(first, 1),
+            "saved_also_other_scalar_shared": round(second, 1),
+            "saved_also_idle_vector_lanes_filled": round(third, 1),
+            "fraction_scalar_doubles_shared": round(first / step, 3),
+            "fraction_also_other_scalar_shared": round(second / step, 3),
+            "fraction_also_idle_vector_lanes_filled": round(third / step, 3)}
+    return out
 
 
 def main() -> int:

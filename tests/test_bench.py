@@ -262,6 +262,12 @@ def test_instruction_kinds_sorts_a_listing_by_kind(tmp_path):
     assert k["floating-point and vector instructions"] == 2.0
     assert r["floating_point_and_vector_split"] == {"256-bit (ymm)": 1.0,
                                                     "scalar doubles (...sd)": 1.0}
+    lanes = r["lanes_bound"]  # 4 lanes: 3/4 of each shared scalar saved, 1/4 of each ymm
+    assert lanes["instructions_per_adult_step"] == 9.0
+    assert lanes["saved_scalar_doubles_shared"] == 0.8  # 0.75, rounded
+    assert lanes["saved_also_other_scalar_shared"] == 1.5
+    assert lanes["saved_also_idle_vector_lanes_filled"] == 1.8  # 1.75
+    assert lanes["fraction_also_idle_vector_lanes_filled"] == round(1.75 / 9.0, 3)
     other = tmp_path / "other.txt"
     other.write_text("not a listing\n")
     _refused("instruction_kinds.py", [str(other)], "asm", tmp_path)
