@@ -38,6 +38,11 @@ def cpu() -> str:
     return platform.processor() or platform.machine()
 
 
+def summary(doc: str) -> str:
+    """A script's ``--help`` description: the first paragraph of its docstring, one line."""
+    return " ".join(doc.strip().split("\n\n")[0].split())
+
+
 class Parser(argparse.ArgumentParser):
     """An argument parser whose refusals are one line (:func:`refuse`), not a usage block."""
 

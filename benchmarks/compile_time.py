@@ -21,7 +21,7 @@ import sys
 import tempfile
 import time
 
-from _emit import Parser, emit  # benchmarks/_emit.py
+from _emit import Parser, emit, summary  # benchmarks/_emit.py
 
 
 def _child(n_experts: int) -> dict:
@@ -48,7 +48,7 @@ def _child(n_experts: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("n_experts", type=int, nargs="?", default=3)
     p.add_argument("--out", help="also write the JSON object to this file")
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)

@@ -18,7 +18,7 @@ import time
 
 import numba
 import numpy as np
-from _emit import Parser, cpu, emit, refuse  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, refuse, summary  # benchmarks/_emit.py
 
 from evoimrl.lifetime import kernels as K
 
@@ -47,7 +47,7 @@ def _differ(a: np.ndarray, b: np.ndarray) -> int:
 
 
 def main() -> int:
-    ap = Parser(description=__doc__.splitlines()[0])
+    ap = Parser(description=summary(__doc__))
     ap.add_argument("--values", type=int, default=10_000_000, help="values of each kind")
     ap.add_argument("--out", help="also write the JSON object to this file")
     args = ap.parse_args()

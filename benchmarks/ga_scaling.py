@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _emit import Parser, positive, refuse  # benchmarks/_emit.py
+from _emit import Parser, positive, refuse, summary  # benchmarks/_emit.py
 
 from evoimrl.config import ConfigError, load_config
 from evoimrl.evolution.evaluate import InlineExecutor, warm_up
@@ -47,7 +47,7 @@ def bookkeeping_seconds(cfg, run: RunDir, seed: int, g: int, names: list[str]) -
 
 
 def main() -> None:
-    ap = Parser(description=__doc__.splitlines()[0])
+    ap = Parser(description=summary(__doc__))
     ap.add_argument("--preset", default="quick")
     ap.add_argument("--generations", type=positive, default=2)
     ap.add_argument("--workers", type=positive, default=2)

@@ -32,7 +32,7 @@ import tempfile
 from collections import defaultdict
 from pathlib import Path
 
-from _emit import Parser, emit, refuse  # benchmarks/_emit.py
+from _emit import Parser, emit, refuse, summary  # benchmarks/_emit.py
 from instruction_count import LARGE, SMALL, _life, checked_tasks, valgrind_env
 
 
@@ -137,7 +137,7 @@ def _short(symbol: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--out", help="also write the JSON object to this file")
     p.add_argument("--asm", help="write the counted disassembly to this text file")
     p.add_argument("--min", type=float, default=0.5,

@@ -29,7 +29,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _emit import Parser, emit, refuse  # benchmarks/_emit.py
+from _emit import Parser, emit, refuse, summary  # benchmarks/_emit.py
 
 FEATURES = ("+64bit,+avx,+avx2,+bmi,+bmi2,+cmov,+cx16,+f16c,+fma,+fxsr,+lzcnt,+mmx,+movbe,"
             "+popcnt,+sse,+sse2,+sse3,+sse4.1,+sse4.2,+ssse3,+xsave")
@@ -125,7 +125,7 @@ def valgrind_env(cache: str) -> dict[str, str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--out", help="also write the JSON object to this file")
     p.add_argument("--caches", action="store_true",
                    help="simulate the caches (L1 and L2 misses) instead of the branches")

@@ -27,7 +27,7 @@ import re
 from collections import Counter
 from pathlib import Path
 
-from _emit import Parser, emit, refuse  # benchmarks/_emit.py
+from _emit import Parser, emit, refuse, summary  # benchmarks/_emit.py
 
 LANES = 4  # doubles in one AVX2 vector
 
@@ -85,7 +85,7 @@ def kinds(lines: list[str]) -> dict:
 
 
 def main() -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("asm", help="the listing of hot_spots.py --asm")
     p.add_argument("--out", help="also write the JSON object to this file")
     args = p.parse_args()

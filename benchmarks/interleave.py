@@ -33,7 +33,7 @@ import time
 
 import numba
 import numpy as np
-from _emit import Parser, positive, refuse  # benchmarks/_emit.py
+from _emit import Parser, positive, refuse, summary  # benchmarks/_emit.py
 
 from evoimrl.bench import bench_steps
 from evoimrl.lifetime import kernels as K
@@ -167,7 +167,7 @@ def time_modes(modes: list[str], repeats: int) -> dict[str, dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--repeats", type=positive, default=5)
     p.add_argument("--rounds", type=positive, default=2)
     p.add_argument("--modes", default="single,pair",

@@ -36,7 +36,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _emit import Parser, cpu, emit, positive, refuse  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, positive, refuse, summary  # benchmarks/_emit.py
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -242,7 +242,7 @@ def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("before", help="git revision or checkout directory")
     p.add_argument("after", help="git revision or checkout directory")
     p.add_argument("--rounds", type=positive, default=3, help="alternating rounds (default 3)")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from _emit import Parser, emit  # benchmarks/_emit.py
+from _emit import Parser, emit, summary  # benchmarks/_emit.py
 
 from evoimrl.config import load_config
 from evoimrl.genomes import handcoded_genome, random_genome
@@ -42,7 +42,7 @@ def patterns(world, P: np.ndarray, trace: np.ndarray) -> tuple[np.ndarray, np.nd
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = Parser(description=__doc__.splitlines()[0])
+    p = Parser(description=summary(__doc__))
     p.add_argument("--seed", type=int, default=5, help="lifetime seed (default 5)")
     p.add_argument("--out", help="also write the JSON object to this file")
     args = p.parse_args(argv)

@@ -17,7 +17,7 @@ import time
 
 import numba
 import numpy as np
-from _emit import Parser, positive  # benchmarks/_emit.py
+from _emit import Parser, positive, summary  # benchmarks/_emit.py
 
 from evoimrl.clock import MIN_ADDITIONS, clock_ghz
 
@@ -74,7 +74,7 @@ def main(n: int = 10_000_000, repeats: int = 3) -> dict[str, float]:
 
 
 if __name__ == "__main__":
-    ap = Parser(description=__doc__.splitlines()[0])
+    ap = Parser(description=summary(__doc__))
     ap.add_argument("--n", type=positive, default=10_000_000, help="calls timed per case")
     ap.add_argument("--repeats", type=positive, default=3, help="timings per case, the fastest")
     a = ap.parse_args()

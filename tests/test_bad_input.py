@@ -171,6 +171,27 @@ CASES = [
     (["lifetime", *H, "--set", "selector.sub_selectors=2", "--set", "selector.hidden=3"],
      "selector.sub_selectors"),
     (["lifetime", *H, "--set", "world.tasks=zigzag9"], "world.tasks"),
+    # too large for memory or for 64-bit counts: refused before any array or run directory
+    (["lifetime", *H, "--set", "lifetime.childhood_steps_per_expert=99999999999999999999"],
+     "lifetime.childhood_steps_per_expert: must be in [0, 100,000,000]"),
+    (["lifetime", *H, "--set", "lifetime.adulthood_steps_per_task=9223372036854775807"],
+     "lifetime.adulthood_steps_per_task"),
+    (["lifetime", *H, "--set", "lifetime.adult_timeout=9223372036854775808"],
+     "lifetime.adult_timeout"),
+    (["lifetime", *H, "--set", "lifetime.curve_bin=1", "--set",
+      "lifetime.childhood_steps_per_expert=1000000"], "lifetime.curve_bin"),
+    (["evolve", *S, "--set", "lifetime.childhood_steps_per_expert=99999999999999999999",
+      "--out", "{d}/never"], "lifetime.childhood_steps_per_expert"),
+    (["evolve", *S, "--set", "evolution.population=1000000000000", "--out", "{d}/never"],
+     "evolution.population"),
+    # the floor's and the tasks' geometry, checked before the floor is drawn
+    (["lifetime", *H, "--set", "world.cell_side=0.1", "--set", "world.trail_width=0.05"],
+     "world.cell_side: must be >= world.arena_size / 100"),
+    (["lifetime", *H, "--set", "world.cell_side=2.5", "--set", "world.trail_width=1"],
+     "world.target_radius: must be < T"),
+    (["lifetime", *H, "--set", "world.floor=squares"],
+     "world.tasks: must be one of ['squares4'] with world.floor = squares"),
+    (["lifetime", *H, "--set", "world.tasks=squares4"], "with world.floor = hexagon"),
     (["evolve", *S, "--set", "selector.control=persist", "--set",
       "lifetime.adult_requires_repeat=true", "--out", "{d}/never"], "selector.control"),
     # a persist genome needs its termination gene: the stored 3 x 37 genome has none
@@ -196,11 +217,14 @@ CASES = [
     (["evolve", *S, "--scheduler", "http://host:8786", "--out", "{d}/never"], "protocol"),
     (["evolve", *S, "--scheduler", "tcp://host:99999", "--out", "{d}/never"], "port"),
     (["evolve", *S, "--scheduler", ":8786", "--out", "{d}/never"], "--scheduler"),
+    (["evolve", *S, "--scheduler", "", "--out", "{d}/never"], "--scheduler ''"),
     # flags that would otherwise be ignored
     (["figures", "{d}/run", *S], "--preset/--config/--set"),
     (["lifetime", "{d}/run", "--config", "{d}/unknown.toml"], "--preset/--config/--set"),
     (["lifetime", "{d}/run", "--genome", "{d}/good.npz"], "one of"),
     (["lifetime", *H, "--trace-out", "{d}/t.csv"], "--trace-every"),
+    (["lifetime", *H, "--trace-every", "0", "--trace-out", "{d}/t.csv"], "K >= 1"),
+    (["lifetime", "{d}/nowhere"], "RUN_DIR"),
     (["lifetime", *H, "--trace-every", "10"], "--trace-out"),
     (["lifetime", *S], "RUN_DIR"),
     (["evolve", *S, "--scheduler", "tcp://h:8786", "--workers", "2", "--out", "{d}/never"],
@@ -230,6 +254,12 @@ def test_bad_input_exits_2_with_one_line_and_changes_nothing(args, needle, corpu
     assert lines[0].startswith("evoimrl: error: ") and needle in lines[0], lines[0]
     assert "Traceback" not in err and "allow_pickle" not in err
     assert _files(corpus) == before
+
+
+def test_a_missing_run_directory_is_named_once(corpus, capsys):
+    assert main(["lifetime", str(corpus / "nowhere")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("RUN_DIR") == 1 and "not a directory" in err, err
 
 
 def test_the_corpus_has_at_least_40_cases():

@@ -271,3 +271,22 @@ def test_instruction_kinds_sorts_a_listing_by_kind(tmp_path):
     other = tmp_path / "other.txt"
     other.write_text("not a listing\n")
     _refused("instruction_kinds.py", [str(other)], "asm", tmp_path)
+
+
+def test_run_tables_times_both_revisions_and_refuses_a_bad_one(tmp_path):
+    """run_tables.py writes the same tables with this checkout's RunDir and a revision's
+    (here HEAD's), and refuses a revision without rundir.py in one line."""
+    head = subprocess.run(["git", "-C", str(ROOT), "cat-file", "-e",
+                           "HEAD:src/evoimrl/evolution/rundir.py"], capture_output=True)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout")
+    out = tmp_path / "t.json"
+    subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run_tables.py"),
+                    "--generations", "3", "--population", "4", "--before", "HEAD",
+                    "--out", str(out)], capture_output=True, text=True, check=True)
+    import json
+
+    r = json.loads(out.read_text())
+    assert r["same_tables"] is True and r["generations"] == 3
+    _refused("run_tables.py", ["--before", "no-such-revision"], "--before", tmp_path)
+    _refused("run_tables.py", ["--population", "0"], "--population", tmp_path)

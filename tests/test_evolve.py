@@ -64,6 +64,41 @@ def test_run_directory_is_complete_and_plain(reference_run):
     assert ck["completed_generations"] == cfg.evolution.generations
 
 
+def test_tables_cost_one_read_per_generation_and_match_a_rebuild(reference_run, tmp_path,
+                                                                   monkeypatch):
+    """A run's tables equal those rebuilt from its generation files alone, and a run's own
+    RunDir reads no earlier generation again (a long run's tables do not grow in cost)."""
+    import shutil
+
+    names = json.loads((reference_run / "run.json").read_text())["tasks"]
+    copy = tmp_path / "copy"
+    shutil.copytree(reference_run, copy)
+    for f in ("generations.csv", "individuals.csv", "best.json", "best.npz"):
+        (copy / f).unlink()
+    loads = []
+    real = RunDir.load_generation
+    monkeypatch.setattr(RunDir, "load_generation",
+                        lambda self, g: loads.append(g) or real(self, g))
+    rebuilt = RunDir(copy)
+    n = load_config("smoke").evolution.generations
+    rebuilt.write_tables(n, names)
+    for f in ("generations.csv", "individuals.csv", "best.json", "best.npz"):
+        assert (copy / f).read_bytes() == (reference_run / f).read_bytes(), f
+    first = len(loads)
+    rebuilt.write_tables(n, names)  # again: only the best generation's genomes are read
+    assert first == n + 1 and len(loads) == first + 1
+    run = RunDir(tmp_path / "saved")
+    run.path.mkdir()
+    (run.path / "genomes").mkdir()
+    loads.clear()
+    for g in range(n):
+        run.save_generation(g, real(rebuilt, g))
+        run.write_tables(g + 1, names)
+    assert len(loads) == n  # the best generation once per call, nothing else
+    assert (run.path / "individuals.csv").read_bytes() == (
+        reference_run / "individuals.csv").read_bytes()
+
+
 def test_best_genome_replays_with_its_seed(reference_run):
     best = json.loads((reference_run / "best.json").read_text())
     out = subprocess.run([*EVOIMRL, "lifetime", "--genome", str(reference_run / "best.npz"),

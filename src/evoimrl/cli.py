@@ -1,6 +1,8 @@
 """The ``evoimrl`` command line.
 
-Every sub-command takes ``--preset``, ``--config FILE.toml`` and ``--set section.key=value``.
+Every sub-command but ``study`` (its study file holds the configuration) and ``report`` (it
+reads a run's or a study's own) takes ``--preset``, ``--config FILE.toml`` and ``--set
+section.key=value``.
 Bad input prints one line ``evoimrl: error: ...`` naming the field and exits with code 2, before
 any work starts (output paths and optional dependencies are checked first).
 """
@@ -224,7 +226,8 @@ def cmd_lifetime(args: argparse.Namespace) -> int:
     from evoimrl.world.world import build_world
 
     if args.trace_out and not args.trace_every:
-        raise ConfigError("--trace-out: needs --trace-every K (record every K steps, e.g. 10)")
+        raise ConfigError("--trace-out: needs --trace-every K with K >= 1 (record every K "
+                          "steps, e.g. 10)")
     if args.trace_every and not args.trace_out:
         raise ConfigError("--trace-every: needs --trace-out FILE.csv (where to write the trace)")
     if args.trace_out:
@@ -291,7 +294,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 def _check_executor_args(args: argparse.Namespace) -> None:
     """--scheduler is an address; --workers goes with local workers only."""
-    if args.scheduler:
+    if args.scheduler is not None:
         _check_scheduler(args.scheduler)
         if args.workers is not None:
             raise ConfigError("--workers: local workers only; with --scheduler the Dask "
@@ -643,7 +646,7 @@ def build_parser() -> argparse.ArgumentParser:
     lt.add_argument("--json", action="store_true", help="print one JSON object")
     lt.add_argument("--trace-every", type=_seed, default=0, metavar="K",
                     help="record the pose (x, y in cm, heading in degrees), chosen expert and "
-                    "surprise every K steps (with --trace-out)")
+                    "surprise every K >= 1 steps (with --trace-out)")
     lt.add_argument("--trace-out", metavar="FILE.csv",
                     help="write the trace as CSV (with --trace-every)")
     lt.set_defaults(func=cmd_lifetime)

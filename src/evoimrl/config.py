@@ -165,6 +165,16 @@ class SelectorConfig:
                  self.sub_selectors)
 
 
+# Upper bounds that keep a lifetime's arrays (its learning curves, the childhood's skill
+# snapshots) within memory and its counts within 64-bit integers: 1,000 and 2,000 times the
+# paper's 100,000 childhood steps per expert and 500,000 adult steps per task.
+MAX_CHILD_STEPS = 100_000_000
+MAX_ADULT_STEPS = 1_000_000_000
+MAX_CURVE_BINS = 1_000_000
+MAX_POPULATION = 100_000
+MAX_GENERATIONS = 1_000_000
+
+
 @dataclass(frozen=True)
 class LifetimeConfig:
     """Childhood, adulthood and fitness (Sec. III-C, III-D)."""
@@ -183,16 +193,22 @@ class LifetimeConfig:
     # scratch from the extrinsic reward (needs childhood_steps_per_expert = 0)
 
     def validate(self) -> None:
-        _require(self.childhood_steps_per_expert >= 0, "lifetime.childhood_steps_per_expert",
-                 "must be >= 0", self.childhood_steps_per_expert)
-        _require(self.adulthood_steps_per_task >= 1, "lifetime.adulthood_steps_per_task",
-                 "must be >= 1", self.adulthood_steps_per_task)
+        _require(0 <= self.childhood_steps_per_expert <= MAX_CHILD_STEPS,
+                 "lifetime.childhood_steps_per_expert", f"must be in [0, {MAX_CHILD_STEPS:,}]",
+                 self.childhood_steps_per_expert)
+        _require(1 <= self.adulthood_steps_per_task <= MAX_ADULT_STEPS,
+                 "lifetime.adulthood_steps_per_task", f"must be in [1, {MAX_ADULT_STEPS:,}]",
+                 self.adulthood_steps_per_task)
         _require(1 <= self.fitness_window <= self.adulthood_steps_per_task,
                  "lifetime.fitness_window", "must be in [1, lifetime.adulthood_steps_per_task]",
                  self.fitness_window)
         _require(self.curve_bin >= 1, "lifetime.curve_bin", "must be >= 1", self.curve_bin)
-        _require(self.adult_timeout >= 0, "lifetime.adult_timeout", "must be >= 0",
-                 self.adult_timeout)
+        _require(-(-self.adulthood_steps_per_task // self.curve_bin) <= MAX_CURVE_BINS,
+                 "lifetime.curve_bin", f"must be >= lifetime.adulthood_steps_per_task / "
+                 f"{MAX_CURVE_BINS:,} (at most {MAX_CURVE_BINS:,} bins of a learning curve)",
+                 self.curve_bin)
+        _require(0 <= self.adult_timeout <= MAX_ADULT_STEPS, "lifetime.adult_timeout",
+                 f"must be in [0, {MAX_ADULT_STEPS:,}]", self.adult_timeout)
         _require(self.controller in CONTROLLERS, "lifetime.controller",
                  f"must be one of {list(CONTROLLERS)}", self.controller)
 
@@ -216,13 +232,15 @@ class EvolutionConfig:
     # seed (Sec. III-D: one)
 
     def validate(self) -> None:
-        _require(self.population >= 1, "evolution.population", "must be >= 1", self.population)
-        _require(self.generations >= 1, "evolution.generations", "must be >= 1",
-                 self.generations)
+        _require(1 <= self.population <= MAX_POPULATION, "evolution.population",
+                 f"must be in [1, {MAX_POPULATION:,}]", self.population)
+        _require(1 <= self.generations <= MAX_GENERATIONS, "evolution.generations",
+                 f"must be in [1, {MAX_GENERATIONS:,}]", self.generations)
         _require(1 <= self.parents <= self.population, "evolution.parents",
                  "must be in [1, evolution.population]", self.parents)
-        _require(self.offspring_per_parent >= 1, "evolution.offspring_per_parent",
-                 "must be >= 1", self.offspring_per_parent)
+        _require(1 <= self.offspring_per_parent <= self.population,
+                 "evolution.offspring_per_parent", "must be in [1, evolution.population]",
+                 self.offspring_per_parent)
         _require(0 <= self.mutation_rate <= 1, "evolution.mutation_rate", "must be in [0, 1]",
                  self.mutation_rate)
         _require(self.mutation_scale >= 0, "evolution.mutation_scale", "must be >= 0",
@@ -256,6 +274,10 @@ class Config:
     def __post_init__(self) -> None:
         for sec in SECTIONS:
             getattr(self, sec).validate()
+        _require(-(-self.childhood_steps // self.lifetime.curve_bin) <= MAX_CURVE_BINS,
+                 "lifetime.curve_bin", f"must be >= the childhood's steps / {MAX_CURVE_BINS:,} "
+                 f"({self.childhood_steps:,} steps: at most {MAX_CURVE_BINS:,} bins of a "
+                 "learning curve)", self.lifetime.curve_bin)
         no_childhood = self.lifetime.childhood_steps_per_expert == 0
         _require(self.lifetime.controller == "hierarchy" or no_childhood,
                  "lifetime.childhood_steps_per_expert",

@@ -87,6 +87,9 @@ class RunDir:
     def __init__(self, path: str | Path, label: str = "RUN_DIR") -> None:
         self.path = Path(path)
         self.label = label
+        # per generation: its lines of generations.csv and individuals.csv, and its best
+        # (fitness, -index); a generation is read once, so a table costs O(its new rows)
+        self._lines: dict[int, tuple[str, str, tuple[float, int]]] = {}
 
     @classmethod
     def of_best_file(cls, path: str | Path) -> RunDir | None:
@@ -217,8 +220,9 @@ class RunDir:
         """The run's resolved configuration (config.toml)."""
         from evoimrl.config import config_from_dict
 
+        text = self._read_text("config.toml")  # its errors name the run directory already
         try:
-            return config_from_dict(tomllib.loads(self._read_text("config.toml")))
+            return config_from_dict(tomllib.loads(text))
         except tomllib.TOMLDecodeError as e:
             raise ConfigError(f"{self._where()}: config.toml is not valid TOML ({e})") from None
         except ConfigError as e:
@@ -282,6 +286,7 @@ class RunDir:
         np.savez(buf, genomes=gen.genomes, fitness=gen.fitness, successes=gen.successes,
                  parent=gen.parent, seed=gen.seed, wall_s=np.float64(gen.wall_s))
         atomic_write(self.gen_file(g), buf.getvalue())
+        self._lines[g] = _generation_lines(g, gen)
 
     def load_generation(self, g: int) -> Generation:
         f = self.gen_file(g)
@@ -294,31 +299,27 @@ class RunDir:
                               f"({type(e).__name__})") from None
 
     def write_tables(self, completed: int, task_names: list[str]) -> None:
-        """Rebuild generations.csv, individuals.csv and best.* from generations 0..completed-1."""
-        gens = [self.load_generation(g) for g in range(completed)]
+        """Rebuild generations.csv, individuals.csv and best.* from generations 0..completed-1.
+        Each generation's file is read once per RunDir (or not at all when this RunDir saved
+        it), so a long run's tables do not cost more with every generation."""
+        for g in range(completed):
+            if g not in self._lines:
+                self._lines[g] = _generation_lines(g, self.load_generation(g))
+        lines = [self._lines[g] for g in range(completed)]
+        atomic_write(self.path / "generations.csv",
+                     "generation,best,mean,median,std,wall_s\n"
+                     + "".join(row for row, _, _ in lines))
         out = io.StringIO()
-        w = csv.writer(out, lineterminator="\n")
-        w.writerow(["generation", "best", "mean", "median", "std", "wall_s"])
-        for g, gen in enumerate(gens):
-            f = gen.fitness
-            w.writerow([g, _num(f.max()), _num(f.mean()), _num(np.median(f)), _num(f.std()),
-                        f"{gen.wall_s:.3f}"])
-        atomic_write(self.path / "generations.csv", out.getvalue())
-        out = io.StringIO()
-        w = csv.writer(out, lineterminator="\n")
-        w.writerow(["generation", "index", "parent", "fitness", "seed",
-                    *[f"successes_{t}" for t in task_names]])
-        for g, gen in enumerate(gens):
-            for i in range(len(gen.fitness)):
-                w.writerow([g, i, int(gen.parent[i]), _num(gen.fitness[i]), int(gen.seed[i]),
-                            *[int(s) for s in gen.successes[i]]])
-        atomic_write(self.path / "individuals.csv", out.getvalue())
+        csv.writer(out, lineterminator="\n").writerow(
+            ["generation", "index", "parent", "fitness", "seed",
+             *[f"successes_{t}" for t in task_names]])
+        atomic_write(self.path / "individuals.csv",
+                     out.getvalue() + "".join(rows for _, rows, _ in lines))
         # best so far: highest fitness, earliest generation and index on ties
-        best = max(((float(gen.fitness[i]), -g, -i) for g, gen in enumerate(gens)
-                    for i in range(len(gen.fitness))), default=None)
+        best = max(((fit, -g, -i) for g, (_, _, (fit, i)) in enumerate(lines)), default=None)
         if best is not None:
             fit, g, i = best[0], -best[1], -best[2]
-            gen = gens[g]
+            gen = self.load_generation(g)
             buf = io.BytesIO()
             np.savez(buf, genome=gen.genomes[i], fitness=np.float64(fit), generation=g, index=i,
                      seed=gen.seed[i])
@@ -327,6 +328,24 @@ class RunDir:
                 "fitness": fit, "generation": g, "index": i, "seed": int(gen.seed[i]),
                 "successes": gen.successes[i].astype(int).tolist(),
                 "genome": gen.genomes[i].tolist()}) + "\n")
+
+
+def _generation_lines(g: int, gen: Generation) -> tuple[str, str, tuple[float, int]]:
+    """Generation g's line of generations.csv, its lines of individuals.csv, and its best
+    individual (fitness, index: the first of equal ones)."""
+    f = gen.fitness
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow([g, _num(f.max()), _num(f.mean()), _num(np.median(f)), _num(f.std()),
+                f"{gen.wall_s:.3f}"])
+    row = out.getvalue()
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    for i in range(len(f)):
+        w.writerow([g, i, int(gen.parent[i]), _num(f[i]), int(gen.seed[i]),
+                    *[int(s) for s in gen.successes[i]]])
+    i = int(np.argmax(f))  # the first of the largest
+    return row, out.getvalue(), (float(f[i]), i)
 
 
 def _num(x: float) -> str:

@@ -12,11 +12,12 @@ from dataclasses import dataclass
 
 from evoimrl.errors import require as _require
 from evoimrl.world.floor import FLOORS
-from evoimrl.world.tasks import TASK_SETS
+from evoimrl.world.tasks import TASK_FLOORS, TASK_SETS, task_sets_for
 
 NOISE_REGION_MODES = {"fixed": 0, "dynamic": 1, "off": 2}
 MAX_RASTER_SIDE = 10_000  # cells: a 100 MB floor raster (the paper preset's is 960)
 MAX_RETINA_REACH = 1_000.0  # cm from the robot's centre (the paper's retina: 21 cm)
+MAX_CELLS_A_SIDE = 100  # the floor's cells along the arena's side (the paper preset's: 6)
 
 
 @dataclass(frozen=True)
@@ -49,11 +50,23 @@ class WorldConfig:
                  self.tasks)
         _require(self.arena_size >= 60, "world.arena_size", "must be >= 60 (cm)", self.arena_size)
         _require(self.cell_side > 0, "world.cell_side", "must be > 0 (cm)", self.cell_side)
+        _require(self.arena_size / self.cell_side <= MAX_CELLS_A_SIDE, "world.cell_side",
+                 f"must be >= world.arena_size / {MAX_CELLS_A_SIDE} (at most "
+                 f"{MAX_CELLS_A_SIDE} cells a side of the floor)", self.cell_side)
         _require(0 < self.trail_width < self.cell_side, "world.trail_width",
                  "must be in (0, world.cell_side)", self.trail_width)
         _require(0 < self.raster_resolution <= 1, "world.raster_resolution",
                  "must be in (0, 1] (cm)", self.raster_resolution)
         _require(self.target_radius > 0, "world.target_radius", "must be > 0 (cm)",
+                 self.target_radius)
+        _require(self.floor in TASK_FLOORS[self.tasks], "world.tasks",
+                 f"must be one of {task_sets_for(self.floor)} with world.floor = {self.floor}",
+                 self.tasks)
+        # the tasks' geometry needs no floor: check it before any raster is built
+        near = min(TASK_SETS[self.tasks](self), key=lambda t: t.distance)
+        _require(self.target_radius < near.distance, "world.target_radius",
+                 f"must be < {near.name}'s distance from start to target, "
+                 f"{near.distance:.4g} cm (world.cell_side = {self.cell_side:g})",
                  self.target_radius)
         # the floor raster has (arena_size / raster_resolution)^2 cells, one byte each
         _require(self.arena_size / self.raster_resolution <= MAX_RASTER_SIDE,

@@ -112,6 +112,19 @@ TASK_SETS: dict[str, Callable[[WorldConfig], tuple[Task, ...]]] = {
 }
 
 
+# the floors each task set's routes lie on (their headings follow those floors' trails)
+TASK_FLOORS: dict[str, tuple[str, ...]] = {
+    "star6": ("hexagon", "triangles"),
+    "zigzag5": ("hexagon", "triangles"),
+    "squares4": ("squares",),
+}
+
+
+def task_sets_for(floor: str) -> list[str]:
+    """The task sets whose routes lie on ``floor``'s trails."""
+    return [name for name, floors in TASK_FLOORS.items() if floor in floors]
+
+
 def build_tasks(world: WorldConfig) -> tuple[Task, ...]:
     return TASK_SETS[world.tasks](world)
 
@@ -142,11 +155,14 @@ def validate_tasks(floor: Floor, tasks: tuple[Task, ...], robot: RobotConfig,
         for p in t.waypoints:
             _, d = floor.nearest_junction(float(p[0]), float(p[1]))
             if d > 0.5:
-                raise ConfigError(f"world.tasks: {t.name} waypoint {tuple(np.round(p, 2))} is not "
-                                  f"on a junction of floor {floor.name!r}")
+                at = tuple(round(float(v), 2) for v in p)
+                raise ConfigError(f"world.tasks: {t.name} waypoint {at} is not on a junction "
+                                  f"of floor {floor.name!r} (its task sets: "
+                                  f"{task_sets_for(floor.name)})")
         for name in route_colours(floor, t):
             if name not in COLOUR_NAMES:
                 raise ConfigError(f"world.tasks: {t.name} has an edge on {name!r}, not on one "
                                   f"trail of floor {floor.name!r}")
         if t.distance <= target_radius:
-            raise ConfigError(f"world.tasks: {t.name} target is within the target radius")
+            raise ConfigError(f"world.target_radius: must be < {t.name}'s distance from start "
+                              f"to target, {t.distance:.4g} cm, got {target_radius:g}")
