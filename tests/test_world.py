@@ -132,6 +132,24 @@ def test_every_bundled_task_set_fits_its_floors(floor, tasks, n_colours):
         assert d < 1e-3
 
 
+def test_the_configs_table_of_task_sets_per_floor_is_the_geometry():
+    """world.tasks is refused for a floor it does not fit before any floor is drawn
+    (TASK_FLOORS); every pair that table refuses also fails the check on the drawn floor."""
+    from evoimrl.world.tasks import TASK_FLOORS
+
+    assert {(f, t) for t, fs in TASK_FLOORS.items() for f in fs} == {
+        (c[0], c[1]) for c in COMPATIBLE}
+    for tasks, floors in TASK_FLOORS.items():
+        ts = build_tasks(WorldConfig(floor=floors[0], tasks=tasks))
+        for floor in set(FLOORS) - set(floors):
+            fitting = next(t for t, fs in TASK_FLOORS.items() if floor in fs)
+            with pytest.raises(ConfigError, match="not on a junction"):
+                validate_tasks(build_floor(WorldConfig(floor=floor, tasks=fitting)), ts, ROBOT,
+                               10.0)
+            with pytest.raises(ConfigError, match=f"with world.floor = {floor}"):
+                WorldConfig(floor=floor, tasks=tasks).validate()
+
+
 def test_every_floor_and_task_set_is_covered():
     assert {c[0] for c in COMPATIBLE} == set(FLOORS)
     assert {c[1] for c in COMPATIBLE} == set(TASK_SETS)

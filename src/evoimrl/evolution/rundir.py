@@ -88,7 +88,7 @@ class RunDir:
         self.path = Path(path)
         self.label = label
         # per generation: its lines of generations.csv and individuals.csv, and its best
-        # (fitness, -index); a generation is read once, so a table costs O(its new rows)
+        # (fitness, index); a generation is read once, so a table costs O(its new rows)
         self._lines: dict[int, tuple[str, str, tuple[float, int]]] = {}
 
     @classmethod
