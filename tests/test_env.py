@@ -119,6 +119,30 @@ def test_bad_arguments_are_clear():
         HexFloorEnv(render_mode="human")
 
 
+@pytest.mark.parametrize("kwargs,error,name", [
+    ({"task": None}, TypeError, "task"), ({"task": 1.5}, TypeError, "task"),
+    ({"task": True}, TypeError, "task"), ({"max_steps": "10"}, TypeError, "max_steps"),
+    ({"max_steps": 2.5}, TypeError, "max_steps"), ({"max_steps": True}, TypeError, "max_steps"),
+    ({"max_steps": 0}, ValueError, "max_steps"), ({"config": 3}, TypeError, "config"),
+    ({"config": None}, TypeError, "config"), ({"tasks": ""}, ValueError, "tasks"),
+    ({"terminate_on_success": "no"}, TypeError, "terminate_on_success"),
+    ({"floor": 1}, TypeError, "floor"), ({"floor": "squares", "tasks": "star6"}, ValueError,
+                                         "world.tasks")])
+def test_bad_argument_types_name_the_argument(kwargs, error, name):
+    with pytest.raises(error, match=name):
+        HexFloorEnv(**kwargs)
+
+
+@pytest.mark.parametrize("action", [[np.nan, 0.5], [0.5, np.nan], [1.0], "fast"])
+def test_a_nan_or_malformed_action_is_refused_naming_the_action(action):
+    env = HexFloorEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(action)
+    env.step([np.inf, -np.inf])  # clipped to the action space, as before
+    assert env.observation_space.contains(env.step([0.5, 0.5])[0])
+
+
 def test_seeding_is_through_reset_only():
     e1, e2 = gym.make("evoimrl/HexFloor-v0"), gym.make("evoimrl/HexFloor-v0")
     e1.reset(seed=4)

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -160,6 +161,25 @@ def test_a_run_begun_before_a_new_config_field_resumes(reference_run, tmp_path):
     with pytest.raises(ConfigError, match="differs"):
         evolve(cfg, run, 7, InlineExecutor(), resume=True, quiet=True)
     assert run.read_checkpoint()["config_sha256"] == config_digest(other, 7)
+
+
+def test_ctrl_c_prints_one_line_and_no_worker_traceback(tmp_path):
+    """Ctrl-C reaches the whole process group: the parent says how to resume, and the pool's
+    workers leave without a traceback each."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen([*EVOIMRL, "evolve", "--preset", "smoke", "--workers", "2",
+                             "--out", str(out), "--set", "evolution.generations=100000"],
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    seen = []
+    while not seen or not (seen[-1].startswith("gen 2/") or not seen[-1]):
+        seen.append(proc.stderr.readline())  # workers up, generations finishing
+    os.killpg(proc.pid, signal.SIGINT)
+    rest = proc.stderr.read()
+    proc.wait(timeout=60)
+    assert proc.returncode == 130, rest
+    assert "Traceback" not in rest and "KeyboardInterrupt" not in rest, rest
+    assert rest.strip().splitlines()[-1] == (
+        f"evoimrl: interrupted; continue with: evoimrl evolve --resume {out}"), rest
 
 
 def test_sigkill_loses_at_most_the_generation_in_flight(tmp_path):

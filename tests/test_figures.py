@@ -104,7 +104,14 @@ def test_report_renders_in_headless_chromium(run_dir, tmp_path):
     assert r.returncode == 0, r.stderr
     page = run_dir / "report.html"
     text = page.read_text()
-    assert text.count("data:image/png;base64,") == 6 and "<h2>Per generation</h2>" in text
+    from evoimrl.plots.make import FIGURES
+    from evoimrl.plots.report import CAPTIONS
+
+    assert set(CAPTIONS) == set(FIGURES)  # every figure drawn is shown
+    n = len(FIGURES)
+    assert text.count("data:image/png;base64,") == n and "<h2>Per generation</h2>" in text
+    for name in FIGURES:
+        assert f"<figure id='{name}'>" in text
     if CHROMIUM is None:
         pytest.skip("Chromium is not installed (apt-get install chromium; .ci/run does this)")
     out = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu",
@@ -113,7 +120,7 @@ def test_report_renders_in_headless_chromium(run_dir, tmp_path):
                           f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr",
                           "--v=0", "--virtual-time-budget=5000", "--dump-dom", page.as_uri()],
                          capture_output=True, text=True, timeout=120)
-    assert 'data-images-loaded="6/6"' in out.stdout, out.stderr[-2000:]
+    assert f'data-images-loaded="{n}/{n}"' in out.stdout, out.stderr[-2000:]
     console = [ln for ln in out.stderr.splitlines() if "CONSOLE" in ln]
     assert not console, console
 

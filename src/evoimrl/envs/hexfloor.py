@@ -81,6 +81,7 @@ class HexFloorEnv(gym.Env):
     def __init__(self, floor: str = "hexagon", task: int | str = 0, tasks: str | None = None,
                  max_steps: int = 5000, terminate_on_success: bool = False,
                  config: Config | str = "paper", render_mode: str | None = None) -> None:
+        _check_arguments(floor, task, tasks, max_steps, terminate_on_success, config)
         base = load_config(config) if isinstance(config, str) else config
         task_set = tasks or ("squares4" if floor == "squares" else "star6")
         # the caller's configuration with this floor and task set; every other field is kept
@@ -137,7 +138,15 @@ class HexFloorEnv(gym.Env):
         return self._obs(), self._info()
 
     def step(self, action):
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(2), 0.0, 1.0)
+        try:
+            a = np.asarray(action, dtype=np.float64).reshape(2)
+        except (TypeError, ValueError):
+            raise ValueError(f"action: must be 2 numbers (turn, speed) in [0, 1], got "
+                             f"{action!r}") from None
+        if np.isnan(a).any():  # the world's kernel would step on nan; +-inf are clipped
+            raise ValueError(f"action: must be 2 numbers (turn, speed) in [0, 1], not nan, "
+                             f"got {action!r}")
+        a = np.clip(a, 0.0, 1.0)
         self._action[:] = a
         w = self.world
         n, success = world_step(self.P, w.raster, w.ahead, w.lateral, self._pose, self._action,
@@ -173,6 +182,29 @@ class HexFloorEnv(gym.Env):
             a, lat = self.world.ahead[j], self.world.lateral[j]
             _disc(img, x + a * c - lat * s, y + a * s + lat * c, 1.2, (0, 0, 0))
         return np.ascontiguousarray(img[::-1])  # y up
+
+
+def _check_arguments(floor, task, tasks, max_steps, terminate_on_success, config) -> None:
+    """The constructor's arguments' types, each refused naming the argument (the values are
+    checked by the configuration and the task set)."""
+    def integer(v):
+        return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+    if not isinstance(floor, str):
+        raise TypeError(f"floor: must be a floor's name (a str), got {floor!r}")
+    if not (integer(task) or isinstance(task, str)):
+        raise TypeError(f"task: must be an index (int) or a task's name (str), got {task!r}")
+    if tasks is not None and not (isinstance(tasks, str) and tasks):
+        raise ValueError(f"tasks: must be None (the floor's task set) or a task set's name, "
+                         f"got {tasks!r}")
+    if not integer(max_steps):
+        raise TypeError(f"max_steps: must be an int >= 1, got {max_steps!r}")
+    if not isinstance(terminate_on_success, (bool, np.bool_)):
+        raise TypeError(f"terminate_on_success: must be True or False, got "
+                        f"{terminate_on_success!r}")
+    if not isinstance(config, (str, Config)):
+        raise TypeError(f"config: must be a preset's name (str) or an evoimrl.config.Config, "
+                        f"got {config!r}")
 
 
 def _disc(img: np.ndarray, x: float, y: float, r: float, colour) -> None:

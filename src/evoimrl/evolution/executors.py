@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -22,9 +23,17 @@ def _exit_with_parent(parent: int, every: float) -> None:
             os._exit(0)
 
 
+def _leave_quietly(signum: int, frame: Any) -> None:
+    os._exit(128 + signum)
+
+
 def _pool_worker(parent: int, n_experts: tuple[int, ...]) -> None:
     """Initializer of a pool worker: leave when the parent process dies (a killed ``evolve``
-    would otherwise leave its workers waiting forever), then load the kernels."""
+    would otherwise leave its workers waiting forever), then load the kernels. Ctrl-C (which
+    reaches the whole process group) ends a worker at once and without a traceback: the
+    parent says what was kept and how to go on, and the workers hold nothing to save."""
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # (ignored: the parent's too)
+        signal.signal(signal.SIGINT, _leave_quietly)
     threading.Thread(target=_exit_with_parent, args=(parent, 1.0), daemon=True).start()
     for n in n_experts:
         warm_up(n)

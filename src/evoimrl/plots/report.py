@@ -17,6 +17,9 @@ CAPTIONS = {
              "target (star), arrows in the direction of travel.",
     "childhood": "Fig. 3a-b: about 300 steps at the start and at the end of childhood; one "
                  "marker per chosen expert, one sample every 5 steps.",
+    "childhood_measures": "Whom childhood trains, and where: each expert's share of the "
+                          "choices over childhood, P(expert | colour under the retina) in its "
+                          "last 10 %, and where the robot spent it.",
     "adult_trials": "Fig. 3c-h: one trial per task at the end of adulthood.",
     "reinforcers": "What each evolved reinforcer rewards: its weights per colour and sampling "
                    "point, and a one-word verdict.",

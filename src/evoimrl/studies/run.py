@@ -30,7 +30,9 @@ files):
   living experts (``option_steps``), and the wall time of the GA and the tests. A
   ``lifetimes`` row of the hierarchy also has ``n_experts`` and ``decisions_per_trial``;
 - ``heldout.csv``: every held-out lifetime (condition, seed, genome, lifetime seed, fitness);
-- ``generations.csv``: every GA run's best and mean fitness per generation;
+- ``generations.csv``: every GA run's best and mean fitness per generation (``generation``
+  counted from 1, the generations done; a run directory's own ``generations.csv`` counts
+  from 0);
 - ``summary.csv`` and ``summary.md``: per condition and metric, n, mean, sd and the 95 %
   bootstrap CI of the mean (:mod:`evoimrl.studies.stats`), rewritten after the lifetimes and
   after every GA run (a study stopped early has those of its finished runs);
