@@ -262,3 +262,27 @@ def test_report_of_a_study(smoke_run, tmp_path):
     r = _cli("report", str(out))
     assert r.returncode == 2 and "summary.csv" in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_ctrl_c_on_a_study_says_what_is_saved_without_tracebacks(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    out = tmp_path / "s"
+    proc = subprocess.Popen([sys.executable, "-m", "evoimrl.cli", "study", str(SMOKE),
+                             "--workers", "2", "--out", str(out)], stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    line = "-"
+    while line and not line.startswith("study: 1/"):
+        line = proc.stderr.readline()
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C does: the whole process group
+    rest = proc.stderr.read()
+    proc.wait(timeout=60)
+    assert proc.returncode == 130, rest
+    assert "Traceback" not in rest and "KeyboardInterrupt" not in rest, rest
+    saved = len(rows(out / "runs.csv"))
+    assert rest.strip().splitlines()[-1] == (
+        f"evoimrl: interrupted with {saved} of 18 runs saved; continue with: evoimrl study "
+        f"{SMOKE} --resume {out}"), rest

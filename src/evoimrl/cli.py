@@ -416,8 +416,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     try:
         run_study(study, out, executor, resume=bool(args.resume), quiet=args.quiet)
     except KeyboardInterrupt:
-        print(f"evoimrl: interrupted; continue with: evoimrl study {args.study} --resume {out}",
-              file=sys.stderr)
+        from evoimrl.studies.run import runs_saved
+
+        print(f"evoimrl: interrupted with {runs_saved(out)} of {n} runs saved; continue with: "
+              f"evoimrl study {args.study} --resume {out}", file=sys.stderr)
         return 130
     finally:
         _stop_executor(executor, client)

@@ -202,6 +202,11 @@ def _read_runs(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
     return {(r["condition"], r["seed"]): r for r in _read_rows(path)}
 
 
+def runs_saved(out: Path) -> int:
+    """How many (condition, seed) runs ``out/runs.csv`` holds (0 without one)."""
+    return len(_read_runs(Path(out) / "runs.csv"))
+
+
 def _read_rows(path: Path) -> list[dict[str, Any]]:
     if not path.exists():
         return []
@@ -220,33 +225,45 @@ def _parse(key: str, v: str) -> Any:
 
 class StudyProgress:
     """One line per finished job off a terminal (every ``every`` s at most), a live line on it;
-    the ETA weighs each job by its simulated steps (a GA run counts all its lifetimes)."""
+    the ETA weighs each job by its simulated steps (a GA run counts all its lifetimes) and
+    measures the pace from the first job finished on, so the workers' start-up (loading the
+    kernels) does not count as work."""
 
     def __init__(self, total: int, done: int, units: float, done_units: float, quiet: bool,
                  every: float = 5.0) -> None:
         self.total, self.done = total, done
-        self.units, self.done_units, self.first_units = units, done_units, done_units
+        self.units, self.done_units = units, done_units
         self.quiet, self.every = quiet, every
         self.t0 = time.perf_counter()
         self.last = -math.inf
         self.tty = sys.stderr.isatty()
+        self.t_first: float | None = None  # when the first job of this session finished
+        self.units_first = 0.0
 
     def job_done(self, row: dict[str, Any], units: float) -> None:
         self.done += 1
         self.done_units += units
+        now = time.perf_counter()
+        if self.t_first is None:
+            self.t_first, self.units_first = now, self.done_units
         if self.quiet:
             return
-        now = time.perf_counter()
         if not self.tty and now - self.last < self.every and self.done < self.total:
             return
         self.last = now
         elapsed = now - self.t0
-        rate = elapsed / max(1e-9, self.done_units - self.first_units)
-        eta = rate * (self.units - self.done_units)
+        left = self.units - self.done_units
+        if self.done >= self.total or left <= 0:
+            eta = "ETA 0 s"
+        elif self.done_units <= self.units_first:
+            eta = "ETA after the next run"
+        else:
+            rate = (now - self.t_first) / (self.done_units - self.units_first)
+            eta = f"ETA {rate * left:.0f} s"
         what = "GA run" if KIND_SETTINGS[row["kind"]][0] == "evolve" else "lifetime"
         line = (f"study: {self.done}/{self.total} runs ({row['condition']} seed "
                 f"{row['seed']}, {what}: fitness {row['fitness']:.3f}); {elapsed:.0f} s "
-                f"elapsed, ETA {eta:.0f} s")
+                f"elapsed, {eta}")
         sys.stderr.write(("\r\x1b[2K" + line) if self.tty else line + "\n")
         if self.tty and self.done == self.total:
             sys.stderr.write("\n")
