@@ -12,13 +12,16 @@ the function reads from its caller's frame: arrays' data pointers and sizes), a 
 compare or test, a floating-point or vector instruction (``v...``; split into scalar
 doubles, 256-bit and other), any other instruction. Prints one JSON object.
 
-``lanes_bound``: the most that lifetimes in the LANES lanes of one vector (AVX2: 4 doubles)
-could share, as instructions saved per lifetime's step and as a fraction of the step's
-instructions (the listing's "(N in all)"): first every scalar double at 1/LANES of its
-cost, then also every other scalar instruction, then also a quarter of the 256-bit
-instructions (the softmax's 3 exps of one lifetime fill 3 of a vector's 4 lanes; 4 lifetimes'
-12 would fill 3 vectors instead of 4). All are upper bounds: addresses, probes and loops
-that differ from lane to lane cannot be shared, and lanes add gathers and masks.
+``lanes_bound``: what lifetimes in the LANES lanes of one vector (AVX2: 4 doubles) could
+share, as instructions saved per lifetime's step and as a fraction of the step's
+instructions (the listing's "(N in all)"), three ways, each including the one before:
+every scalar double at 1/LANES of its cost; also the kind "other scalar instructions";
+every instruction at 1/LANES (the listed ones of every kind and the rarer ones below the
+listing's threshold) except the 256-bit ones, which already hold 4 doubles of one lifetime,
+and of those a quarter (the softmax's 3 exps fill 3 of a vector's 4 lanes; 4 lifetimes' 12
+would fill 3 vectors instead of 4). Only the last is an upper bound; it counts every jump,
+compare, spill and address as shared, which loops, probes and cells that differ from lane to
+lane are not, and lanes add gathers, scatters and masks.
 """
 
 from __future__ import annotations
@@ -72,15 +75,16 @@ def kinds(lines: list[str]) -> dict:
         share = 1.0 - 1.0 / LANES
         first = share * vec["scalar doubles (...sd)"]
         second = first + share * kind["other scalar instructions"]
-        third = second + vec["256-bit (ymm)"] / LANES
+        ymm = vec["256-bit (ymm)"]
+        third = share * (step - ymm) + ymm / LANES
         out["lanes_bound"] = {
             "lanes": LANES, "instructions_per_adult_step": step,
             "saved_scalar_doubles_shared": round(first, 1),
             "saved_also_other_scalar_shared": round(second, 1),
-            "saved_also_idle_vector_lanes_filled": round(third, 1),
+            "saved_at_most_all_but_full_vectors": round(third, 1),
             "fraction_scalar_doubles_shared": round(first / step, 3),
             "fraction_also_other_scalar_shared": round(second / step, 3),
-            "fraction_also_idle_vector_lanes_filled": round(third / step, 3)}
+            "fraction_at_most_all_but_full_vectors": round(third / step, 3)}
     return out
 
 

@@ -266,8 +266,9 @@ def test_instruction_kinds_sorts_a_listing_by_kind(tmp_path):
     assert lanes["instructions_per_adult_step"] == 9.0
     assert lanes["saved_scalar_doubles_shared"] == 0.8  # 0.75, rounded
     assert lanes["saved_also_other_scalar_shared"] == 1.5
-    assert lanes["saved_also_idle_vector_lanes_filled"] == 1.8  # 1.75
-    assert lanes["fraction_also_idle_vector_lanes_filled"] == round(1.75 / 9.0, 3)
+    # at most: 3/4 of all 9 but the ymm one, and 1/4 of that one
+    assert lanes["saved_at_most_all_but_full_vectors"] == round(0.75 * 8 + 0.25, 1)
+    assert lanes["fraction_at_most_all_but_full_vectors"] == round(6.25 / 9.0, 3)
     other = tmp_path / "other.txt"
     other.write_text("not a listing\n")
     _refused("instruction_kinds.py", [str(other)], "asm", tmp_path)

@@ -104,3 +104,12 @@ def test_missing_config_file():
 def test_every_bundled_config_file_loads(path):
     cfg = load_config("paper", config_file=path)
     assert cfg != load_config("paper")  # it changes something
+
+
+def test_more_offspring_per_parent_than_the_population_is_allowed():
+    """The GA stops making children when the population is full: a small population with the
+    paper's 5 offspring per parent stays valid (only 64-bit overflow is bounded)."""
+    cfg = load_config("paper", overrides=["evolution.population=4", "evolution.parents=2"])
+    assert cfg.evolution.offspring_per_parent == 5 > cfg.evolution.population
+    with pytest.raises(ConfigError, match="evolution.offspring_per_parent"):
+        load_config("paper", overrides=["evolution.offspring_per_parent=100000000000"])

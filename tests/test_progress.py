@@ -41,16 +41,21 @@ def test_plain_lines_off_a_terminal_and_nothing_when_quiet():
 
 def test_study_eta_leaves_out_the_start_up(monkeypatch, capsys):
     """The first job's time includes the workers' start-up: the ETA's pace is measured from
-    the first job finished on, so a study of short runs is not predicted to take minutes."""
+    the first job finished on, and shown once it has been watched for as long as the first
+    job took (jobs run side by side finish together: 4 workers, 8 jobs of 10 s after 5 s of
+    start-up, then 4 more of 10 s)."""
     from evoimrl.studies import run as study_run
 
-    clock = iter([0.0, 100.0, 101.0, 102.0])
+    finish = [15.0, 15.1, 15.2, 15.3, 25.0, 25.1, 25.2, 25.3, 35.0, 35.1, 35.2, 35.3]
+    clock = iter([0.0, *finish])
     monkeypatch.setattr(study_run.time, "perf_counter", lambda: next(clock))
-    p = study_run.StudyProgress(3, 0, 3.0, 0.0, quiet=False, every=0.0)
+    p = study_run.StudyProgress(12, 0, 12.0, 0.0, quiet=False, every=0.0)
     row = {"kind": "lifetimes", "condition": "c", "seed": 0, "fitness": 0.5}
-    for _ in range(3):
+    for _ in finish:
         p.job_done(row, 1.0)
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert lines[0].endswith("100 s elapsed, ETA after the next run"), lines
-    assert lines[1].endswith("101 s elapsed, ETA 1 s"), lines  # 1 s a run since the first
-    assert lines[2].startswith("study: 3/3 runs") and lines[2].endswith("ETA 0 s"), lines
+    eta = [ln.rsplit(", ", 1)[1] for ln in capsys.readouterr().err.strip().splitlines()]
+    assert eta[:4] == ["ETA pending"] * 4  # not "0 s" with 8 jobs (20 s) to go
+    assert eta[4:8] == ["ETA pending"] * 4  # 10 s watched, less than the first job's 15 s
+    # 20 s for 8 jobs since the first: 2.5 s a job, 3 jobs left: 8 s (they already run side
+    # by side and end at 35.3 s: a pace per job overstates the last batch)
+    assert eta[8] == "ETA 8 s" and eta[11] == "ETA 0 s", eta

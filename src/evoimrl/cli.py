@@ -418,8 +418,12 @@ def cmd_study(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         from evoimrl.studies.run import runs_saved
 
-        print(f"evoimrl: interrupted with {runs_saved(out)} of {n} runs saved; continue with: "
-              f"evoimrl study {args.study} --resume {out}", file=sys.stderr)
+        try:
+            saved = f" with {runs_saved(out)} of {n} runs saved"
+        except (ConfigError, OSError, ValueError):  # runs.csv unreadable: say only how to go on
+            saved = ""
+        print(f"evoimrl: interrupted{saved}; continue with: evoimrl study {args.study} "
+              f"--resume {out}", file=sys.stderr)
         return 130
     finally:
         _stop_executor(executor, client)

@@ -238,8 +238,10 @@ class EvolutionConfig:
                  f"must be in [1, {MAX_GENERATIONS:,}]", self.generations)
         _require(1 <= self.parents <= self.population, "evolution.parents",
                  "must be in [1, evolution.population]", self.parents)
-        _require(1 <= self.offspring_per_parent <= self.population,
-                 "evolution.offspring_per_parent", "must be in [1, evolution.population]",
+        # (children beyond the population are not made: more offspring per parent than the
+        # population is allowed, and only bounded against 64-bit overflow)
+        _require(1 <= self.offspring_per_parent <= MAX_POPULATION,
+                 "evolution.offspring_per_parent", f"must be in [1, {MAX_POPULATION:,}]",
                  self.offspring_per_parent)
         _require(0 <= self.mutation_rate <= 1, "evolution.mutation_rate", "must be in [0, 1]",
                  self.mutation_rate)

@@ -300,8 +300,9 @@ class RunDir:
 
     def write_tables(self, completed: int, task_names: list[str]) -> None:
         """Rebuild generations.csv, individuals.csv and best.* from generations 0..completed-1.
-        Each generation's file is read once per RunDir (or not at all when this RunDir saved
-        it), so a long run's tables do not cost more with every generation."""
+        Each generation's file is read once per RunDir for its lines (not at all when this
+        RunDir saved it), and the best generation's again for best.npz, so a long run's
+        tables do not cost more with every generation."""
         for g in range(completed):
             if g not in self._lines:
                 self._lines[g] = _generation_lines(g, self.load_generation(g))

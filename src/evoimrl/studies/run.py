@@ -227,7 +227,9 @@ class StudyProgress:
     """One line per finished job off a terminal (every ``every`` s at most), a live line on it;
     the ETA weighs each job by its simulated steps (a GA run counts all its lifetimes) and
     measures the pace from the first job finished on, so the workers' start-up (loading the
-    kernels) does not count as work."""
+    kernels) does not count as work. It is shown once that pace has been watched for as long
+    as the first job took to finish: jobs run side by side finish close together, and a
+    shorter window would count them as done at once."""
 
     def __init__(self, total: int, done: int, units: float, done_units: float, quiet: bool,
                  every: float = 5.0) -> None:
@@ -255,8 +257,9 @@ class StudyProgress:
         left = self.units - self.done_units
         if self.done >= self.total or left <= 0:
             eta = "ETA 0 s"
-        elif self.done_units <= self.units_first:
-            eta = "ETA after the next run"
+        elif (self.done_units <= self.units_first
+              or now - self.t_first < self.t_first - self.t0):
+            eta = "ETA pending"
         else:
             rate = (now - self.t_first) / (self.done_units - self.units_first)
             eta = f"ETA {rate * left:.0f} s"
