@@ -37,6 +37,7 @@ def timed_run(cfg, out: Path, seed: int, executor) -> float:
 def bookkeeping_seconds(cfg, run: RunDir, seed: int, g: int, names: list[str]) -> float:
     """Everything a generation does besides evaluating lifetimes, on real data."""
     prev = run.load_generation(g - 1)
+    run.write_tables(g, names)  # as in a running GA: the earlier generations already read
     t = time.perf_counter()
     genomes, _ = next_generation(prev.genomes, prev.fitness, cfg, seed, g)
     [lifetime_int_seed(seed, g, i) for i in range(len(genomes))]
