@@ -123,7 +123,7 @@ COMPATIBLE = [("hexagon", "star6", 2), ("triangles", "star6", 2), ("squares", "s
 def test_every_bundled_task_set_fits_its_floors(floor, tasks, n_colours):
     world = WorldConfig(floor=floor, tasks=tasks)
     fl, ts = build_floor(world), build_tasks(world)
-    validate_tasks(fl, ts, ROBOT, world.target_radius)  # raises on a bad waypoint
+    validate_tasks(fl, ts, ROBOT)  # raises on a bad waypoint
     for t in ts:
         # star6 and zigzag5 zigzags alternate two colours; square staircases cross green and
         # blue columns
@@ -144,8 +144,7 @@ def test_the_configs_table_of_task_sets_per_floor_is_the_geometry():
         for floor in set(FLOORS) - set(floors):
             fitting = next(t for t, fs in TASK_FLOORS.items() if floor in fs)
             with pytest.raises(ConfigError, match="not on a junction"):
-                validate_tasks(build_floor(WorldConfig(floor=floor, tasks=fitting)), ts, ROBOT,
-                               10.0)
+                validate_tasks(build_floor(WorldConfig(floor=floor, tasks=fitting)), ts, ROBOT)
             with pytest.raises(ConfigError, match=f"with world.floor = {floor}"):
                 WorldConfig(floor=floor, tasks=tasks).validate()
 

@@ -140,10 +140,11 @@ def route_colours(floor: Floor, task: Task) -> list[str]:
     return names
 
 
-def validate_tasks(floor: Floor, tasks: tuple[Task, ...], robot: RobotConfig,
-                   target_radius: float) -> None:
+def validate_tasks(floor: Floor, tasks: tuple[Task, ...], robot: RobotConfig) -> None:
     """Every waypoint on a junction, every edge on a single-coloured trail, starts inside the
-    arena clear of the walls. Raises ConfigError naming the task."""
+    arena clear of the walls. Raises ConfigError naming the task. (The target radius against
+    the tasks' distances needs no floor: :class:`~evoimrl.world.config.WorldConfig` checks
+    it.)"""
     if not tasks:
         raise ConfigError("world.tasks: the task set is empty")
     for t in tasks:
@@ -163,6 +164,3 @@ def validate_tasks(floor: Floor, tasks: tuple[Task, ...], robot: RobotConfig,
             if name not in COLOUR_NAMES:
                 raise ConfigError(f"world.tasks: {t.name} has an edge on {name!r}, not on one "
                                   f"trail of floor {floor.name!r}")
-        if t.distance <= target_radius:
-            raise ConfigError(f"world.target_radius: must be < {t.name}'s distance from start "
-                              f"to target, {t.distance:.4g} cm, got {target_radius:g}")

@@ -40,7 +40,7 @@ def build_world(world: WorldConfig, robot: RobotConfig) -> World:
     # the routes lie on the trails; a noise region may hide them, so check the plain floor
     plain = build_floor(dataclasses.replace(world, noise_region=())) if world.noise_region \
         else floor
-    validate_tasks(plain, tasks, robot, world.target_radius)
+    validate_tasks(plain, tasks, robot)
     ahead, lateral = retina_points(robot)
     arr = np.array([[t.start[0], t.start[1], math.radians(t.heading) % (2 * math.pi),
                      t.target[0], t.target[1]] for t in tasks], dtype=np.float64)
