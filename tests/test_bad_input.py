@@ -184,6 +184,10 @@ CASES = [
       "--out", "{d}/never"], "lifetime.childhood_steps_per_expert"),
     (["evolve", *S, "--set", "evolution.population=1000000000000", "--out", "{d}/never"],
      "evolution.population"),
+    (["evolve", *S, "--set", "evolution.generations=10000000", "--out", "{d}/never"],
+     "evolution.generations: must be in [1, 1,000,000]"),
+    (["evolve", *S, "--set", "evolution.offspring_per_parent=100000000000", "--out",
+      "{d}/never"], "evolution.offspring_per_parent"),
     # the floor's and the tasks' geometry, checked before the floor is drawn
     (["lifetime", *H, "--set", "world.cell_side=0.1", "--set", "world.trail_width=0.05"],
      "world.cell_side: must be >= world.arena_size / 100"),
