@@ -1,25 +1,29 @@
 """Four lifetimes' adult steps in the 4 lanes of AVX2 vectors, against the four in turn.
 
-    python benchmarks/lanes.py [--repeats 7] [--out FILE.json]
+    python benchmarks/lanes.py [--repeats 7] [--ablate] [--count] [--out FILE.json]
 
 A prototype of lanes for the speed issue: the adulthood of the ``paper`` preset's packed
-selector (``kernels.packed_step``) for 4 lifetimes at once. What is the same arithmetic in
-every lane (the softmax and its exps, the choice's comparisons, the move's rotation and
-translation, the wall and target tests, the selector's scalar update: its trace scales,
-factors, TD error and new logits) is written on lane-major arrays of 4 doubles in the
-compiled function's stack frame, which the compiler turns into vector instructions; what
-depends on a lane's own pose and inputs (the retina, the pattern cache's probe, the
-uniform draws, the rows of the packed selector, and the rare paths: a new pattern, a wall,
-a success, a return to the start, a trace fold) runs lane by lane with the kernel's own
-functions. Each lane keeps its own generator and arrays and draws in the order of a life
-alone, so each life is the life alone bit for bit (``same_lives``: successes, curves,
-returns to the start, the final selector and the generator's state of every lane).
+selector (``kernels.packed_step``) for 4 lifetimes at once (``adult_lanes``). What is the
+same arithmetic in every lane (the softmax and its exps, the choice's comparisons, the
+move's rotation and translation, the wall and target tests, the selector's trace scales,
+update vector, TD error and next logits) runs on lane-major arrays of 4 doubles in
+intrinsics (``v_*``) that emit 256-bit vector instructions, each doing the IEEE operations
+of the kernel's functions in their order. What depends on a lane's own pose and inputs (the
+retina, the pattern cache's probe, the uniform draw, the rows of the packed selector) runs
+lane by lane with the kernel's own functions, and so do the rare paths (a new pattern, a
+full pattern cache, a wall, a heading beyond one turn, a success, a return to the start, a
+trace fold, a value no longer finite), as calls. Each lane keeps its own generator and
+arrays and draws in the order of its life alone, so each life is its life alone bit for bit
+(``same_lives``: successes, curves, returns to the start, the final selector, the
+generator's state and the divergence record of every lane, in every repeat).
 
-Timed: the four lives' adulthood (after their childhood, which is not timed), in turn with
+Timed: the four lives' adulthood (after their childhoods, not timed), in turn with
 ``kernels.adulthood_task`` (``single``) and in lanes (``lanes``), alternating repeat by
-repeat in one process (pin it: ``taskset -c 1``); ns per lifetime-step. The loop compiles
-in this process, uncached (about a minute). Only the ``paper`` preset's adult path is
-covered: the script refuses a lifetime outside it.
+repeat in one process (pin it: ``taskset -c 1``); ns per lifetime-step. ``--ablate`` also
+times the lanes without some of their work (timing only: those lives are not the model's).
+``--count``: instructions per lifetime-step counted by valgrind instead (about 6 minutes).
+The loop compiles in this process, uncached (about a minute). Only the ``paper`` preset's
+adult path is covered: the script refuses a lifetime outside it.
 """
 
 from __future__ import annotations
@@ -46,7 +50,7 @@ NL = 4  # lanes: doubles in an AVX2 vector
 # not notice a change of the kernel's functions it inlines
 CACHED = os.environ.get("EVOIMRL_LANES_CACHE") == "1"
 TWO_PI = 2.0 * math.pi
-# lane-major arrays (4 doubles each, lane l at offset + l) in stack scratch: in D the pose,
+# lane-major arrays (4 doubles each, lane l at offset + l), passed in: in D the pose,
 # the logits z_j of the experts (z_j at Z + 4 j), the lazy-trace scalars, V(current); in E
 # the probabilities pi_j (at 4 j); in T the command (turn, distance, cos, sin), the moved
 # pose, the reward, whether the target was reached, the new trace scales; in US the update
@@ -180,9 +184,10 @@ def v_pick(typingctx, E, u0, u1, u2, u3, experts):
 def v_move(typingctx, D, T, size, margin, cmd0, cmd1, cmd2, cmd3):
     """:func:`kernels.move_turned` of every lane: lane l's command is the 4 doubles (turn,
     distance, cos, sin) of expert k in row ``slot`` of its pattern cache, ``cmd_l = (cvals,
-    slot, k)``, or (0, 0, 1, 0) when the slot is negative (a command computed apart). The moved pose goes into T (NH, NC, NS, NX, NY) and into D for the lanes
-    that neither hit a wall nor turned beyond one turn; returns those other lanes' bits (the
-    caller finishes them)."""
+    slot, k)``, or (0, 0, 1, 0) when the slot is negative (a command computed apart). The
+    moved pose goes into T (NH, NC, NS, NX, NY) and into D for the lanes that neither hit a
+    wall nor turned beyond one turn; returns those other lanes' bits (the caller finishes
+    them)."""
     cmds = (cmd0, cmd1, cmd2, cmd3)
     if D != _F64 or T != _F64 or not all(
             isinstance(c, types.BaseTuple) and len(c) == 3 and isinstance(c[0], types.Array)

@@ -78,6 +78,9 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
     ("ga_scaling.py", ["--preset", "nope"], "preset"),
     ("compile_time.py", ["x"], "n_experts"),
     ("pattern_repeats.py", ["--seed", "x"], "--seed"),
+    ("lanes.py", ["--repeats", "0"], "--repeats"),
+    ("lanes_floor.py", ["--repeats", "0"], "--repeats"),
+    ("lanes_floor.py", ["--seed", "x"], "--seed"),
 ])
 def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     """Before any compile: exit 2, one line naming the argument."""
