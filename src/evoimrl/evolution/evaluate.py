@@ -15,9 +15,10 @@ import numpy as np
 
 from evoimrl.config import Config, config_from_dict
 
-# individuals per job (lived one after the other in the worker: stepping two lifetimes in one
-# loop measured no faster on this project's machine, see docs/performance.md)
-DEFAULT_BATCH = 1
+# individuals per job: a job's lives of the paper preset's adult path live four at a time
+# in the lanes of vector instructions (lifetime.run.run_lifetimes), 0.8 of their time alone
+# (docs/performance.md, "Four lifetimes in the lanes")
+DEFAULT_BATCH = 4
 
 
 @dataclass(frozen=True)

@@ -2332,3 +2332,738 @@ def world_reset(P, raster, ahead, lateral, pose, task, active, rng):
     set_heading(pose, task[2])
     return sense(pose, raster, P[P_INV_RES], P[P_PAD], ahead, lateral, active,
                    P[P_SENSOR_NOISE], rng)
+
+
+# --- four lifetimes in the lanes of vector instructions (run_lifetimes, jobs of 4) ---
+# Four lives of one setting step their adulthood together (adult_lanes): what is the same
+# arithmetic in every lane runs on lane-major arrays of 4 doubles in the intrinsics v_*
+# below, each doing for the 4 lanes exactly the IEEE operations of the kernel's functions
+# named in its docstring, in their order; what depends on a lane's own pose and inputs runs
+# lane by lane with the kernel's functions. Each lane keeps its generator and arrays and
+# draws in the order of its life alone, so each life is its life alone bit for bit
+# (tests/test_lanes.py). Covered: the packed adult path (lanes_cover); docs/performance.md,
+# "Four lifetimes in the lanes".
+# Lane-major arrays (4 doubles each, lane l at offset + l), passed in (lanes_scratch): in D
+# the pose, the logits z_j of the experts (at LN_Z + 4 j), the lazy-trace scalars,
+# V(current); in E the probabilities pi_j (at 4 j); in T the moved pose, the reward, whether
+# the target was reached, the new trace scales; in US each lane's update vector U and sums
+# (lane l's 8 columns at LN_UU + 8 l and LN_SS + 8 l).
+LN_X, LN_Y, LN_H, LN_C, LN_S, LN_Z = 0, 4, 8, 12, 16, 20
+LN_CA, LN_BA, LN_CV, LN_BV, LN_V = 44, 48, 52, 56, 60
+(LN_TURN, LN_DIST, LN_CT, LN_ST, LN_NH, LN_NC, LN_NS, LN_NX, LN_NY, LN_REW, LN_DONE, LN_NCA,
+ LN_NCV) = range(0, 52, 4)  # (in T)
+LN_UU, LN_SS = 0, 32  # (in US)
+LN_TWO_PI = 2.0 * math.pi
+
+
+def lanes_scratch():
+    """The four lane-major scratch arrays of :func:`lifetime_lanes` (D, E, T, US)."""
+    return tuple(np.zeros(STACK_SCRATCH) for _ in range(4))
+
+
+_V4 = ir.VectorType(ir.DoubleType(), LANES)
+LANES_EXPERTS = 3  # the number of experts the lanes cover (v_move loads 3 commands)
+_I64 = ir.IntType(64)
+_F64 = types.Array(types.float64, 1, "C")
+
+
+def _lane_data(context, builder, aty, a):
+    return context.make_array(aty)(context, builder, a).data
+
+
+def _vl(builder, p, off):
+    """The 4 doubles at p + off."""
+    return builder.load(builder.bitcast(builder.gep(p, [ir.Constant(_I64, off)]),
+                                        _V4.as_pointer()), align=8)
+
+
+def _vs(builder, v, p, off):
+    builder.store(v, builder.bitcast(builder.gep(p, [ir.Constant(_I64, off)]),
+                                     _V4.as_pointer()), align=8)
+
+
+def _vl_at(builder, p, off):
+    """The 4 doubles at p + off (a runtime offset)."""
+    return builder.load(builder.bitcast(builder.gep(p, [off]), _V4.as_pointer()), align=8)
+
+
+def _c4(xs):
+    return ir.Constant(_V4, [ir.Constant(ir.DoubleType(), x) for x in xs])
+
+
+def _c(x):
+    """A constant vector of x in every lane."""
+    return ir.Constant(_V4, [ir.Constant(ir.DoubleType(), x)] * LANES)
+
+
+def _splat(builder, x):
+    """A vector of the runtime double x in every lane."""
+    v = builder.insert_element(ir.Constant(_V4, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(v, ir.Constant(_V4, ir.Undefined),
+                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+
+def _bits(builder, m):
+    """The lanes of the <4 x i1> m as the bits of an int64 (lane l: bit l)."""
+    return builder.zext(builder.bitcast(m, ir.IntType(LANES)), _I64)
+
+
+def _transpose(builder, rows):
+    """The 4 x 4 block ``rows`` (4 vectors) transposed."""
+    i32v = ir.VectorType(ir.IntType(32), LANES)
+
+    def sh(a, b, idx):
+        return builder.shuffle_vector(a, b, ir.Constant(i32v, idx))
+    r0, r1, r2, r3 = rows
+    t0, t1 = sh(r0, r1, [0, 4, 2, 6]), sh(r0, r1, [1, 5, 3, 7])
+    t2, t3 = sh(r2, r3, [0, 4, 2, 6]), sh(r2, r3, [1, 5, 3, 7])
+    return (sh(t0, t2, [0, 1, 4, 5]), sh(t1, t3, [0, 1, 4, 5]), sh(t0, t2, [2, 3, 6, 7]),
+            sh(t1, t3, [2, 3, 6, 7]))
+
+
+def _ne(experts):
+    return len(experts) if isinstance(experts, types.BaseTuple) else None
+
+
+@intrinsic
+def v_softmax(typingctx, D, E, experts):
+    """:func:`kernels.choose` (policy 1) before its draw: E[pi_j] from D[Z_j]."""
+    ne = _ne(experts)
+    if ne is None or D != _F64 or E != _F64:
+        return None
+
+    def impl(context, builder, sig, args):
+        d, e = _lane_data(context, builder, D, args[0]), _lane_data(context, builder, E, args[1])
+        z = [_vl(builder, d, LN_Z + 4 * j) for j in range(ne)]
+        zmax = z[0]
+        for j in range(1, ne):  # max(zmax, z_j): z_j if z_j > zmax (numba's max)
+            zmax = builder.select(builder.fcmp_ordered(">", z[j], zmax), z[j], zmax)
+        ex = [_exp_vector(builder, builder.fsub(z[j], zmax)) for j in range(ne)]
+        tot = _c(0.0)
+        for j in range(ne):
+            tot = builder.fadd(tot, ex[j])
+        for j in range(ne):
+            _vs(builder, builder.fdiv(ex[j], tot), e, 4 * j)
+        return context.get_dummy_value()
+    return types.none(D, E, experts), impl
+
+
+@intrinsic
+def v_pick(typingctx, E, u0, u1, u2, u3, experts):
+    """:func:`kernels.choose`'s choice in every lane: the first expert whose cumulated
+    probability exceeds the lane's uniform (the last one if none does)."""
+    ne = _ne(experts)
+    if ne is None or E != _F64:
+        return None
+    ret = types.UniTuple(types.int64, LANES)
+
+    def impl(context, builder, sig, args):
+        e = _lane_data(context, builder, E, args[0])
+        u = ir.Constant(_V4, ir.Undefined)
+        for li in range(LANES):
+            u = builder.insert_element(u, args[1 + li], ir.Constant(ir.IntType(32), li))
+        acc = _c(0.0)
+        lts = []
+        for j in range(ne):
+            acc = builder.fadd(acc, _vl(builder, e, 4 * j))
+            lts.append(builder.fcmp_ordered("<", u, acc))
+        iv = ir.VectorType(_I64, LANES)
+        k = ir.Constant(iv, [ir.Constant(_I64, ne - 1)] * LANES)
+        for j in reversed(range(ne)):
+            k = builder.select(lts[j], ir.Constant(iv, [ir.Constant(_I64, j)] * LANES), k)
+        return context.make_tuple(builder, ret, [builder.extract_element(
+            k, ir.Constant(ir.IntType(32), li)) for li in range(LANES)])
+    return ret(E, u0, u1, u2, u3, experts), impl
+
+
+@intrinsic
+def v_move(typingctx, D, T, size, margin, cmd0, cmd1, cmd2, cmd3):
+    """:func:`kernels.move_turned` of every lane: lane l's command is the 4 doubles (turn,
+    distance, cos, sin) of expert k in row ``slot`` of its pattern cache, ``cmd_l = (cvals,
+    slot, k)``, or (0, 0, 1, 0) when the slot is negative (a command computed apart). The
+    moved pose goes into T (LN_NH, LN_NC, LN_NS, LN_NX, LN_NY) and into D for the lanes that
+    neither hit a wall nor turned beyond one turn; returns those other lanes' bits (the
+    caller finishes them)."""
+    cmds = (cmd0, cmd1, cmd2, cmd3)
+    if D != _F64 or T != _F64 or not all(
+            isinstance(c, types.BaseTuple) and len(c) == 3 and isinstance(c[0], types.Array)
+            and c[0].dtype == types.float64 and c[0].layout == "C" and c[0].ndim == 2
+            and isinstance(c[1], types.Integer) and isinstance(c[2], types.Integer)
+            for c in cmds):
+        return None
+
+    def impl(context, builder, sig, args):
+        d, t = _lane_data(context, builder, D, args[0]), _lane_data(context, builder, T, args[1])
+        lane_cmds = []
+        for li in range(LANES):
+            arr_ty = sig.args[4 + li][0]
+            arr = builder.extract_value(args[4 + li], 0)
+            off = builder.extract_value(args[4 + li], 1)
+            k = builder.extract_value(args[4 + li], 2)
+            zero = ir.Constant(off.type, 0)
+            ok = builder.icmp_signed(">=", off, zero)
+            safe = builder.select(ok, off, zero)
+            # every expert's command of the pattern is loaded, then the chosen one selected:
+            # the loads need only the slot, not the choice
+            base = _row_pointer(context, builder, arr_ty, arr, safe)
+            per = [_vl(builder, base, 4 * j) for j in range(LANES_EXPERTS)]
+            v = per[LANES_EXPERTS - 1]
+            for j in reversed(range(LANES_EXPERTS - 1)):
+                v = builder.select(builder.icmp_signed("==", k, ir.Constant(k.type, j)),
+                                   per[j], v)
+            lane_cmds.append(builder.select(ok, v, _c4((0.0, 0.0, 1.0, 0.0))))
+        turn, dist, ct, st = _transpose(builder, lane_cmds)
+        two_pi = _c(LN_TWO_PI)
+        h = builder.fadd(_vl(builder, d, LN_H), turn)
+        h = builder.select(builder.fcmp_ordered(">=", h, two_pi), builder.fsub(h, two_pi), h)
+        h = builder.select(builder.fcmp_ordered("<", h, _c(0.0)), builder.fadd(h, two_pi), h)
+        c0, s0 = _vl(builder, d, LN_C), _vl(builder, d, LN_S)
+        c = builder.fsub(builder.fmul(c0, ct), builder.fmul(s0, st))
+        s = builder.fadd(builder.fmul(s0, ct), builder.fmul(c0, st))
+        x0, y0 = _vl(builder, d, LN_X), _vl(builder, d, LN_Y)
+        nx = builder.fadd(x0, builder.fmul(dist, c))
+        ny = builder.fadd(y0, builder.fmul(dist, s))
+        lo = _splat(builder, args[3])
+        hi = _splat(builder, builder.fsub(args[2], args[3]))
+        odd = builder.or_(builder.fcmp_ordered(">=", h, two_pi),
+                          builder.fcmp_ordered("<", h, _c(0.0)))
+        for v in (nx, ny):
+            odd = builder.or_(odd, builder.or_(builder.fcmp_ordered("<", v, lo),
+                                               builder.fcmp_ordered(">", v, hi)))
+        for v, off in ((h, LN_NH), (c, LN_NC), (s, LN_NS), (nx, LN_NX), (ny, LN_NY)):
+            _vs(builder, v, t, off)
+        for v, old, off in ((nx, x0, LN_X), (ny, y0, LN_Y), (h, None, LN_H), (c, c0, LN_C),
+                            (s, s0, LN_S)):
+            if old is None:
+                old = _vl(builder, d, LN_H)
+            _vs(builder, builder.select(odd, old, v), d, off)
+        return _bits(builder, odd)
+    return types.int64(D, T, size, margin, cmd0, cmd1, cmd2, cmd3), impl
+
+
+@intrinsic
+def v_outcome(typingctx, D, T, tx, ty, r2, reward):
+    """:func:`kernels._outcome`'s test: T[LN_REW] and T[LN_DONE] of every lane; returns the bits
+    of the lanes that reached the target."""
+    if D != _F64 or T != _F64:
+        return None
+
+    def impl(context, builder, sig, args):
+        d, t = _lane_data(context, builder, D, args[0]), _lane_data(context, builder, T, args[1])
+        dx = builder.fsub(_vl(builder, d, LN_X), _splat(builder, args[2]))
+        dy = builder.fsub(_vl(builder, d, LN_Y), _splat(builder, args[3]))
+        d2 = builder.fadd(builder.fmul(dx, dx), builder.fmul(dy, dy))
+        done = builder.fcmp_ordered("<=", d2, _splat(builder, args[4]))
+        _vs(builder, builder.select(done, _splat(builder, args[5]), _c(0.0)), t, LN_REW)
+        _vs(builder, builder.select(done, _c(1.0), _c(0.0)), t, LN_DONE)
+        return _bits(builder, done)
+    return types.int64(D, T, tx, ty, r2, reward), impl
+
+
+@intrinsic
+def v_scales(typingctx, D, T, decay_a, decay_v):
+    """:func:`kernels._decayed_scale`'s new scales into T (LN_NCA, LN_NCV); returns the bits of
+    the lanes where one falls below 1e-3 (a fold, then the caller finishes them)."""
+    if D != _F64 or T != _F64:
+        return None
+
+    def impl(context, builder, sig, args):
+        d, t = _lane_data(context, builder, D, args[0]), _lane_data(context, builder, T, args[1])
+        ca = builder.fmul(_vl(builder, d, LN_CA), _splat(builder, args[2]))
+        cv = builder.fmul(_vl(builder, d, LN_CV), _splat(builder, args[3]))
+        _vs(builder, ca, t, LN_NCA)
+        _vs(builder, cv, t, LN_NCV)
+        low = builder.or_(builder.fcmp_ordered("<", ca, _c(1e-3)),
+                          builder.fcmp_ordered("<", cv, _c(1e-3)))
+        return _bits(builder, low)
+    return types.int64(D, T, decay_a, decay_v), impl
+
+
+@intrinsic
+def v_update(typingctx, D, E, T, US, k0, k1, k2, k3, step, entropic, experts):
+    """:func:`kernels.learn_and_score` up to its rows: the update vector U of every lane
+    (expert k_l chosen), lane l's 8 columns at US[LN_UU + 8 l]."""
+    ne = _ne(experts)
+    if ne is None or 2 * ne + 2 != 8 or any(a != _F64 for a in (D, E, T, US)):
+        return None
+
+    def impl(context, builder, sig, args):
+        d, e, t, us = (_lane_data(context, builder, _F64, a) for a in args[:4])
+        kv = ir.Constant(ir.VectorType(_I64, LANES), ir.Undefined)
+        for li in range(LANES):
+            kv = builder.insert_element(kv, args[4 + li], ir.Constant(ir.IntType(32), li))
+        pi = [_vl(builder, e, 4 * j) for j in range(ne)]
+        z = [_vl(builder, d, LN_Z + 4 * j) for j in range(ne)]
+        zbar = _c(0.0)
+        for j in range(ne):
+            zbar = builder.fadd(zbar, builder.fmul(pi[j], z[j]))
+        ba, bv = _vl(builder, d, LN_BA), _vl(builder, d, LN_BV)
+        ia = builder.fdiv(_c(1.0), _vl(builder, t, LN_NCA))
+        neg_step = _splat(builder, builder.fneg(args[8]))
+        cols = [None] * 8
+        for j in range(ne):
+            neg = builder.fneg(pi[j])
+            chosen = builder.icmp_signed("==", kv, ir.Constant(ir.VectorType(_I64, LANES),
+                                                              [ir.Constant(_I64, j)] * LANES))
+            g = builder.select(chosen, builder.fadd(neg, _c(1.0)), neg)
+            ent = builder.fmul(builder.fmul(neg_step, pi[j]), builder.fsub(z[j], zbar))
+            ent = builder.select(builder.trunc(_splat_i1(builder, args[9]), ir.VectorType(
+                ir.IntType(1), LANES)), ent, _c(0.0))
+            g = builder.fmul(g, ia)
+            cols[ne + j] = g
+            cols[j] = builder.fsub(ent, builder.fmul(ba, g))
+        gv = builder.fdiv(_c(1.0), _vl(builder, t, LN_NCV))
+        cols[2 * ne] = builder.fmul(builder.fneg(bv), gv)
+        cols[2 * ne + 1] = gv
+        for blk in range(2):
+            for li, v in enumerate(_transpose(builder, cols[4 * blk:4 * blk + 4])):
+                _vs(builder, v, us, LN_UU + 8 * li + 4 * blk)
+        return context.get_dummy_value()
+    return types.none(D, E, T, US, k0, k1, k2, k3, step, entropic, experts), impl
+
+
+def _splat_i1(builder, flag):
+    """A vector of the boolean (i8 or i1) ``flag`` in every lane, as i8."""
+    i8v = ir.VectorType(ir.IntType(8), LANES)
+    if flag.type != ir.IntType(8):
+        flag = builder.zext(flag, ir.IntType(8))
+    v = builder.insert_element(ir.Constant(i8v, ir.Undefined), flag,
+                               ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(v, ir.Constant(i8v, ir.Undefined),
+                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+
+@intrinsic
+def v_learn(typingctx, D, T, US, learn, gamma, lr_actor, lr_critic, experts):
+    """:func:`kernels.learn_and_score` after its rows (the lanes whose bit is set in
+    ``learn``) or :func:`kernels.scores` (the others): the trace scalars, the next logits
+    and LN_V(next) in D from the sums (lane l's 8 at US[LN_SS + 8 l]). Returns the bits of the
+    lanes whose LN_V(next) is not finite."""
+    ne = _ne(experts)
+    if ne is None or 2 * ne + 2 != 8 or any(a != _F64 for a in (D, T, US)):
+        return None
+
+    def impl(context, builder, sig, args):
+        d, t, us = (_lane_data(context, builder, _F64, a) for a in args[:3])
+        cols = []
+        for blk in range(2):
+            cols += _transpose(builder, [_vl(builder, us, LN_SS + 8 * li + 4 * blk)
+                                         for li in range(LANES)])
+        bits = ir.Constant(ir.VectorType(_I64, LANES), [ir.Constant(_I64, 1 << li)
+                                                     for li in range(LANES)])
+        zeros = ir.Constant(ir.VectorType(_I64, LANES), [ir.Constant(_I64, 0)] * LANES)
+        lv = builder.icmp_unsigned("!=", builder.and_(_splat_int(builder, args[3]), bits), zeros)
+        sw, se = cols[2 * ne], cols[2 * ne + 1]
+        ba, bv = _vl(builder, d, LN_BA), _vl(builder, d, LN_BV)
+        ca, cv = _vl(builder, t, LN_NCA), _vl(builder, t, LN_NCV)
+        done = builder.fcmp_unordered("!=", _vl(builder, t, LN_DONE), _c(0.0))
+        v_next = builder.select(done, _c(0.0), builder.fadd(sw, builder.fmul(bv, se)))
+        delta = builder.fsub(builder.fadd(_vl(builder, t, LN_REW),
+                                          builder.fmul(_splat(builder, args[4]), v_next)),
+                             _vl(builder, d, LN_V))
+        ba2 = builder.fadd(ba, builder.fmul(builder.fmul(_splat(builder, args[5]), delta), ca))
+        bv2 = builder.fadd(bv, builder.fmul(builder.fmul(_splat(builder, args[6]), delta), cv))
+        ba = builder.select(lv, ba2, ba)
+        bv = builder.select(lv, bv2, bv)
+        _vs(builder, ba, d, LN_BA)
+        _vs(builder, bv, d, LN_BV)
+        _vs(builder, builder.select(lv, ca, _vl(builder, d, LN_CA)), d, LN_CA)
+        _vs(builder, builder.select(lv, cv, _vl(builder, d, LN_CV)), d, LN_CV)
+        for j in range(ne):
+            _vs(builder, builder.fadd(cols[j], builder.fmul(ba, cols[ne + j])), d, LN_Z + 4 * j)
+        v = builder.fadd(sw, builder.fmul(bv, se))
+        _vs(builder, v, d, LN_V)
+        bad = builder.fcmp_unordered("!=", builder.fsub(v, v), _c(0.0))
+        return _bits(builder, bad)
+    return types.int64(D, T, US, learn, gamma, lr_actor, lr_critic, experts), impl
+
+
+def _splat_int(builder, x):
+    iv = ir.VectorType(_I64, LANES)
+    v = builder.insert_element(ir.Constant(iv, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(v, ir.Constant(iv, ir.Undefined),
+                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+
+@intrinsic
+def row_add_at(typingctx, G, r, US, off, m):
+    """G[r, :m] += US[off:off + m] (:func:`kernels.row_add` from an offset)."""
+    if not (_contiguous(G, US, ndims=(2, 1)) and _integers(r, off, m)):
+        return None
+
+    def impl(context, builder, sig, args):
+        src = builder.gep(_lane_data(context, builder, sig.args[2], args[2]), [args[3]])
+        _vector_add(builder, _row_pointer(context, builder, sig.args[0], args[0], args[1]),
+                      src, args[4])
+        return context.get_dummy_value()
+    return types.none(G, r, US, off, m), impl
+
+
+@intrinsic
+def sums_into(typingctx, US, off, G, active, n, experts):
+    """:func:`kernels._sums` (the bias row, then the rows of ``active[:n]``, 4 columns per
+    addition) kept in vector registers, stored once at US[off:off + 8]."""
+    ne = _ne(experts)
+    if ne is None or 2 * ne + 2 != 8 or not (_contiguous(US, G, ndims=(1, 2))
+                                             and _integers(off, n)):
+        return None
+    if not (isinstance(active, types.Array) and active.ndim == 1
+            and isinstance(active.dtype, types.Integer)):
+        return None
+
+    def impl(context, builder, sig, args):
+        g_ty, a_ty = sig.args[2], sig.args[3]
+        g = context.make_array(g_ty)(context, builder, args[2])
+        rows = builder.extract_value(g.shape, 0)
+        bias = _row_pointer(context, builder, g_ty, args[2], builder.sub(rows, ir.Constant(
+            rows.type, 1)))
+        acc = [cgutils.alloca_once_value(builder, _vl(builder, bias, 4 * q)) for q in range(2)]
+        act = context.make_array(a_ty)(context, builder, args[3])
+        with cgutils.for_range(builder, args[4]) as loop:
+            r = builder.load(builder.gep(act.data, [loop.index]))
+            if r.type.width < 64:
+                r = builder.zext(r, _I64)
+            row = _row_pointer(context, builder, g_ty, args[2], r)
+            for q in range(2):
+                builder.store(builder.fadd(builder.load(acc[q]), _vl(builder, row, 4 * q)),
+                              acc[q])
+        dst = builder.gep(_lane_data(context, builder, sig.args[0], args[0]), [args[1]])
+        for q in range(2):
+            _vs(builder, builder.load(acc[q]), dst, 4 * q)
+        return context.get_dummy_value()
+    return types.none(US, off, G, active, n, experts), impl
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _lane_pose_in(D, l, pose):
+    """Lane l's pose (x, y, heading, cos, sin) from ``pose`` into the lane-major D."""
+    D[LN_X + l] = pose[0]
+    D[LN_Y + l] = pose[1]
+    D[LN_H + l] = pose[2]
+    D[LN_C + l] = pose[3]
+    D[LN_S + l] = pose[4]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _lane_pose_out(D, l, pose):
+    pose[0] = D[LN_X + l]
+    pose[1] = D[LN_Y + l]
+    pose[2] = D[LN_H + l]
+    pose[3] = D[LN_C + l]
+    pose[4] = D[LN_S + l]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _lane_sense(w, x, y, c, s, active):
+    """:func:`kernels.sense_key`'s noise-free path (at most 63 inputs) at pose (x, y; c, s)."""
+    P = w.P
+    key = retina_pattern(w.raster, w.ahead, w.lateral, (x, y), (c, s),
+                           (P[P_INV_RES], P[P_PAD]))
+    n = 0
+    m = key
+    while m != 0:
+        active[np.uint64(n)] = _trailing_zeros(m)
+        n += 1
+        m &= m - 1
+    return n, key
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: a new pattern is rare
+def _lane_fill(w, L, key, cur, n_cur, fill, experts):
+    work = L.work
+    return adult_commands(w.P, L.A, L.EH, work.ckeys, work.cvals, fill, key, cur, n_cur,
+                            work.y, work.a, L.rng, len(experts))
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _lane_slot(w, L, key, cur, n_cur, fill, experts):
+    """:func:`kernels.adult_commands`: the probe in line, a new pattern by a call."""
+    ckeys = L.work.ckeys
+    mask = np.uint64(ckeys.shape[0] - 1)
+    i = np.uint64((key * -7046029254386353131) >> 48) & mask
+    while ckeys[i] != key:
+        if ckeys[i] == -1:
+            return _lane_fill(w, L, key, cur, n_cur, fill, experts)
+        i = (i + np.uint64(1)) & mask
+    return np.int64(i), fill
+
+
+# a call: the table full and a new pattern
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def _lane_computed_move(w, L, D, l, k, cur, n_cur):
+    """Lane l's move with a computed command (:func:`kernels._act_and_move`, slot -1)."""
+    work = L.work
+    pose = work.pose
+    _lane_pose_out(D, l, pose)
+    expert_act(L.A, L.EH, k, cur, n_cur, 0.0, work.y, work.a, L.rng)
+    turn, dist = motor(w.P, work.a, L.rng)
+    move(pose, turn, dist, w.P[P_ARENA], w.P[P_MARGIN], L.rng)
+    _lane_pose_in(D, l, pose)
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: rare
+def _lane_fold(L, D, l, which, clear, experts):
+    """A fold of lane l's lazy traces (:func:`kernels._fold`): which 0 the actor's, 1 the
+    evaluator's, 2 both (:func:`kernels.traces_end_packed`), the lane-major scalars synced."""
+    ne = len(experts)
+    ts, G = L.work.ts, L.work.G
+    ts[TS_C_A], ts[TS_BETA_A], ts[TS_C_V], ts[TS_BETA_V] = D[LN_CA + l], D[LN_BA + l], \
+        D[LN_CV + l], D[LN_BV + l]
+    if which == 0:
+        _fold(G, 0, G, ne, ne, ts, TS_C_A, TS_BETA_A, clear)
+    elif which == 1:
+        _fold(G, 2 * ne, G, 2 * ne + 1, 1, ts, TS_C_V, TS_BETA_V, clear)
+    else:
+        traces_end_packed(G, ts, ne)
+    D[LN_CA + l], D[LN_BA + l], D[LN_CV + l], D[LN_BV + l] = ts[TS_C_A], ts[TS_BETA_A], \
+        ts[TS_C_V], ts[TS_BETA_V]
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: rare
+def _lane_wall(L, D, l):
+    """Lane l hit a wall (:func:`kernels.move_turned`): it stays and turns randomly."""
+    pose = L.work.pose
+    set_heading(pose, _wrap(D[LN_H + l] + 2.0 * math.pi * L.rng.random() - math.pi))
+    D[LN_H + l], D[LN_C + l], D[LN_S + l] = pose[2], pose[3], pose[4]
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: rare
+def _lane_back_to_start(w, L, D, l, ti):
+    task = w.tasks[ti]
+    pose = L.work.pose
+    set_heading(pose, task[2])
+    pose[0] = task[0]
+    pose[1] = task[1]
+    _lane_pose_in(D, l, pose)
+    L.decisions[ti, 1] += 1.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _lane_rows(L, US, l, cur, n_cur, nxt, n_nxt, learn, experts):
+    """Lane l's rows: its U (US[LN_UU + 8 l:]) added to the bias row and the current input's
+    rows when it learns, then the sums over the next input's rows into US[LN_SS + 8 l:]."""
+    G = L.work.G
+    m = 2 * len(experts) + 2
+    if learn:
+        row_add_at(G, G.shape[0] - 1, US, LN_UU + 8 * l, m)
+        for i in range(n_cur):
+            row_add_at(G, cur[i], US, LN_UU + 8 * l, m)
+    sums_into(US, LN_SS + 8 * l, G, nxt, n_nxt, experts)
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US):
+    """Task ``ti`` of the 4 lanes, step by step in lockstep (:func:`kernels.packed_step` in
+    each). Returns the patterns cached and the next trace row of each lane."""
+    ne = len(experts)
+    r = adult_rules(w)
+    P = w.P
+    L0, L1, L2, L3 = lanes
+    s0 = adult_begin(w, r, L0, ti, fills[0], rows[0], experts)
+    s1 = adult_begin(w, r, L1, ti, fills[1], rows[1], experts)
+    s2 = adult_begin(w, r, L2, ti, fills[2], rows[2], experts)
+    s3 = adult_begin(w, r, L3, ti, fills[3], rows[3], experts)
+    for li in range(LANES):
+        L = lanes[li]
+        st = (s0, s1, s2, s3)[li]
+        pose, ts, probs = L.work.pose, L.work.ts, L.work.probs
+        _lane_pose_in(D, li, pose)
+        for j in range(ne):
+            D[LN_Z + 4 * j + li] = probs[j]
+        D[LN_CA + li], D[LN_BA + li], D[LN_CV + li], D[LN_BV + li] = ts[TS_C_A], ts[TS_BETA_A], \
+            ts[TS_C_V], ts[TS_BETA_V]
+        D[LN_V + li] = st[2]
+    n0, n1, n2, n3 = s0[0], s1[0], s2[0], s3[0]
+    k0, k1, k2, k3 = s0[1], s1[1], s2[1], s3[1]  # (the patterns)
+    sn0 = sn1 = sn2 = sn3 = np.int64(0)
+    tot0, tot1, tot2, tot3 = s0[5], s1[5], s2[5], s3[5]
+    suc0, suc1, suc2, suc3 = s0[6], s1[6], s2[6], s3[6]
+    f0, f1, f2, f3 = s0[7], s1[7], s2[7], s3[7]
+    p = 0
+    task = w.tasks[ti]
+    size, margin = P[P_ARENA], P[P_MARGIN]
+    step = r.lr_actor * r.entropy
+    entropic = r.policy == 1 and r.entropy > 0.0
+    reward = P[P_ADULT_REWARD]
+    decay_a = r.gamma * r.lam_a
+    decay_v = r.gamma * r.lam_v
+    for t in range(r.steps):
+        c0, x0 = L0.work.bufs[p], L0.work.bufs[1 - p]
+        c1, x1 = L1.work.bufs[p], L1.work.bufs[1 - p]
+        c2, x2 = L2.work.bufs[p], L2.work.bufs[1 - p]
+        c3, x3 = L3.work.bufs[p], L3.work.bufs[1 - p]
+        # each lane's one uniform of the step, for its choice (nothing else in the step draws
+        # before it, so drawn first: fewer values live across the calls)
+        u0 = L0.rng.random() * 1.0
+        u1 = L1.rng.random() * 1.0
+        u2 = L2.rng.random() * 1.0
+        u3 = L3.rng.random() * 1.0
+        # the commands' slots (lane by lane)
+        sl0, f0 = _lane_slot(w, L0, k0, c0, n0, f0, experts)
+        sl1, f1 = _lane_slot(w, L1, k1, c1, n1, f1, experts)
+        sl2, f2 = _lane_slot(w, L2, k2, c2, n2, f2, experts)
+        sl3, f3 = _lane_slot(w, L3, k3, c3, n3, f3, experts)
+        # the choice: softmax over the lanes' logits (kernels.choose, policy 1), the draws
+        v_softmax(D, E, experts)
+        e0, e1, e2, e3 = v_pick(E, u0, u1, u2, u3, experts)
+        # the move in lanes (kernels.move_turned), each lane's command from its cache
+        odd = v_move(D, T, size, margin, _lane_cmd(L0, sl0, e0), _lane_cmd(L1, sl1, e1),
+                     _lane_cmd(L2, sl2, e2), _lane_cmd(L3, sl3, e3))
+        if odd != 0:  # a wall, or a heading beyond one turn (then kernels._wrap's loops)
+            for li in range(LANES):
+                if (odd >> li) & 1:
+                    T[LN_NH + li] = _wrap(T[LN_NH + li])
+                    nx, ny = T[LN_NX + li], T[LN_NY + li]
+                    if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
+                        D[LN_H + li] = T[LN_NH + li]
+                        _lane_wall(lanes[li], D, li)
+                    else:
+                        D[LN_X + li] = nx
+                        D[LN_Y + li] = ny
+                        D[LN_H + li] = T[LN_NH + li]
+                        D[LN_C + li] = T[LN_NC + li]
+                        D[LN_S + li] = T[LN_NS + li]
+        if sl0 < 0:
+            _lane_computed_move(w, L0, D, 0, e0, c0, n0)
+        if sl1 < 0:
+            _lane_computed_move(w, L1, D, 1, e1, c1, n1)
+        if sl2 < 0:
+            _lane_computed_move(w, L2, D, 2, e2, c2, n2)
+        if sl3 < 0:
+            _lane_computed_move(w, L3, D, 3, e3, c3, n3)
+        # the outcome (kernels._outcome)
+        hits = v_outcome(D, T, task[3], task[4], r.r2, reward)
+        sn0 += 1
+        sn1 += 1
+        sn2 += 1
+        sn3 += 1
+        d0 = (hits & 1) != 0
+        d1 = (hits & 2) != 0
+        d2 = (hits & 4) != 0
+        d3 = (hits & 8) != 0
+        cut0 = (not d0) and r.timeout > 0 and sn0 >= r.timeout
+        cut1 = (not d1) and r.timeout > 0 and sn1 >= r.timeout
+        cut2 = (not d2) and r.timeout > 0 and sn2 >= r.timeout
+        cut3 = (not d3) and r.timeout > 0 and sn3 >= r.timeout
+        anycut = cut0 or cut1 or cut2 or cut3
+        if hits != 0 or anycut:
+            if d0:
+                tot0, suc0 = _lane_success(r, L0, ti, t, tot0, suc0)
+            if d1:
+                tot1, suc1 = _lane_success(r, L1, ti, t, tot1, suc1)
+            if d2:
+                tot2, suc2 = _lane_success(r, L2, ti, t, tot2, suc2)
+            if d3:
+                tot3, suc3 = _lane_success(r, L3, ti, t, tot3, suc3)
+            if d0 or cut0:
+                sn0 = 0
+                _lane_back_to_start(w, L0, D, 0, ti)
+            if d1 or cut1:
+                sn1 = 0
+                _lane_back_to_start(w, L1, D, 1, ti)
+            if d2 or cut2:
+                sn2 = 0
+                _lane_back_to_start(w, L2, D, 2, ti)
+            if d3 or cut3:
+                sn3 = 0
+                _lane_back_to_start(w, L3, D, 3, ti)
+        learn = (0 if cut0 else 1) | (0 if cut1 else 2) | (0 if cut2 else 4) | (0 if cut3 else 8)
+        # the next input (lane by lane)
+        m0, k0 = _lane_sense(w, D[LN_X + 0], D[LN_Y + 0], D[LN_C + 0], D[LN_S + 0], x0)
+        m1, k1 = _lane_sense(w, D[LN_X + 1], D[LN_Y + 1], D[LN_C + 1], D[LN_S + 1], x1)
+        m2, k2 = _lane_sense(w, D[LN_X + 2], D[LN_Y + 2], D[LN_C + 2], D[LN_S + 2], x2)
+        m3, k3 = _lane_sense(w, D[LN_X + 3], D[LN_Y + 3], D[LN_C + 3], D[LN_S + 3], x3)
+        # the selector's update (kernels.learn_and_score), its scalars in lanes; a cut lane
+        # only scores (kernels.scores). The traces' new scales (kernels._decayed_scale):
+        low = v_scales(D, T, decay_a, decay_v) & learn
+        if low != 0:  # below 1e-3 a learning lane folds the trace in, and its scale restarts
+            for li in range(LANES):
+                if (low >> li) & 1:
+                    if T[LN_NCA + li] < 1e-3:
+                        D[LN_CA + li] = T[LN_NCA + li]
+                        _lane_fold(lanes[li], D, li, 0, False, experts)
+                        T[LN_NCA + li] = 1.0
+                    if T[LN_NCV + li] < 1e-3:
+                        D[LN_CV + li] = T[LN_NCV + li]
+                        _lane_fold(lanes[li], D, li, 1, False, experts)
+                        T[LN_NCV + li] = 1.0
+        v_update(D, E, T, US, e0, e1, e2, e3, step, entropic, experts)
+        _lane_rows(L0, US, 0, c0, n0, x0, m0, not cut0, experts)
+        _lane_rows(L1, US, 1, c1, n1, x1, m1, not cut1, experts)
+        _lane_rows(L2, US, 2, c2, n2, x2, m2, not cut2, experts)
+        _lane_rows(L3, US, 3, c3, n3, x3, m3, not cut3, experts)
+        bad = v_learn(D, T, US, learn, r.gamma, r.lr_actor, r.lr_critic, experts)
+        if hits != 0 or anycut:  # the traces end (kernels.traces_end_packed)
+            if d0 or cut0:
+                _lane_fold(L0, D, 0, 2, True, experts)
+            if d1 or cut1:
+                _lane_fold(L1, D, 1, 2, True, experts)
+            if d2 or cut2:
+                _lane_fold(L2, D, 2, 2, True, experts)
+            if d3 or cut3:
+                _lane_fold(L3, D, 3, 2, True, experts)
+        if bad != 0:
+            for li in range(LANES):
+                if (bad >> li) & 1:
+                    _diverged(lanes[li], ti, t, -1.0)
+        n0, n1, n2, n3 = m0, m1, m2, m3
+        p = 1 - p
+    for li in range(LANES):
+        L = lanes[li]
+        ts = L.work.ts
+        ts[TS_C_A], ts[TS_BETA_A], ts[TS_C_V], ts[TS_BETA_V] = D[LN_CA + li], \
+            D[LN_BA + li], D[LN_CV + li], D[LN_BV + li]
+        _lane_pose_out(D, li, L.work.pose)
+    zero = np.int64(0)
+    a0 = adult_end(r, L0, ti, (n0, k0, 0.0, zero, zero, tot0, suc0, f0, rows[0], zero), experts)
+    a1 = adult_end(r, L1, ti, (n1, k1, 0.0, zero, zero, tot1, suc1, f1, rows[1], zero), experts)
+    a2 = adult_end(r, L2, ti, (n2, k2, 0.0, zero, zero, tot2, suc2, f2, rows[2], zero), experts)
+    a3 = adult_end(r, L3, ti, (n3, k3, 0.0, zero, zero, tot3, suc3, f3, rows[3], zero), experts)
+    return (a0[0], a1[0], a2[0], a3[0]), (a0[1], a1[1], a2[1], a3[1])
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _lane_cmd(L, slot, k):
+    """Where lane L's command of expert k is in its pattern cache (:func:`v_move`)."""
+    return L.work.cvals, slot, k
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: rare
+def _lane_success(r, L, ti, t, total, successes):
+    total += 1
+    if t >= r.window_start:
+        successes += 1
+    L.curves[ti, t // r.cbin] += 1.0
+    return total, successes
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def lifetime_lanes(w, lanes, experts, D, E, T, US):
+    """:func:`lifetime_kernel` of the four lanes ``lanes`` (a tuple of 4 :class:`Lane`),
+    their childhoods one after the other, then each task's adulthood in lanes
+    (:func:`adult_lanes`). Only for a setting :func:`lanes_cover` accepts, with the number of
+    experts a constant (a tuple ``experts``). Returns each lane's number of trace rows."""
+    r0 = childhood(w, lanes[0], experts)
+    r1 = childhood(w, lanes[1], experts)
+    r2 = childhood(w, lanes[2], experts)
+    r3 = childhood(w, lanes[3], experts)
+    zero = np.int64(0)
+    fills = (zero, zero, zero, zero)
+    rows = (r0, r1, r2, r3)
+    for ti in range(w.tasks.shape[0]):
+        fills, rows = adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US)
+    return rows
+
+
+def lanes_cover(P, I, n_inputs, n_children, n_experts, specialised=SPECIALISED):
+    """Whether four lives of the setting with parameters ``P``, ``I`` can step their
+    adulthood in lanes: the packed selector (both traces on, no hidden layer) with the
+    softmax policy, a choice every step, the pattern cache (no motor noise), no sensor noise
+    or dynamic noise region, no trace, at most 63 inputs, the hierarchy (not the flat
+    baseline), no sub-selectors, and 3 experts with their own kernel."""
+    return (P[P_S_ACTOR_TRACE] > 0.0 and P[P_S_CRITIC_TRACE] > 0.0 and I[I_S_HIDDEN] == 0
+            and I[I_SELECTOR_POLICY] == 1 and I[I_CONTROL] == 0 and I[I_ACTOR_CACHE] != 0
+            and P[P_SENSOR_NOISE] == 0.0 and I[I_REGION_DYNAMIC] == 0
+            and I[I_TRACE_EVERY] == 0 and I[I_ADULT_REQUIRES_REPEAT] == 0 and I[I_FLAT] == 0
+            and n_inputs <= 63 and n_children == n_experts == LANES_EXPERTS
+            and LANES_EXPERTS in specialised)

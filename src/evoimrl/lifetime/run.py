@@ -435,28 +435,58 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     return _result(cfg, world, lane, used, trace_every, measures, alive)
 
 
+def lanes_cover(cfg: Config, setting: K.Setting) -> bool:
+    """Whether lives of ``cfg`` (after :func:`evoimrl.genomes.realise`) in ``setting`` can
+    live their adulthood four at a time in lanes (:func:`kernels.lanes_cover`)."""
+    n = cfg.experts.n_experts + cfg.selector.sub_selectors
+    return bool(K.lanes_cover(setting.P, setting.I, 3 * setting.ahead.shape[0], n,
+                              cfg.experts.n_experts, specialised()))
+
+
 def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
                   seeds: Sequence[int | np.random.SeedSequence | np.random.Generator],
                   trace_every: int = 0) -> list[LifetimeResult]:
     """The lives of robots with reinforcers ``genomes[i]`` and seeds ``seeds[i]``, each with
     its own generator: each result is the one :func:`run_lifetime` gives for that genome and
-    seed alone, bit for bit, whatever the batch and its order. (They are lived one after the
-    other: stepping two in one loop measured no faster, see docs/performance.md.)"""
+    seed alone, bit for bit, whatever the batch and its order. Every 4 lives of one setting
+    that :func:`lanes_cover` accepts live their adulthood together in the lanes of vector
+    instructions (``kernels.lifetime_lanes``, 0.8 of their time one after the other:
+    docs/performance.md); the others one after the other."""
     if len(genomes) != len(seeds):
         raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
     world = build_world(cfg.world, cfg.robot)
     settings: dict[int, K.Setting] = {}  # per number of living experts (experts.max_experts)
     own = specialised()
-    results = []
-    for g, s in zip(genomes, seeds, strict=True):
-        alive = tuple(int(i) for i in existing_experts(cfg, g))
+    results: list[LifetimeResult | None] = [None] * len(genomes)
+    waiting: dict[int, list[tuple[int, Config, K.Lane, tuple[int, ...]]]] = {}
+
+    def alone(i: int, cfg_g: Config, n: int, lane: K.Lane, alive: tuple[int, ...]) -> None:
+        args = (settings[n], lane, K.experts_tag(n, own))
+        ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", n)
+        results[i] = _result(cfg_g, world, lane, K.lifetime_kernel(*args), trace_every,
+                             alive=alive)
+
+    for i, (g, s) in enumerate(zip(genomes, seeds, strict=True)):
+        alive = tuple(int(v) for v in existing_experts(cfg, g))
         cfg_g, g = realise(cfg, g)
         n = cfg_g.experts.n_experts + cfg_g.selector.sub_selectors  # the selector's children
         if n not in settings:
             settings[n] = _setting(cfg_g, world, trace_every)
         lane = _prepare(cfg_g, world, g, s, trace_every, None)
-        args = (settings[n], lane, K.experts_tag(n, own))
-        ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", n)
-        results.append(_result(cfg_g, world, lane, K.lifetime_kernel(*args), trace_every,
-                               alive=alive))
-    return results
+        if not lanes_cover(cfg_g, settings[n]):
+            alone(i, cfg_g, n, lane, alive)
+            continue
+        group = waiting.setdefault(n, [])
+        group.append((i, cfg_g, lane, alive))
+        if len(group) == K.LANES:
+            del waiting[n]
+            args = (settings[n], tuple(lane for _, _, lane, _ in group),
+                    K.experts_tag(n, own), *K.lanes_scratch())
+            ensure_compiled(K.lifetime_lanes, args, "lifetime kernel in lanes", n)
+            for (j, cfg_j, lane_j, alive_j), used in zip(group, K.lifetime_lanes(*args),
+                                                         strict=True):
+                results[j] = _result(cfg_j, world, lane_j, used, trace_every, alive=alive_j)
+    for n, group in waiting.items():  # fewer than 4 left: one after the other
+        for i, cfg_g, lane, alive in group:
+            alone(i, cfg_g, n, lane, alive)
+    return results  # type: ignore[return-value]

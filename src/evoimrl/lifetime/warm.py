@@ -148,10 +148,13 @@ def warm_up(n_experts: int = 3) -> None:
     every other number (see ``kernels.experts_tag``)."""
     from evoimrl.config import load_config
     from evoimrl.genomes import handcoded_genome
+    from evoimrl.lifetime import kernels as K
     from evoimrl.lifetime import run
 
     cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
-    run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
+    # 5 lives: with 3 experts, 4 in lanes (kernels.lifetime_lanes) and one alone
+    n = K.LANES + 1 if n_experts == K.LANES_EXPERTS else 1
+    run.run_lifetimes(cfg, [handcoded_genome(cfg)] * n, list(range(n)))
 
 
 def available_cores() -> int:

@@ -1,0 +1,120 @@
+"""Four lives stepped together in the lanes of vector instructions (kernels.lifetime_lanes)
+are their lives alone, bit for bit; run_lifetimes uses the lanes for every 4 lives the lanes
+cover and lives the others alone."""
+
+import numpy as np
+import pytest
+from test_kernel_reference import _arrays  # tests/test_kernel_reference.py
+
+from evoimrl.config import load_config
+from evoimrl.genomes import handcoded_genome, random_genome
+from evoimrl.lifetime import kernels as K
+from evoimrl.lifetime import run as R
+from evoimrl.world.world import build_world
+
+SHORT = ["lifetime.childhood_steps_per_expert=700", "lifetime.adulthood_steps_per_task=3000",
+         "lifetime.fitness_window=1000", "lifetime.curve_bin=500"]
+# (scratch: the choice's probabilities and logits, rewritten before every read)
+SCRATCH = {"lane.work.probs"}
+
+VARIANTS = {
+    "paper": [],
+    "no-entropy": ["selector.entropy=0"],
+    "short-timeout": ["lifetime.adult_timeout=40"],
+    "squares": ["world.floor=squares", "world.tasks=squares4"],
+    # the selector's values stop being finite in the first task
+    "diverging": ["selector.child_reward=none", "selector.lr_critic=1e6",
+                  "selector.lr_actor=1e6"],
+}
+
+
+def _lives(cfg, in_lanes, slots=None):
+    """Four lives of ``cfg`` (the hand-coded genome and three random ones), in lanes or
+    alone: their trace rows, every array of each lane and each generator's state."""
+    world = build_world(cfg.world, cfg.robot)
+    setting = R._setting(cfg, world, 0)
+    rng = np.random.default_rng(9)
+    genomes = [handcoded_genome(cfg)] + [random_genome(cfg, rng) for _ in range(3)]
+    lanes = [R._prepare(cfg, world, g, 11 + j, 0, None) for j, g in enumerate(genomes)]
+    if slots:  # a small pattern cache, full after 3/4 of its slots
+        lanes = [L._replace(work=L.work._replace(
+            ckeys=np.full(slots, -1, dtype=np.int64), cvals=np.zeros((slots, 12))))
+            for L in lanes]
+    tag = K.experts_tag(3)
+    if in_lanes:
+        rows = K.lifetime_lanes(setting, tuple(lanes), tag, *K.lanes_scratch())
+    else:
+        rows = tuple(K.lifetime_kernel(setting, L, tag) for L in lanes)
+    return rows, [(dict(_arrays(L)), L.rng.bit_generator.state) for L in lanes]
+
+
+@pytest.mark.parametrize("variant", [*VARIANTS, "small-cache"])
+def test_four_lives_in_lanes_are_their_lives_alone_bit_for_bit(variant):
+    """Every weight, count, curve, divergence record and generator state of each of the
+    four lives, in lanes and alone: the same bits."""
+    cfg = load_config("paper", overrides=SHORT + VARIANTS.get(variant, []))
+    world = build_world(cfg.world, cfg.robot)
+    assert R.lanes_cover(cfg, R._setting(cfg, world, 0))
+    slots = 64 if variant == "small-cache" else None
+    rows_a, alone = _lives(cfg, False, slots)
+    rows_b, lanes = _lives(cfg, True, slots)
+    assert tuple(rows_a) == tuple(rows_b)
+    for (a, state_a), (b, state_b) in zip(alone, lanes, strict=True):
+        assert a.keys() == b.keys()
+        for path in a.keys() - SCRATCH:
+            assert np.array_equal(a[path], b[path], equal_nan=True), (variant, path)
+        assert state_a == state_b
+    lived = alone[0][0]
+    if variant == "diverging":
+        assert all(life["lane.child.diverged"][0] == 0 for life, _ in alone)  # task T0
+    else:
+        assert lived["lane.decisions"][:, 1].sum() > 0  # returns to the start
+    if variant == "paper":
+        assert sum(life["lane.curves"].sum() for life, _ in alone) > 0  # targets reached
+    if slots:  # the table filled: later patterns' commands were computed
+        assert (lived["lane.work.ckeys"] != -1).sum() == 48
+
+
+def test_run_lifetimes_lives_four_in_lanes_and_the_rest_alone():
+    """A batch of 6: 4 lives in lanes, 2 alone; each result is run_lifetime's for its genome
+    and seed, in the batch's order."""
+    cfg = load_config("paper", overrides=SHORT)
+    rng = np.random.default_rng(3)
+    genomes = [random_genome(cfg, rng) for _ in range(6)]
+    seeds = [20 + i for i in range(6)]
+    batch = R.run_lifetimes(cfg, genomes, seeds)
+    for g, s, res in zip(genomes, seeds, batch, strict=True):
+        alone = R.run_lifetime(cfg, g, s)
+        assert res.fitness == alone.fitness
+        np.testing.assert_array_equal(res.successes, alone.successes)
+        np.testing.assert_array_equal(res.curves, alone.curves)
+        np.testing.assert_array_equal(res.selector, alone.selector)
+    flipped = R.run_lifetimes(cfg, genomes[::-1], seeds[::-1])
+    assert [r.fitness for r in flipped] == [r.fitness for r in batch][::-1]
+
+
+@pytest.mark.parametrize("preset, overrides, covered", [
+    ("paper", [], True),
+    ("literal", [], False),
+    ("paper", ["robot.sensor_noise=0.05"], False),
+    ("paper", ["robot.motor_noise_turn_deg=3.0"], False),
+    ("paper", ["experts.n_experts=4"], False),
+    ("paper", ["selector.control=persist"], False),
+    ("paper", ["lifetime.adult_requires_repeat=true"], False),
+    ("paper", ["selector.hidden=4"], False),
+    ("paper", ["world.noise_region=[0, 0, 140, 140]", "world.noise_region_mode=dynamic"],
+     False),
+])
+def test_lanes_cover_only_the_packed_adult_path(preset, overrides, covered):
+    cfg = load_config(preset, overrides=SHORT + overrides)
+    world = build_world(cfg.world, cfg.robot)
+    assert R.lanes_cover(cfg, R._setting(cfg, world, 0)) is covered
+    assert not R.lanes_cover(cfg, R._setting(cfg, world, 1))  # a trace: alone
+
+
+def test_an_uncovered_batch_lives_alone():
+    cfg = load_config("literal", overrides=SHORT)
+    genomes = [handcoded_genome(cfg)] * 4
+    batch = R.run_lifetimes(cfg, genomes, [1, 2, 3, 4])
+    assert [r.fitness for r in batch] == [R.run_lifetime(cfg, g, s).fitness
+                                          for g, s in zip(genomes, [1, 2, 3, 4], strict=True)]
