@@ -73,8 +73,11 @@ def test_dask_cluster_gives_the_process_pool_result(cluster, pool_run, tmp_path)
 
 
 def test_killing_a_worker_mid_generation_changes_nothing(cluster, pool_run, tmp_path):
+    from evoimrl.evolution.evaluate import DEFAULT_BATCH
+
     address, workers = cluster
     ex, client = dask_executor(address)
+    jobs = -(-load_config("smoke").evolution.population // DEFAULT_BATCH)  # of generation 1
 
     class KillsAWorker:
         """Forwards to the Dask executor; kills worker 0 once generation 1 is submitted."""
@@ -86,7 +89,7 @@ def test_killing_a_worker_mid_generation_changes_nothing(cluster, pool_run, tmp_
             f = ex.submit(fn, job)
             if job.generation == 1:
                 KillsAWorker.submitted += 1
-                if KillsAWorker.submitted == 6 and not KillsAWorker.killed:
+                if KillsAWorker.submitted == jobs and not KillsAWorker.killed:
                     workers[0].kill()
                     KillsAWorker.killed = True
             return f

@@ -117,6 +117,13 @@ def test_two_worker_processes_give_the_same_run(reference_run, tmp_path):
     same_results(reference_run, tmp_path / "run")
 
 
+def _jobs(cfg):
+    """Jobs per generation (evaluate.DEFAULT_BATCH individuals each)."""
+    from evoimrl.evolution.evaluate import DEFAULT_BATCH
+
+    return -(-cfg.evolution.population // DEFAULT_BATCH)
+
+
 class CrashAfter(InlineExecutor):
     """Raises after n jobs, like a run interrupted in the middle of a generation."""
 
@@ -133,7 +140,7 @@ class CrashAfter(InlineExecutor):
 def test_resume_after_an_interruption_gives_the_uninterrupted_run(reference_run, tmp_path):
     cfg, run = load_config("smoke"), RunDir(tmp_path / "run")
     with pytest.raises(KeyboardInterrupt):
-        evolve(cfg, run, 7, CrashAfter(cfg.evolution.population + 2), quiet=True)
+        evolve(cfg, run, 7, CrashAfter(_jobs(cfg) + 1), quiet=True)
     assert run.read_checkpoint()["completed_generations"] == 1  # the 2nd generation was lost
     evolve(cfg, run, 7, InlineExecutor(), resume=True, quiet=True)
     same_results(reference_run, tmp_path / "run")
@@ -147,7 +154,7 @@ def test_a_run_begun_before_a_new_config_field_resumes(reference_run, tmp_path):
 
     cfg, run = load_config("smoke"), RunDir(tmp_path / "run")
     with pytest.raises(KeyboardInterrupt):
-        evolve(cfg, run, 7, CrashAfter(cfg.evolution.population + 2), quiet=True)
+        evolve(cfg, run, 7, CrashAfter(_jobs(cfg) + 1), quiet=True)
     text = (run.path / "config.toml").read_text()
     older = text.replace("hidden = 0\n", "", 1)  # the [experts] section comes first
     assert older != text and "hidden = 0" in older  # selector.hidden is still there

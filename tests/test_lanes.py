@@ -4,13 +4,13 @@ cover and lives the others alone."""
 
 import numpy as np
 import pytest
-from test_kernel_reference import _arrays  # tests/test_kernel_reference.py
 
 from evoimrl.config import load_config
 from evoimrl.genomes import handcoded_genome, random_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime import run as R
 from evoimrl.world.world import build_world
+from test_kernel_reference import _arrays  # tests/test_kernel_reference.py
 
 SHORT = ["lifetime.childhood_steps_per_expert=700", "lifetime.adulthood_steps_per_task=3000",
          "lifetime.fitness_window=1000", "lifetime.curve_bin=500"]
