@@ -346,10 +346,14 @@ def test_warm_up_loads_the_kernel_for_the_runs_number_of_experts(monkeypatch):
     from evoimrl.lifetime import run
 
     seen = []
+    monkeypatch.setattr(run, "run_lifetime", lambda cfg, genome, seed: seen.append(
+        (cfg.experts.n_experts, genome.shape[0])))
     monkeypatch.setattr(run, "run_lifetimes", lambda cfg, genomes, seeds: seen.append(
         (cfg.experts.n_experts, [g.shape[0] for g in genomes])))
     evaluate.warm_up(5)
-    assert seen == [(5, [5])]
+    assert seen == [(5, 5)]
+    evaluate.warm_up(3)  # the 3-expert kernel, and the lives in lanes
+    assert seen[1:] == [(3, 3), (3, [3])]
 
 
 def test_diverging_lifetimes_score_zero_and_are_counted_per_generation(tmp_path, capsys):

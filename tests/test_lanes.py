@@ -2,6 +2,8 @@
 are their lives alone, bit for bit; run_lifetimes uses the lanes for every 4 lives the lanes
 cover and lives the others alone."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -42,7 +44,7 @@ def _lives(cfg, in_lanes, slots=None):
             for L in lanes]
     tag = K.experts_tag(3)
     if in_lanes:
-        rows = K.lifetime_lanes(setting, tuple(lanes), tag, *K.lanes_scratch())
+        rows = K.lifetime_lanes(setting, tuple(lanes), tag, *K.lanes_scratch(), 0b1111)
     else:
         rows = tuple(K.lifetime_kernel(setting, L, tag) for L in lanes)
     return rows, [(dict(_arrays(L)), L.rng.bit_generator.state) for L in lanes]
@@ -75,13 +77,14 @@ def test_four_lives_in_lanes_are_their_lives_alone_bit_for_bit(variant):
         assert (lived["lane.work.ckeys"] != -1).sum() == 48
 
 
-def test_run_lifetimes_lives_four_in_lanes_and_the_rest_alone():
-    """A batch of 6: 4 lives in lanes, 2 alone; each result is run_lifetime's for its genome
-    and seed, in the batch's order."""
+@pytest.mark.parametrize("n", [1, 2, 3, 6])
+def test_run_lifetimes_gives_each_life_its_life_alone(n):
+    """A batch of n: groups of 4 in lanes, the 1 to 3 left over in lanes with idle places;
+    each result is run_lifetime's for its genome and seed, in the batch's order."""
     cfg = load_config("paper", overrides=SHORT)
     rng = np.random.default_rng(3)
-    genomes = [random_genome(cfg, rng) for _ in range(6)]
-    seeds = [20 + i for i in range(6)]
+    genomes = [random_genome(cfg, rng) for _ in range(n)]
+    seeds = [20 + i for i in range(n)]
     batch = R.run_lifetimes(cfg, genomes, seeds)
     for g, s, res in zip(genomes, seeds, batch, strict=True):
         alone = R.run_lifetime(cfg, g, s)
@@ -89,6 +92,9 @@ def test_run_lifetimes_lives_four_in_lanes_and_the_rest_alone():
         np.testing.assert_array_equal(res.successes, alone.successes)
         np.testing.assert_array_equal(res.curves, alone.curves)
         np.testing.assert_array_equal(res.selector, alone.selector)
+        np.testing.assert_array_equal(res.actors, alone.actors)
+        assert json.dumps(res.to_dict(), sort_keys=True) == json.dumps(alone.to_dict(),
+                                                                        sort_keys=True)
     flipped = R.run_lifetimes(cfg, genomes[::-1], seeds[::-1])
     assert [r.fitness for r in flipped] == [r.fitness for r in batch][::-1]
 

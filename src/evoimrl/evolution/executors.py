@@ -13,7 +13,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
 from evoimrl.config import ConfigError
-from evoimrl.evolution.evaluate import InlineExecutor, warm_up
+from evoimrl.evolution.evaluate import InlineExecutor
 
 
 def _exit_with_parent(parent: int, every: float) -> None:
@@ -31,18 +31,20 @@ def _pool_worker(parent: int, n_experts: tuple[int, ...]) -> None:
     """Initializer of a pool worker: leave when the parent process dies (a killed ``evolve``
     would otherwise leave its workers waiting forever), then load the kernels. Ctrl-C (which
     reaches the whole process group) ends a worker at once and without a traceback: the
-    parent says what was kept and how to go on, and the workers hold nothing to save."""
+    parent says what was kept and how to go on, and the workers hold nothing to save. The
+    kernels (``n_experts``: compiled by the parent before the pool starts) are loaded from
+    the cache by the first job that needs each: a worker loads only those its jobs use (each
+    costs its memory: docs/performance.md)."""
     if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # (ignored: the parent's too)
         signal.signal(signal.SIGINT, _leave_quietly)
     threading.Thread(target=_exit_with_parent, args=(parent, 1.0), daemon=True).start()
-    for n in n_experts:
-        warm_up(n)
+    del n_experts
 
 
 def local_executor(workers: int, n_experts: int | Sequence[int] = 3) -> Executor:
     """``workers`` = 1: in this process; otherwise a pool of fresh (spawned) processes that
-    load the compiled kernel for each number of children in ``n_experts``
-    (``run.kernel_numbers``) once each and exit if this process dies."""
+    load the compiled kernels their jobs use (compiled beforehand for each number of children
+    in ``n_experts``, ``run.kernel_numbers``) and exit if this process dies."""
     if workers == 1:
         return InlineExecutor()
     numbers = (n_experts,) if isinstance(n_experts, int) else tuple(n_experts)

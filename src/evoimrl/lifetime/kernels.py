@@ -2852,9 +2852,12 @@ def _lane_rows(L, US, l, cur, n_cur, nxt, n_nxt, learn, experts):
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
-def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US):
+def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active):
     """Task ``ti`` of the 4 lanes, step by step in lockstep (:func:`kernels.packed_step` in
-    each). Returns the patterns cached and the next trace row of each lane."""
+    each). Only the lanes whose bit is set in ``active`` live: the others (places of a group
+    of fewer than 4 lives) do none of a lane's own work, and what the lanes share computes
+    values for them that nothing uses. Returns the patterns cached and the next trace row of
+    each lane."""
     ne = len(experts)
     r = adult_rules(w)
     P = w.P
@@ -2880,6 +2883,7 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US):
     suc0, suc1, suc2, suc3 = s0[6], s1[6], s2[6], s3[6]
     f0, f1, f2, f3 = s0[7], s1[7], s2[7], s3[7]
     p = 0
+    a0, a1, a2, a3 = (active & 1) != 0, (active & 2) != 0, (active & 4) != 0, (active & 8) != 0
     task = w.tasks[ti]
     size, margin = P[P_ARENA], P[P_MARGIN]
     step = r.lr_actor * r.entropy
@@ -2894,21 +2898,26 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US):
         c3, x3 = L3.work.bufs[p], L3.work.bufs[1 - p]
         # each lane's one uniform of the step, for its choice (nothing else in the step draws
         # before it, so drawn first: fewer values live across the calls)
-        u0 = L0.rng.random() * 1.0
-        u1 = L1.rng.random() * 1.0
-        u2 = L2.rng.random() * 1.0
-        u3 = L3.rng.random() * 1.0
+        u0 = L0.rng.random() * 1.0 if a0 else 0.0
+        u1 = L1.rng.random() * 1.0 if a1 else 0.0
+        u2 = L2.rng.random() * 1.0 if a2 else 0.0
+        u3 = L3.rng.random() * 1.0 if a3 else 0.0
         # the commands' slots (lane by lane)
-        sl0, f0 = _lane_slot(w, L0, k0, c0, n0, f0, experts)
-        sl1, f1 = _lane_slot(w, L1, k1, c1, n1, f1, experts)
-        sl2, f2 = _lane_slot(w, L2, k2, c2, n2, f2, experts)
-        sl3, f3 = _lane_slot(w, L3, k3, c3, n3, f3, experts)
+        sl0 = sl1 = sl2 = sl3 = np.int64(-1)
+        if a0:
+            sl0, f0 = _lane_slot(w, L0, k0, c0, n0, f0, experts)
+        if a1:
+            sl1, f1 = _lane_slot(w, L1, k1, c1, n1, f1, experts)
+        if a2:
+            sl2, f2 = _lane_slot(w, L2, k2, c2, n2, f2, experts)
+        if a3:
+            sl3, f3 = _lane_slot(w, L3, k3, c3, n3, f3, experts)
         # the choice: softmax over the lanes' logits (kernels.choose, policy 1), the draws
         v_softmax(D, E, experts)
         e0, e1, e2, e3 = v_pick(E, u0, u1, u2, u3, experts)
         # the move in lanes (kernels.move_turned), each lane's command from its cache
         odd = v_move(D, T, size, margin, _lane_cmd(L0, sl0, e0), _lane_cmd(L1, sl1, e1),
-                     _lane_cmd(L2, sl2, e2), _lane_cmd(L3, sl3, e3))
+                     _lane_cmd(L2, sl2, e2), _lane_cmd(L3, sl3, e3)) & active
         if odd != 0:  # a wall, or a heading beyond one turn (then kernels._wrap's loops)
             for li in range(LANES):
                 if (odd >> li) & 1:
@@ -2923,16 +2932,16 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US):
                         D[LN_H + li] = T[LN_NH + li]
                         D[LN_C + li] = T[LN_NC + li]
                         D[LN_S + li] = T[LN_NS + li]
-        if sl0 < 0:
+        if a0 and sl0 < 0:
             _lane_computed_move(w, L0, D, 0, e0, c0, n0)
-        if sl1 < 0:
+        if a1 and sl1 < 0:
             _lane_computed_move(w, L1, D, 1, e1, c1, n1)
-        if sl2 < 0:
+        if a2 and sl2 < 0:
             _lane_computed_move(w, L2, D, 2, e2, c2, n2)
-        if sl3 < 0:
+        if a3 and sl3 < 0:
             _lane_computed_move(w, L3, D, 3, e3, c3, n3)
         # the outcome (kernels._outcome)
-        hits = v_outcome(D, T, task[3], task[4], r.r2, reward)
+        hits = v_outcome(D, T, task[3], task[4], r.r2, reward) & active
         sn0 += 1
         sn1 += 1
         sn2 += 1
@@ -2941,10 +2950,10 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US):
         d1 = (hits & 2) != 0
         d2 = (hits & 4) != 0
         d3 = (hits & 8) != 0
-        cut0 = (not d0) and r.timeout > 0 and sn0 >= r.timeout
-        cut1 = (not d1) and r.timeout > 0 and sn1 >= r.timeout
-        cut2 = (not d2) and r.timeout > 0 and sn2 >= r.timeout
-        cut3 = (not d3) and r.timeout > 0 and sn3 >= r.timeout
+        cut0 = a0 and (not d0) and r.timeout > 0 and sn0 >= r.timeout
+        cut1 = a1 and (not d1) and r.timeout > 0 and sn1 >= r.timeout
+        cut2 = a2 and (not d2) and r.timeout > 0 and sn2 >= r.timeout
+        cut3 = a3 and (not d3) and r.timeout > 0 and sn3 >= r.timeout
         anycut = cut0 or cut1 or cut2 or cut3
         if hits != 0 or anycut:
             if d0:
@@ -2967,12 +2976,18 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US):
             if d3 or cut3:
                 sn3 = 0
                 _lane_back_to_start(w, L3, D, 3, ti)
-        learn = (0 if cut0 else 1) | (0 if cut1 else 2) | (0 if cut2 else 4) | (0 if cut3 else 8)
+        learn = ((0 if cut0 else 1) | (0 if cut1 else 2) | (0 if cut2 else 4)
+                 | (0 if cut3 else 8)) & active
         # the next input (lane by lane)
-        m0, k0 = _lane_sense(w, D[LN_X + 0], D[LN_Y + 0], D[LN_C + 0], D[LN_S + 0], x0)
-        m1, k1 = _lane_sense(w, D[LN_X + 1], D[LN_Y + 1], D[LN_C + 1], D[LN_S + 1], x1)
-        m2, k2 = _lane_sense(w, D[LN_X + 2], D[LN_Y + 2], D[LN_C + 2], D[LN_S + 2], x2)
-        m3, k3 = _lane_sense(w, D[LN_X + 3], D[LN_Y + 3], D[LN_C + 3], D[LN_S + 3], x3)
+        m0 = m1 = m2 = m3 = 0
+        if a0:
+            m0, k0 = _lane_sense(w, D[LN_X + 0], D[LN_Y + 0], D[LN_C + 0], D[LN_S + 0], x0)
+        if a1:
+            m1, k1 = _lane_sense(w, D[LN_X + 1], D[LN_Y + 1], D[LN_C + 1], D[LN_S + 1], x1)
+        if a2:
+            m2, k2 = _lane_sense(w, D[LN_X + 2], D[LN_Y + 2], D[LN_C + 2], D[LN_S + 2], x2)
+        if a3:
+            m3, k3 = _lane_sense(w, D[LN_X + 3], D[LN_Y + 3], D[LN_C + 3], D[LN_S + 3], x3)
         # the selector's update (kernels.learn_and_score), its scalars in lanes; a cut lane
         # only scores (kernels.scores). The traces' new scales (kernels._decayed_scale):
         low = v_scales(D, T, decay_a, decay_v) & learn
@@ -2988,11 +3003,15 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US):
                         _lane_fold(lanes[li], D, li, 1, False, experts)
                         T[LN_NCV + li] = 1.0
         v_update(D, E, T, US, e0, e1, e2, e3, step, entropic, experts)
-        _lane_rows(L0, US, 0, c0, n0, x0, m0, not cut0, experts)
-        _lane_rows(L1, US, 1, c1, n1, x1, m1, not cut1, experts)
-        _lane_rows(L2, US, 2, c2, n2, x2, m2, not cut2, experts)
-        _lane_rows(L3, US, 3, c3, n3, x3, m3, not cut3, experts)
-        bad = v_learn(D, T, US, learn, r.gamma, r.lr_actor, r.lr_critic, experts)
+        if a0:
+            _lane_rows(L0, US, 0, c0, n0, x0, m0, not cut0, experts)
+        if a1:
+            _lane_rows(L1, US, 1, c1, n1, x1, m1, not cut1, experts)
+        if a2:
+            _lane_rows(L2, US, 2, c2, n2, x2, m2, not cut2, experts)
+        if a3:
+            _lane_rows(L3, US, 3, c3, n3, x3, m3, not cut3, experts)
+        bad = v_learn(D, T, US, learn, r.gamma, r.lr_actor, r.lr_critic, experts) & active
         if hits != 0 or anycut:  # the traces end (kernels.traces_end_packed)
             if d0 or cut0:
                 _lane_fold(L0, D, 0, 2, True, experts)
@@ -3038,20 +3057,23 @@ def _lane_success(r, L, ti, t, total, successes):
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
-def lifetime_lanes(w, lanes, experts, D, E, T, US):
+def lifetime_lanes(w, lanes, experts, D, E, T, US, active):
     """:func:`lifetime_kernel` of the four lanes ``lanes`` (a tuple of 4 :class:`Lane`),
     their childhoods one after the other, then each task's adulthood in lanes
-    (:func:`adult_lanes`). Only for a setting :func:`lanes_cover` accepts, with the number of
-    experts a constant (a tuple ``experts``). Returns each lane's number of trace rows."""
-    r0 = childhood(w, lanes[0], experts)
-    r1 = childhood(w, lanes[1], experts)
-    r2 = childhood(w, lanes[2], experts)
-    r3 = childhood(w, lanes[3], experts)
+    (:func:`adult_lanes`). Only the lanes whose bit is set in ``active`` live: a group of
+    fewer than 4 lives fills the other places with a spare lane (each task still starts
+    and ends on it, so its arrays change). Only for a
+    setting :func:`lanes_cover` accepts, with the number of experts a constant (a tuple
+    ``experts``). Returns each lane's number of trace rows."""
     zero = np.int64(0)
+    r0 = childhood(w, lanes[0], experts) if active & 1 else zero
+    r1 = childhood(w, lanes[1], experts) if active & 2 else zero
+    r2 = childhood(w, lanes[2], experts) if active & 4 else zero
+    r3 = childhood(w, lanes[3], experts) if active & 8 else zero
     fills = (zero, zero, zero, zero)
     rows = (r0, r1, r2, r3)
     for ti in range(w.tasks.shape[0]):
-        fills, rows = adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US)
+        fills, rows = adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active)
     return rows
 
 

@@ -451,20 +451,34 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
     seed alone, bit for bit, whatever the batch and its order. Every 4 lives of one setting
     that :func:`lanes_cover` accepts live their adulthood together in the lanes of vector
     instructions (``kernels.lifetime_lanes``, 0.8 of their time one after the other:
-    docs/performance.md); the others one after the other."""
+    docs/performance.md), and so do the 1 to 3 left over, with idle places; the others live
+    one after the other (``kernels.lifetime_kernel``)."""
     if len(genomes) != len(seeds):
         raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
     world = build_world(cfg.world, cfg.robot)
     settings: dict[int, K.Setting] = {}  # per number of living experts (experts.max_experts)
     own = specialised()
     results: list[LifetimeResult | None] = [None] * len(genomes)
-    waiting: dict[int, list[tuple[int, Config, K.Lane, tuple[int, ...]]]] = {}
+    waiting: dict[int, list[tuple[int, Config, K.Lane, tuple[int, ...], np.ndarray]]] = {}
 
     def alone(i: int, cfg_g: Config, n: int, lane: K.Lane, alive: tuple[int, ...]) -> None:
         args = (settings[n], lane, K.experts_tag(n, own))
         ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", n)
         results[i] = _result(cfg_g, world, lane, K.lifetime_kernel(*args), trace_every,
                              alive=alive)
+
+    def in_lanes(n: int, group: list[tuple[int, Config, K.Lane, tuple[int, ...], np.ndarray]]
+                 ) -> None:
+        lanes = [lane for _, _, lane, _, _ in group]
+        if len(lanes) < K.LANES:  # a spare lane in the idle places (kernels.lifetime_lanes)
+            idle = _prepare(group[0][1], world, group[0][4], 0, trace_every, None)
+            lanes += [idle] * (K.LANES - len(lanes))
+        args = (settings[n], tuple(lanes), K.experts_tag(n, own), *K.lanes_scratch(),
+                (1 << len(group)) - 1)
+        ensure_compiled(K.lifetime_lanes, args, "lifetime kernel in lanes", n)
+        rows = K.lifetime_lanes(*args)[:len(group)]
+        for (j, cfg_j, lane_j, alive_j, _), used in zip(group, rows, strict=True):
+            results[j] = _result(cfg_j, world, lane_j, used, trace_every, alive=alive_j)
 
     for i, (g, s) in enumerate(zip(genomes, seeds, strict=True)):
         alive = tuple(int(v) for v in existing_experts(cfg, g))
@@ -477,16 +491,9 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
             alone(i, cfg_g, n, lane, alive)
             continue
         group = waiting.setdefault(n, [])
-        group.append((i, cfg_g, lane, alive))
+        group.append((i, cfg_g, lane, alive, g))
         if len(group) == K.LANES:
-            del waiting[n]
-            args = (settings[n], tuple(lane for _, _, lane, _ in group),
-                    K.experts_tag(n, own), *K.lanes_scratch())
-            ensure_compiled(K.lifetime_lanes, args, "lifetime kernel in lanes", n)
-            for (j, cfg_j, lane_j, alive_j), used in zip(group, K.lifetime_lanes(*args),
-                                                         strict=True):
-                results[j] = _result(cfg_j, world, lane_j, used, trace_every, alive=alive_j)
-    for n, group in waiting.items():  # fewer than 4 left: one after the other
-        for i, cfg_g, lane, alive in group:
-            alone(i, cfg_g, n, lane, alive)
+            in_lanes(n, waiting.pop(n))
+    for n, group in waiting.items():  # fewer than 4 left: in lanes, the other places idle
+        in_lanes(n, group)
     return results  # type: ignore[return-value]

@@ -80,19 +80,30 @@ def kernel_cached(n_experts: int) -> bool | None:
 
         # the type of the kernel's last argument tells which compiled kernel a signature is
         tag = numba.typeof(K.experts_tag(n_experts, specialised()))
-        disp = K.lifetime_kernel
-        if any(sig[-1] == tag for sig in disp.overloads):  # compiled in this process
-            return True
-        cache = disp._cache
-        index = cache._cache_file._load_index()  # {} when missing or stale (source stamp)
-        magic = disp.targetctx.codegen().magic_tuple()
-        for key in index:  # (signature, target machine, source hashes)
-            sig, target = key[0], key[1]
-            if target == magic and sig[-1] == tag:
-                return True
-        return False
+        kernels = [(K.lifetime_kernel, -1)]  # (dispatcher, the tag's place in a signature)
+        if _lanes(n_experts):
+            kernels.append((K.lifetime_lanes, 2))
+        return all(_has(disp, at, tag) for disp, at in kernels)
     except Exception:  # noqa: BLE001 - a notice must never break a command
         return None
+
+
+def _lanes(n_experts: int) -> bool:
+    """Whether lives with ``n_experts`` children can live in lanes (kernels.lanes_cover)."""
+    from evoimrl.lifetime import kernels as K
+
+    return n_experts == K.LANES_EXPERTS and K.LANES_EXPERTS in specialised()
+
+
+def _has(disp: Any, at: int, tag: Any) -> bool:
+    """Whether the dispatcher ``disp`` has a signature with ``tag`` at ``at``, compiled in
+    this process or in numba's on-disk cache for this machine and the current sources."""
+    if any(sig[at] == tag for sig in disp.overloads):  # compiled in this process
+        return True
+    index = disp._cache._cache_file._load_index()  # {} when missing or stale (source stamp)
+    magic = disp.targetctx.codegen().magic_tuple()
+    # (keys: signature, target machine, source hashes)
+    return any(key[1] == magic and key[0][at] == tag for key in index)
 
 
 def _served(n_experts: int) -> int:
@@ -148,13 +159,12 @@ def warm_up(n_experts: int = 3) -> None:
     every other number (see ``kernels.experts_tag``)."""
     from evoimrl.config import load_config
     from evoimrl.genomes import handcoded_genome
-    from evoimrl.lifetime import kernels as K
     from evoimrl.lifetime import run
 
     cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
-    # 5 lives: with 3 experts, 4 in lanes (kernels.lifetime_lanes) and one alone
-    n = K.LANES + 1 if n_experts == K.LANES_EXPERTS else 1
-    run.run_lifetimes(cfg, [handcoded_genome(cfg)] * n, list(range(n)))
+    run.run_lifetime(cfg, handcoded_genome(cfg), 0)  # kernels.lifetime_kernel
+    if _lanes(n_experts):  # and the lives in lanes (kernels.lifetime_lanes)
+        run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
 
 
 def available_cores() -> int:
