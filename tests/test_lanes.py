@@ -124,3 +124,33 @@ def test_an_uncovered_batch_lives_alone():
     batch = R.run_lifetimes(cfg, genomes, [1, 2, 3, 4])
     assert [r.fitness for r in batch] == [R.run_lifetime(cfg, g, s).fitness
                                           for g, s in zip(genomes, [1, 2, 3, 4], strict=True)]
+
+
+def test_a_heading_that_wraps_to_exactly_two_pi_stays_there_in_lanes():
+    """Heading 0 turned by a tiny negative angle: alone, kernels._wrap adds 2 pi once and may
+    give exactly 2 pi, which it keeps; the lanes must keep it too (they once wrapped it on to
+    0, the same cosine and sine but another heading)."""
+    cfg = load_config("paper", overrides=[
+        "lifetime.childhood_steps_per_expert=0", "lifetime.adulthood_steps_per_task=2000",
+        "lifetime.fitness_window=1000", "lifetime.curve_bin=500", "world.floor=squares",
+        "world.tasks=squares4"])
+    world = build_world(cfg.world, cfg.robot)
+    setting = R._setting(cfg, world, 0)
+    setting = setting._replace(tasks=np.ascontiguousarray(setting.tasks[:1]))
+    assert setting.tasks[0, 2] == 0.0  # the task starts at heading 0
+    d = cfg.robot.n_inputs + 1
+    actors = np.zeros((3, 2, d))
+    actors[:, 0, -1] = -5e-16  # the turn's bias: a turn of a few 1e-16 radians
+    actors[:, 1, -1] = 1.8
+    genome = handcoded_genome(cfg)
+    tag = K.experts_tag(3)
+    alone = [R._prepare(cfg, world, genome, 30 + j, 0, actors) for j in range(4)]
+    lanes = [R._prepare(cfg, world, genome, 30 + j, 0, actors) for j in range(4)]
+    for L in alone:
+        K.lifetime_kernel(setting, L, tag)
+    K.lifetime_lanes(setting, tuple(lanes), tag, *K.lanes_scratch(), 0b1111)
+    assert any(L.work.pose[2] == 2 * np.pi for L in alone)  # the case arises
+    for a, b in zip(alone, lanes, strict=True):
+        a_arrays, b_arrays = dict(_arrays(a)), dict(_arrays(b))
+        for path in a_arrays.keys() - SCRATCH:
+            assert np.array_equal(a_arrays[path], b_arrays[path], equal_nan=True), path

@@ -16,8 +16,8 @@ import numpy as np
 from evoimrl.config import Config, config_from_dict
 
 # individuals per job: a job's lives of the paper preset's adult path live four at a time
-# in the lanes of vector instructions (lifetime.run.run_lifetimes), 0.8 of their time alone
-# (docs/performance.md, "Four lifetimes in the lanes")
+# in the lanes of vector instructions (lifetime.run.run_lifetimes), their adult steps in 0.8
+# of the time alone (docs/performance.md, "Four lifetimes in the lanes")
 DEFAULT_BATCH = 4
 
 

@@ -2482,8 +2482,9 @@ def v_move(typingctx, D, T, size, margin, cmd0, cmd1, cmd2, cmd3):
     distance, cos, sin) of expert k in row ``slot`` of its pattern cache, ``cmd_l = (cvals,
     slot, k)``, or (0, 0, 1, 0) when the slot is negative (a command computed apart). The
     moved pose goes into T (LN_NH, LN_NC, LN_NS, LN_NX, LN_NY) and into D for the lanes that
-    neither hit a wall nor turned beyond one turn; returns those other lanes' bits (the
-    caller finishes them)."""
+    neither hit a wall nor need more than one turn of :func:`_wrap`; the caller finishes the
+    others. Returns the bits of those that need more of _wrap (bit l) and of those that hit
+    a wall (bit 4 + l)."""
     cmds = (cmd0, cmd1, cmd2, cmd3)
     if D != _F64 or T != _F64 or not all(
             isinstance(c, types.BaseTuple) and len(c) == 3 and isinstance(c[0], types.Array)
@@ -2515,8 +2516,12 @@ def v_move(typingctx, D, T, size, margin, cmd0, cmd1, cmd2, cmd3):
         turn, dist, ct, st = _transpose(builder, lane_cmds)
         two_pi = _c(LN_TWO_PI)
         h = builder.fadd(_vl(builder, d, LN_H), turn)
+        # _wrap's two loops, one turn each: a lane that needs more (still >= 2 pi after the
+        # subtraction, or still < 0 after the addition) is finished by _wrap itself
         h = builder.select(builder.fcmp_ordered(">=", h, two_pi), builder.fsub(h, two_pi), h)
+        more = builder.fcmp_ordered(">=", h, two_pi)
         h = builder.select(builder.fcmp_ordered("<", h, _c(0.0)), builder.fadd(h, two_pi), h)
+        more = builder.or_(more, builder.fcmp_ordered("<", h, _c(0.0)))
         c0, s0 = _vl(builder, d, LN_C), _vl(builder, d, LN_S)
         c = builder.fsub(builder.fmul(c0, ct), builder.fmul(s0, st))
         s = builder.fadd(builder.fmul(s0, ct), builder.fmul(c0, st))
@@ -2525,11 +2530,10 @@ def v_move(typingctx, D, T, size, margin, cmd0, cmd1, cmd2, cmd3):
         ny = builder.fadd(y0, builder.fmul(dist, s))
         lo = _splat(builder, args[3])
         hi = _splat(builder, builder.fsub(args[2], args[3]))
-        odd = builder.or_(builder.fcmp_ordered(">=", h, two_pi),
-                          builder.fcmp_ordered("<", h, _c(0.0)))
-        for v in (nx, ny):
-            odd = builder.or_(odd, builder.or_(builder.fcmp_ordered("<", v, lo),
-                                               builder.fcmp_ordered(">", v, hi)))
+        wall = builder.or_(builder.fcmp_ordered("<", nx, lo), builder.fcmp_ordered(">", nx, hi))
+        wall = builder.or_(wall, builder.or_(builder.fcmp_ordered("<", ny, lo),
+                                             builder.fcmp_ordered(">", ny, hi)))
+        odd = builder.or_(more, wall)
         for v, off in ((h, LN_NH), (c, LN_NC), (s, LN_NS), (nx, LN_NX), (ny, LN_NY)):
             _vs(builder, v, t, off)
         for v, old, off in ((nx, x0, LN_X), (ny, y0, LN_Y), (h, None, LN_H), (c, c0, LN_C),
@@ -2537,7 +2541,8 @@ def v_move(typingctx, D, T, size, margin, cmd0, cmd1, cmd2, cmd3):
             if old is None:
                 old = _vl(builder, d, LN_H)
             _vs(builder, builder.select(odd, old, v), d, off)
-        return _bits(builder, odd)
+        return builder.or_(_bits(builder, more),
+                           builder.shl(_bits(builder, wall), ir.Constant(_I64, LANES)))
     return types.int64(D, T, size, margin, cmd0, cmd1, cmd2, cmd3), impl
 
 
@@ -2917,13 +2922,14 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active):
         e0, e1, e2, e3 = v_pick(E, u0, u1, u2, u3, experts)
         # the move in lanes (kernels.move_turned), each lane's command from its cache
         odd = v_move(D, T, size, margin, _lane_cmd(L0, sl0, e0), _lane_cmd(L1, sl1, e1),
-                     _lane_cmd(L2, sl2, e2), _lane_cmd(L3, sl3, e3)) & active
+                     _lane_cmd(L2, sl2, e2), _lane_cmd(L3, sl3, e3)) & (active * 17)
         if odd != 0:  # a wall, or a heading beyond one turn (then kernels._wrap's loops)
             for li in range(LANES):
                 if (odd >> li) & 1:
                     T[LN_NH + li] = _wrap(T[LN_NH + li])
+                if (odd >> li) & 17:
                     nx, ny = T[LN_NX + li], T[LN_NY + li]
-                    if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
+                    if (odd >> (li + LANES)) & 1:
                         D[LN_H + li] = T[LN_NH + li]
                         _lane_wall(lanes[li], D, li)
                     else:

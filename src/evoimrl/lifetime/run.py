@@ -450,9 +450,9 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
     its own generator: each result is the one :func:`run_lifetime` gives for that genome and
     seed alone, bit for bit, whatever the batch and its order. Every 4 lives of one setting
     that :func:`lanes_cover` accepts live their adulthood together in the lanes of vector
-    instructions (``kernels.lifetime_lanes``, 0.8 of their time one after the other:
-    docs/performance.md), and so do the 1 to 3 left over, with idle places; the others live
-    one after the other (``kernels.lifetime_kernel``)."""
+    instructions (``kernels.lifetime_lanes``; their adult steps in 0.8 of the time one after
+    the other: docs/performance.md), and so do the 1 to 3 left over, with idle places; the
+    others live one after the other (``kernels.lifetime_kernel``)."""
     if len(genomes) != len(seeds):
         raise ValueError(f"{len(genomes)} genomes but {len(seeds)} seeds")
     world = build_world(cfg.world, cfg.robot)
