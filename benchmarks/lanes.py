@@ -2,9 +2,10 @@
 
     python benchmarks/lanes.py [--repeats 7] [--ablate] [--count] [--out FILE.json]
 
-A prototype of lanes for the speed issue: the adulthood of the ``paper`` preset's packed
-selector (``kernels.packed_step``) for 4 lifetimes at once (``adult_lanes``). What is the
-same arithmetic in every lane (the softmax and its exps, the choice's comparisons, the
+The adulthood of the ``paper`` preset's packed selector (``kernels.packed_step``) for 4
+lifetimes at once: the prototype of ``kernels.adult_lanes``, now its loop with the kernel's
+own intrinsics and functions, and parts ``--ablate`` can leave out. What is the same
+arithmetic in every lane (the softmax and its exps, the choice's comparisons, the
 move's rotation and translation, the wall and target tests, the selector's trace scales,
 update vector, TD error and next logits) runs on lane-major arrays of 4 doubles in
 intrinsics (``v_*``) that emit 256-bit vector instructions, each doing the IEEE operations
@@ -29,7 +30,6 @@ adult path is covered: the script refuses a lifetime outside it.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import statistics
 import sys
@@ -38,9 +38,6 @@ import time
 import numba
 import numpy as np
 from _emit import Parser, cpu, emit, positive, refuse, summary  # benchmarks/_emit.py
-from llvmlite import ir
-from numba.core import cgutils, types
-from numba.extending import intrinsic
 
 from evoimrl.bench import bench_steps
 from evoimrl.lifetime import kernels as K
@@ -49,491 +46,18 @@ NL = 4  # lanes: doubles in an AVX2 vector
 # cached only for --count (in a cache directory of its own): a cached function here would
 # not notice a change of the kernel's functions it inlines
 CACHED = os.environ.get("EVOIMRL_LANES_CACHE") == "1"
-TWO_PI = 2.0 * math.pi
-# lane-major arrays (4 doubles each, lane l at offset + l), passed in: in D the pose,
-# the logits z_j of the experts (z_j at Z + 4 j), the lazy-trace scalars, V(current); in E
-# the probabilities pi_j (at 4 j); in T the command (turn, distance, cos, sin), the moved
-# pose, the reward, whether the target was reached, the new trace scales; in US the update
-# vector U and the sums (column j at UU + 4 j or SS + 4 j)
-X, Y, H, C, S_, Z = 0, 4, 8, 12, 16, 20
-CA, BA, CV, BV, V = 44, 48, 52, 56, 60
-TURN, DIST, CT, ST, NH, NC, NS, NX, NY, REW, DONE, NCA, NCV = range(0, 52, 4)  # (in T)
-UU, SS = 0, 32  # (lane l's 8 columns of U at UU + 8 l, of the sums at SS + 8 l)
-
-
-# --- the lane-wise arithmetic in vector instructions (4 lanes of doubles) ---
-# Each intrinsic below does for the 4 lanes at once exactly the IEEE operations, in the same
-# order, that the kernel's functions named in its docstring do for one lifetime, so each lane
-# gets the bits of the life alone.
-_V4 = ir.VectorType(ir.DoubleType(), NL)
-NE_MOVE = 3  # experts whose commands v_move loads (the lanes cover 3 experts)
-_I64 = ir.IntType(64)
-_F64 = types.Array(types.float64, 1, "C")
-
-
-def _data(context, builder, aty, a):
-    return context.make_array(aty)(context, builder, a).data
-
-
-def _vl(builder, p, off):
-    """The 4 doubles at p + off."""
-    return builder.load(builder.bitcast(builder.gep(p, [ir.Constant(_I64, off)]),
-                                        _V4.as_pointer()), align=8)
-
-
-def _vs(builder, v, p, off):
-    builder.store(v, builder.bitcast(builder.gep(p, [ir.Constant(_I64, off)]),
-                                     _V4.as_pointer()), align=8)
-
-
-def _vl_at(builder, p, off):
-    """The 4 doubles at p + off (a runtime offset)."""
-    return builder.load(builder.bitcast(builder.gep(p, [off]), _V4.as_pointer()), align=8)
-
-
-def _c4(xs):
-    return ir.Constant(_V4, [ir.Constant(ir.DoubleType(), x) for x in xs])
-
-
-def _c(x):
-    """A constant vector of x in every lane."""
-    return ir.Constant(_V4, [ir.Constant(ir.DoubleType(), x)] * NL)
-
-
-def _splat(builder, x):
-    """A vector of the runtime double x in every lane."""
-    v = builder.insert_element(ir.Constant(_V4, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
-    return builder.shuffle_vector(v, ir.Constant(_V4, ir.Undefined),
-                                  ir.Constant(ir.VectorType(ir.IntType(32), NL), [0] * NL))
-
-
-def _bits(builder, m):
-    """The lanes of the <4 x i1> m as the bits of an int64 (lane l: bit l)."""
-    return builder.zext(builder.bitcast(m, ir.IntType(NL)), _I64)
-
-
-def _transpose(builder, rows):
-    """The 4 x 4 block ``rows`` (4 vectors) transposed."""
-    i32v = ir.VectorType(ir.IntType(32), NL)
-
-    def sh(a, b, idx):
-        return builder.shuffle_vector(a, b, ir.Constant(i32v, idx))
-    r0, r1, r2, r3 = rows
-    t0, t1 = sh(r0, r1, [0, 4, 2, 6]), sh(r0, r1, [1, 5, 3, 7])
-    t2, t3 = sh(r2, r3, [0, 4, 2, 6]), sh(r2, r3, [1, 5, 3, 7])
-    return (sh(t0, t2, [0, 1, 4, 5]), sh(t1, t3, [0, 1, 4, 5]), sh(t0, t2, [2, 3, 6, 7]),
-            sh(t1, t3, [2, 3, 6, 7]))
-
-
-def _ne(experts):
-    return len(experts) if isinstance(experts, types.BaseTuple) else None
-
-
-@intrinsic
-def v_softmax(typingctx, D, E, experts):
-    """:func:`kernels.choose` (policy 1) before its draw: E[pi_j] from D[Z_j]."""
-    ne = _ne(experts)
-    if ne is None or D != _F64 or E != _F64:
-        return None
-
-    def impl(context, builder, sig, args):
-        d, e = _data(context, builder, D, args[0]), _data(context, builder, E, args[1])
-        z = [_vl(builder, d, Z + 4 * j) for j in range(ne)]
-        zmax = z[0]
-        for j in range(1, ne):  # max(zmax, z_j): z_j if z_j > zmax (numba's max)
-            zmax = builder.select(builder.fcmp_ordered(">", z[j], zmax), z[j], zmax)
-        ex = [K._exp_vector(builder, builder.fsub(z[j], zmax)) for j in range(ne)]
-        tot = _c(0.0)
-        for j in range(ne):
-            tot = builder.fadd(tot, ex[j])
-        for j in range(ne):
-            _vs(builder, builder.fdiv(ex[j], tot), e, 4 * j)
-        return context.get_dummy_value()
-    return types.none(D, E, experts), impl
-
-
-@intrinsic
-def v_pick(typingctx, E, u0, u1, u2, u3, experts):
-    """:func:`kernels.choose`'s choice in every lane: the first expert whose cumulated
-    probability exceeds the lane's uniform (the last one if none does)."""
-    ne = _ne(experts)
-    if ne is None or E != _F64:
-        return None
-    ret = types.UniTuple(types.int64, NL)
-
-    def impl(context, builder, sig, args):
-        e = _data(context, builder, E, args[0])
-        u = ir.Constant(_V4, ir.Undefined)
-        for li in range(NL):
-            u = builder.insert_element(u, args[1 + li], ir.Constant(ir.IntType(32), li))
-        acc = _c(0.0)
-        lts = []
-        for j in range(ne):
-            acc = builder.fadd(acc, _vl(builder, e, 4 * j))
-            lts.append(builder.fcmp_ordered("<", u, acc))
-        iv = ir.VectorType(_I64, NL)
-        k = ir.Constant(iv, [ir.Constant(_I64, ne - 1)] * NL)
-        for j in reversed(range(ne)):
-            k = builder.select(lts[j], ir.Constant(iv, [ir.Constant(_I64, j)] * NL), k)
-        return context.make_tuple(builder, ret, [builder.extract_element(
-            k, ir.Constant(ir.IntType(32), li)) for li in range(NL)])
-    return ret(E, u0, u1, u2, u3, experts), impl
-
-
-@intrinsic
-def v_move(typingctx, D, T, size, margin, cmd0, cmd1, cmd2, cmd3):
-    """:func:`kernels.move_turned` of every lane: lane l's command is the 4 doubles (turn,
-    distance, cos, sin) of expert k in row ``slot`` of its pattern cache, ``cmd_l = (cvals,
-    slot, k)``, or (0, 0, 1, 0) when the slot is negative (a command computed apart). The
-    moved pose goes into T (NH, NC, NS, NX, NY) and into D for the lanes that neither hit a
-    wall nor turned beyond one turn; returns those other lanes' bits (the caller finishes
-    them)."""
-    cmds = (cmd0, cmd1, cmd2, cmd3)
-    if D != _F64 or T != _F64 or not all(
-            isinstance(c, types.BaseTuple) and len(c) == 3 and isinstance(c[0], types.Array)
-            and c[0].dtype == types.float64 and c[0].layout == "C" and c[0].ndim == 2
-            and isinstance(c[1], types.Integer) and isinstance(c[2], types.Integer)
-            for c in cmds):
-        return None
-
-    def impl(context, builder, sig, args):
-        d, t = _data(context, builder, D, args[0]), _data(context, builder, T, args[1])
-        lane_cmds = []
-        for li in range(NL):
-            arr_ty = sig.args[4 + li][0]
-            arr = builder.extract_value(args[4 + li], 0)
-            off = builder.extract_value(args[4 + li], 1)
-            k = builder.extract_value(args[4 + li], 2)
-            zero = ir.Constant(off.type, 0)
-            ok = builder.icmp_signed(">=", off, zero)
-            safe = builder.select(ok, off, zero)
-            # every expert's command of the pattern is loaded, then the chosen one selected:
-            # the loads need only the slot, not the choice
-            base = K._row_pointer(context, builder, arr_ty, arr, safe)
-            per = [_vl(builder, base, 4 * j) for j in range(NE_MOVE)]
-            v = per[NE_MOVE - 1]
-            for j in reversed(range(NE_MOVE - 1)):
-                v = builder.select(builder.icmp_signed("==", k, ir.Constant(k.type, j)),
-                                   per[j], v)
-            lane_cmds.append(builder.select(ok, v, _c4((0.0, 0.0, 1.0, 0.0))))
-        turn, dist, ct, st = _transpose(builder, lane_cmds)
-        two_pi = _c(TWO_PI)
-        h = builder.fadd(_vl(builder, d, H), turn)
-        h = builder.select(builder.fcmp_ordered(">=", h, two_pi), builder.fsub(h, two_pi), h)
-        h = builder.select(builder.fcmp_ordered("<", h, _c(0.0)), builder.fadd(h, two_pi), h)
-        c0, s0 = _vl(builder, d, C), _vl(builder, d, S_)
-        c = builder.fsub(builder.fmul(c0, ct), builder.fmul(s0, st))
-        s = builder.fadd(builder.fmul(s0, ct), builder.fmul(c0, st))
-        x0, y0 = _vl(builder, d, X), _vl(builder, d, Y)
-        nx = builder.fadd(x0, builder.fmul(dist, c))
-        ny = builder.fadd(y0, builder.fmul(dist, s))
-        lo = _splat(builder, args[3])
-        hi = _splat(builder, builder.fsub(args[2], args[3]))
-        odd = builder.or_(builder.fcmp_ordered(">=", h, two_pi),
-                          builder.fcmp_ordered("<", h, _c(0.0)))
-        for v in (nx, ny):
-            odd = builder.or_(odd, builder.or_(builder.fcmp_ordered("<", v, lo),
-                                               builder.fcmp_ordered(">", v, hi)))
-        for v, off in ((h, NH), (c, NC), (s, NS), (nx, NX), (ny, NY)):
-            _vs(builder, v, t, off)
-        for v, old, off in ((nx, x0, X), (ny, y0, Y), (h, None, H), (c, c0, C), (s, s0, S_)):
-            if old is None:
-                old = _vl(builder, d, H)
-            _vs(builder, builder.select(odd, old, v), d, off)
-        return _bits(builder, odd)
-    return types.int64(D, T, size, margin, cmd0, cmd1, cmd2, cmd3), impl
-
-
-@intrinsic
-def v_outcome(typingctx, D, T, tx, ty, r2, reward):
-    """:func:`kernels._outcome`'s test: T[REW] and T[DONE] of every lane; returns the bits
-    of the lanes that reached the target."""
-    if D != _F64 or T != _F64:
-        return None
-
-    def impl(context, builder, sig, args):
-        d, t = _data(context, builder, D, args[0]), _data(context, builder, T, args[1])
-        dx = builder.fsub(_vl(builder, d, X), _splat(builder, args[2]))
-        dy = builder.fsub(_vl(builder, d, Y), _splat(builder, args[3]))
-        d2 = builder.fadd(builder.fmul(dx, dx), builder.fmul(dy, dy))
-        done = builder.fcmp_ordered("<=", d2, _splat(builder, args[4]))
-        _vs(builder, builder.select(done, _splat(builder, args[5]), _c(0.0)), t, REW)
-        _vs(builder, builder.select(done, _c(1.0), _c(0.0)), t, DONE)
-        return _bits(builder, done)
-    return types.int64(D, T, tx, ty, r2, reward), impl
-
-
-@intrinsic
-def v_scales(typingctx, D, T, decay_a, decay_v):
-    """:func:`kernels._decayed_scale`'s new scales into T (NCA, NCV); returns the bits of
-    the lanes where one falls below 1e-3 (a fold, then the caller finishes them)."""
-    if D != _F64 or T != _F64:
-        return None
-
-    def impl(context, builder, sig, args):
-        d, t = _data(context, builder, D, args[0]), _data(context, builder, T, args[1])
-        ca = builder.fmul(_vl(builder, d, CA), _splat(builder, args[2]))
-        cv = builder.fmul(_vl(builder, d, CV), _splat(builder, args[3]))
-        _vs(builder, ca, t, NCA)
-        _vs(builder, cv, t, NCV)
-        low = builder.or_(builder.fcmp_ordered("<", ca, _c(1e-3)),
-                          builder.fcmp_ordered("<", cv, _c(1e-3)))
-        return _bits(builder, low)
-    return types.int64(D, T, decay_a, decay_v), impl
-
-
-@intrinsic
-def v_update(typingctx, D, E, T, US, k0, k1, k2, k3, step, entropic, experts):
-    """:func:`kernels.learn_and_score` up to its rows: the update vector U of every lane
-    (expert k_l chosen), lane l's 8 columns at US[UU + 8 l]."""
-    ne = _ne(experts)
-    if ne is None or 2 * ne + 2 != 8 or any(a != _F64 for a in (D, E, T, US)):
-        return None
-
-    def impl(context, builder, sig, args):
-        d, e, t, us = (_data(context, builder, _F64, a) for a in args[:4])
-        kv = ir.Constant(ir.VectorType(_I64, NL), ir.Undefined)
-        for li in range(NL):
-            kv = builder.insert_element(kv, args[4 + li], ir.Constant(ir.IntType(32), li))
-        pi = [_vl(builder, e, 4 * j) for j in range(ne)]
-        z = [_vl(builder, d, Z + 4 * j) for j in range(ne)]
-        zbar = _c(0.0)
-        for j in range(ne):
-            zbar = builder.fadd(zbar, builder.fmul(pi[j], z[j]))
-        ba, bv = _vl(builder, d, BA), _vl(builder, d, BV)
-        ia = builder.fdiv(_c(1.0), _vl(builder, t, NCA))
-        neg_step = _splat(builder, builder.fneg(args[8]))
-        cols = [None] * 8
-        for j in range(ne):
-            neg = builder.fneg(pi[j])
-            chosen = builder.icmp_signed("==", kv, ir.Constant(ir.VectorType(_I64, NL),
-                                                              [ir.Constant(_I64, j)] * NL))
-            g = builder.select(chosen, builder.fadd(neg, _c(1.0)), neg)
-            ent = builder.fmul(builder.fmul(neg_step, pi[j]), builder.fsub(z[j], zbar))
-            ent = builder.select(builder.trunc(_splat_i1(builder, args[9]), ir.VectorType(
-                ir.IntType(1), NL)), ent, _c(0.0))
-            g = builder.fmul(g, ia)
-            cols[ne + j] = g
-            cols[j] = builder.fsub(ent, builder.fmul(ba, g))
-        gv = builder.fdiv(_c(1.0), _vl(builder, t, NCV))
-        cols[2 * ne] = builder.fmul(builder.fneg(bv), gv)
-        cols[2 * ne + 1] = gv
-        for blk in range(2):
-            for li, v in enumerate(_transpose(builder, cols[4 * blk:4 * blk + 4])):
-                _vs(builder, v, us, UU + 8 * li + 4 * blk)
-        return context.get_dummy_value()
-    return types.none(D, E, T, US, k0, k1, k2, k3, step, entropic, experts), impl
-
-
-def _splat_i1(builder, flag):
-    """A vector of the boolean (i8 or i1) ``flag`` in every lane, as i8."""
-    i8v = ir.VectorType(ir.IntType(8), NL)
-    if flag.type != ir.IntType(8):
-        flag = builder.zext(flag, ir.IntType(8))
-    v = builder.insert_element(ir.Constant(i8v, ir.Undefined), flag,
-                               ir.Constant(ir.IntType(32), 0))
-    return builder.shuffle_vector(v, ir.Constant(i8v, ir.Undefined),
-                                  ir.Constant(ir.VectorType(ir.IntType(32), NL), [0] * NL))
-
-
-@intrinsic
-def v_learn(typingctx, D, T, US, learn, gamma, lr_actor, lr_critic, experts):
-    """:func:`kernels.learn_and_score` after its rows (the lanes whose bit is set in
-    ``learn``) or :func:`kernels.scores` (the others): the trace scalars, the next logits
-    and V(next) in D from the sums (lane l's 8 at US[SS + 8 l]). Returns the bits of the
-    lanes whose V(next) is not finite."""
-    ne = _ne(experts)
-    if ne is None or 2 * ne + 2 != 8 or any(a != _F64 for a in (D, T, US)):
-        return None
-
-    def impl(context, builder, sig, args):
-        d, t, us = (_data(context, builder, _F64, a) for a in args[:3])
-        cols = []
-        for blk in range(2):
-            cols += _transpose(builder, [_vl(builder, us, SS + 8 * li + 4 * blk)
-                                         for li in range(NL)])
-        bits = ir.Constant(ir.VectorType(_I64, NL), [ir.Constant(_I64, 1 << li)
-                                                     for li in range(NL)])
-        zeros = ir.Constant(ir.VectorType(_I64, NL), [ir.Constant(_I64, 0)] * NL)
-        lv = builder.icmp_unsigned("!=", builder.and_(_splat_int(builder, args[3]), bits), zeros)
-        sw, se = cols[2 * ne], cols[2 * ne + 1]
-        ba, bv = _vl(builder, d, BA), _vl(builder, d, BV)
-        ca, cv = _vl(builder, t, NCA), _vl(builder, t, NCV)
-        done = builder.fcmp_unordered("!=", _vl(builder, t, DONE), _c(0.0))
-        v_next = builder.select(done, _c(0.0), builder.fadd(sw, builder.fmul(bv, se)))
-        delta = builder.fsub(builder.fadd(_vl(builder, t, REW),
-                                          builder.fmul(_splat(builder, args[4]), v_next)),
-                             _vl(builder, d, V))
-        ba2 = builder.fadd(ba, builder.fmul(builder.fmul(_splat(builder, args[5]), delta), ca))
-        bv2 = builder.fadd(bv, builder.fmul(builder.fmul(_splat(builder, args[6]), delta), cv))
-        ba = builder.select(lv, ba2, ba)
-        bv = builder.select(lv, bv2, bv)
-        _vs(builder, ba, d, BA)
-        _vs(builder, bv, d, BV)
-        _vs(builder, builder.select(lv, ca, _vl(builder, d, CA)), d, CA)
-        _vs(builder, builder.select(lv, cv, _vl(builder, d, CV)), d, CV)
-        for j in range(ne):
-            _vs(builder, builder.fadd(cols[j], builder.fmul(ba, cols[ne + j])), d, Z + 4 * j)
-        v = builder.fadd(sw, builder.fmul(bv, se))
-        _vs(builder, v, d, V)
-        bad = builder.fcmp_unordered("!=", builder.fsub(v, v), _c(0.0))
-        return _bits(builder, bad)
-    return types.int64(D, T, US, learn, gamma, lr_actor, lr_critic, experts), impl
-
-
-def _splat_int(builder, x):
-    iv = ir.VectorType(_I64, NL)
-    v = builder.insert_element(ir.Constant(iv, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
-    return builder.shuffle_vector(v, ir.Constant(iv, ir.Undefined),
-                                  ir.Constant(ir.VectorType(ir.IntType(32), NL), [0] * NL))
-
-
-@intrinsic
-def row_add_at(typingctx, G, r, US, off, m):
-    """G[r, :m] += US[off:off + m] (:func:`kernels.row_add` from an offset)."""
-    if not (K._contiguous(G, US, ndims=(2, 1)) and K._integers(r, off, m)):
-        return None
-
-    def impl(context, builder, sig, args):
-        src = builder.gep(_data(context, builder, sig.args[2], args[2]), [args[3]])
-        K._vector_add(builder, K._row_pointer(context, builder, sig.args[0], args[0], args[1]),
-                      src, args[4])
-        return context.get_dummy_value()
-    return types.none(G, r, US, off, m), impl
-
-
-@intrinsic
-def sums_into(typingctx, US, off, G, active, n, experts):
-    """:func:`kernels._sums` (the bias row, then the rows of ``active[:n]``, 4 columns per
-    addition) kept in vector registers, stored once at US[off:off + 8]."""
-    ne = _ne(experts)
-    if ne is None or 2 * ne + 2 != 8 or not (K._contiguous(US, G, ndims=(1, 2))
-                                             and K._integers(off, n)):
-        return None
-    if not (isinstance(active, types.Array) and active.ndim == 1
-            and isinstance(active.dtype, types.Integer)):
-        return None
-
-    def impl(context, builder, sig, args):
-        g_ty, a_ty = sig.args[2], sig.args[3]
-        g = context.make_array(g_ty)(context, builder, args[2])
-        rows = builder.extract_value(g.shape, 0)
-        bias = K._row_pointer(context, builder, g_ty, args[2], builder.sub(rows, ir.Constant(
-            rows.type, 1)))
-        acc = [cgutils.alloca_once_value(builder, _vl(builder, bias, 4 * q)) for q in range(2)]
-        act = context.make_array(a_ty)(context, builder, args[3])
-        with cgutils.for_range(builder, args[4]) as loop:
-            r = builder.load(builder.gep(act.data, [loop.index]))
-            if r.type.width < 64:
-                r = builder.zext(r, _I64)
-            row = K._row_pointer(context, builder, g_ty, args[2], r)
-            for q in range(2):
-                builder.store(builder.fadd(builder.load(acc[q]), _vl(builder, row, 4 * q)),
-                              acc[q])
-        dst = builder.gep(_data(context, builder, sig.args[0], args[0]), [args[1]])
-        for q in range(2):
-            _vs(builder, builder.load(acc[q]), dst, 4 * q)
-        return context.get_dummy_value()
-    return types.none(US, off, G, active, n, experts), impl
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy", cache=CACHED)
-def _sense(w, x, y, c, s, active):
-    """:func:`kernels.sense_key`'s noise-free path (at most 63 inputs) at pose (x, y; c, s)."""
-    P = w.P
-    key = K.retina_pattern(w.raster, w.ahead, w.lateral, (x, y), (c, s),
-                           (P[K.P_INV_RES], P[K.P_PAD]))
-    n = 0
-    m = key
-    while m != 0:
-        active[np.uint64(n)] = K._trailing_zeros(m)
-        n += 1
-        m &= m - 1
-    return n, key
-
-
-@numba.njit(_nrt=False, error_model="numpy", cache=CACHED)  # a call: a new pattern is rare
-def _fill(w, L, key, cur, n_cur, fill, experts):
-    work = L.work
-    return K.adult_commands(w.P, L.A, L.EH, work.ckeys, work.cvals, fill, key, cur, n_cur,
-                            work.y, work.a, L.rng, len(experts))
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy", cache=CACHED)
-def _slot(w, L, key, cur, n_cur, fill, experts):
-    """:func:`kernels.adult_commands`: the probe in line, a new pattern by a call."""
-    ckeys = L.work.ckeys
-    mask = np.uint64(ckeys.shape[0] - 1)
-    i = np.uint64((key * -7046029254386353131) >> 48) & mask
-    while ckeys[i] != key:
-        if ckeys[i] == -1:
-            return _fill(w, L, key, cur, n_cur, fill, experts)
-        i = (i + np.uint64(1)) & mask
-    return np.int64(i), fill
-
-
-# a call: the table full and a new pattern
-@numba.njit(_nrt=False, error_model="numpy", cache=CACHED)
-def _computed_move(w, L, D, l, k, cur, n_cur):
-    """Lane l's move with a computed command (:func:`kernels._act_and_move`, slot -1)."""
-    work = L.work
-    pose = work.pose
-    pose[0], pose[1], pose[2], pose[3], pose[4] = D[X + l], D[Y + l], D[H + l], D[C + l], \
-        D[S_ + l]
-    K.expert_act(L.A, L.EH, k, cur, n_cur, 0.0, work.y, work.a, L.rng)
-    turn, dist = K.motor(w.P, work.a, L.rng)
-    K.move(pose, turn, dist, w.P[K.P_ARENA], w.P[K.P_MARGIN], L.rng)
-    D[X + l], D[Y + l], D[H + l], D[C + l], D[S_ + l] = pose[0], pose[1], pose[2], pose[3], \
-        pose[4]
-
-
-@numba.njit(_nrt=False, error_model="numpy", cache=CACHED)  # a call: rare
-def _fold(L, D, l, which, clear, experts):
-    """A fold of lane l's lazy traces (:func:`kernels._fold`): which 0 the actor's, 1 the
-    evaluator's, 2 both (:func:`kernels.traces_end_packed`), the lane-major scalars synced."""
-    ne = len(experts)
-    ts, G = L.work.ts, L.work.G
-    ts[K.TS_C_A], ts[K.TS_BETA_A], ts[K.TS_C_V], ts[K.TS_BETA_V] = D[CA + l], D[BA + l], \
-        D[CV + l], D[BV + l]
-    if which == 0:
-        K._fold(G, 0, G, ne, ne, ts, K.TS_C_A, K.TS_BETA_A, clear)
-    elif which == 1:
-        K._fold(G, 2 * ne, G, 2 * ne + 1, 1, ts, K.TS_C_V, K.TS_BETA_V, clear)
-    else:
-        K.traces_end_packed(G, ts, ne)
-    D[CA + l], D[BA + l], D[CV + l], D[BV + l] = ts[K.TS_C_A], ts[K.TS_BETA_A], \
-        ts[K.TS_C_V], ts[K.TS_BETA_V]
-
-
-@numba.njit(_nrt=False, error_model="numpy", cache=CACHED)  # a call: rare
-def _wall(L, D, l):
-    """Lane l hit a wall (:func:`kernels.move_turned`): it stays and turns randomly."""
-    pose = L.work.pose
-    K.set_heading(pose, K._wrap(D[H + l] + 2.0 * math.pi * L.rng.random() - math.pi))
-    D[H + l], D[C + l], D[S_ + l] = pose[2], pose[3], pose[4]
-
-
-@numba.njit(_nrt=False, error_model="numpy", cache=CACHED)  # a call: rare
-def _back_to_start(w, L, D, l, ti):
-    task = w.tasks[ti]
-    pose = L.work.pose
-    K.set_heading(pose, task[2])
-    D[X + l], D[Y + l], D[H + l], D[C + l], D[S_ + l] = task[0], task[1], pose[2], pose[3], \
-        pose[4]
-    L.decisions[ti, 1] += 1.0
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy", cache=CACHED)
-def _rows(L, US, l, cur, n_cur, nxt, n_nxt, learn, experts):
-    """Lane l's rows: its U (US[UU + 8 l:]) added to the bias row and the current input's
-    rows when it learns, then the sums over the next input's rows into US[SS + 8 l:]."""
-    G = L.work.G
-    m = 2 * len(experts) + 2
-    if learn:
-        row_add_at(G, G.shape[0] - 1, US, UU + 8 * l, m)
-        for i in range(n_cur):
-            row_add_at(G, cur[i], US, UU + 8 * l, m)
-    sums_into(US, SS + 8 * l, G, nxt, n_nxt, experts)
+# the kernel's lanes (kernels.adult_lanes): its lane-major offsets, its intrinsics for the
+# lane-wise arithmetic and its functions for each lane's own work; adult_lanes below is the
+# kernel's loop with parts that --ablate can leave out
+X, Y, H, C, S_, Z = K.LN_X, K.LN_Y, K.LN_H, K.LN_C, K.LN_S, K.LN_Z
+CA, BA, CV, BV, V = K.LN_CA, K.LN_BA, K.LN_CV, K.LN_BV, K.LN_V
+NH, NC, NS, NX, NY, NCA, NCV = K.LN_NH, K.LN_NC, K.LN_NS, K.LN_NX, K.LN_NY, K.LN_NCA, K.LN_NCV
+v_softmax, v_pick, v_move, v_outcome = K.v_softmax, K.v_pick, K.v_move, K.v_outcome
+v_scales, v_update, v_learn = K.v_scales, K.v_update, K.v_learn
+_sense, _slot, _computed_move, _fold = K._lane_sense, K._lane_slot, K._lane_computed_move, \
+    K._lane_fold
+_wall, _back_to_start, _rows = K._lane_wall, K._lane_back_to_start, K._lane_rows
+_cmd, _success = K._lane_cmd, K._lane_success
 
 
 @numba.njit(_nrt=False, error_model="numpy", cache=CACHED)
@@ -603,8 +127,9 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, ablate=0):
             for li in range(NL):
                 if (odd >> li) & 1:
                     T[NH + li] = K._wrap(T[NH + li])
+                if (odd >> li) & 17:
                     nx, ny = T[NX + li], T[NY + li]
-                    if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
+                    if (odd >> (li + NL)) & 1:
                         D[H + li] = T[NH + li]
                         _wall(lanes[li], D, li)
                     else:
@@ -716,21 +241,6 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, ablate=0):
     a2 = K.adult_end(r, L2, ti, (n2, k2, 0.0, zero, zero, tot2, suc2, f2, rows[2], zero), experts)
     a3 = K.adult_end(r, L3, ti, (n3, k3, 0.0, zero, zero, tot3, suc3, f3, rows[3], zero), experts)
     return (a0[0], a1[0], a2[0], a3[0]), (a0[1], a1[1], a2[1], a3[1])
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy", cache=CACHED)
-def _cmd(L, slot, k):
-    """Where lane L's command of expert k is in its pattern cache (:func:`v_move`)."""
-    return L.work.cvals, slot, k
-
-
-@numba.njit(_nrt=False, error_model="numpy", cache=CACHED)  # a call: rare
-def _success(r, L, ti, t, total, successes):
-    total += 1
-    if t >= r.window_start:
-        successes += 1
-    L.curves[ti, t // r.cbin] += 1.0
-    return total, successes
 
 
 @numba.njit(_nrt=False, error_model="numpy", cache=CACHED)
