@@ -9,9 +9,11 @@ arithmetic in every lane (the softmax and its exps, the choice's comparisons, th
 move's rotation and translation, the wall and target tests, the selector's trace scales,
 update vector, TD error and next logits) runs on lane-major arrays of 4 doubles in
 intrinsics (``v_*``) that emit 256-bit vector instructions, each doing the IEEE operations
-of the kernel's functions in their order. What depends on a lane's own pose and inputs (the
-retina, the pattern cache's probe, the uniform draw, the rows of the packed selector) runs
-lane by lane with the kernel's own functions, and so do the rare paths (a new pattern, a
+of the kernel's functions in their order; so do the retina's sampling points (``v_retina``:
+the points' coordinates and cells in vectors, each lane's cell loaded apart). What depends
+on a lane's own inputs (the list of active inputs, the pattern cache's probe, the uniform
+draw, the rows of the packed selector) runs lane by lane with the kernel's own functions,
+and so do the rare paths (a new pattern, a
 full pattern cache, a wall, a heading beyond one turn, a success, a return to the start, a
 trace fold, a value no longer finite), as calls. Each lane keeps its own generator and
 arrays and draws in the order of its life alone, so each life is its life alone bit for bit
@@ -19,8 +21,10 @@ arrays and draws in the order of its life alone, so each life is its life alone 
 generator's state and the divergence record of every lane, in every repeat).
 
 Timed: the four lives' adulthood (after their childhoods, not timed), in turn with
-``kernels.adulthood_task`` (``single``) and in lanes (``lanes``), alternating repeat by
-repeat in one process (pin it: ``taskset -c 1``); ns per lifetime-step. ``--ablate`` also
+``kernels.adulthood_task`` (``single``), in lanes (``lanes``) and in lanes with the retina
+of the kernel before ``v_retina``, lane by lane (``retina_by_lane``), or with the cells
+loaded by a vector gather (``retina_gather``, ``benchmarks/_retina_gather.py``), alternating
+repeat by repeat in one process (pin it: ``taskset -c 1``); ns per lifetime-step. ``--ablate`` also
 times the lanes without some of their work (timing only: those lives are not the model's).
 ``--count``: instructions per lifetime-step counted by valgrind instead (about 6 minutes).
 The loop compiles in this process, uncached (about a minute). Only the ``paper`` preset's
@@ -38,6 +42,7 @@ import time
 import numba
 import numpy as np
 from _emit import Parser, cpu, emit, positive, refuse, summary  # benchmarks/_emit.py
+from _retina_gather import v_retina_gather  # benchmarks/_retina_gather.py
 
 from evoimrl.bench import bench_steps
 from evoimrl.lifetime import kernels as K
@@ -54,8 +59,8 @@ CA, BA, CV, BV, V = K.LN_CA, K.LN_BA, K.LN_CV, K.LN_BV, K.LN_V
 NH, NC, NS, NX, NY, NCA, NCV = K.LN_NH, K.LN_NC, K.LN_NS, K.LN_NX, K.LN_NY, K.LN_NCA, K.LN_NCV
 v_softmax, v_pick, v_move, v_outcome = K.v_softmax, K.v_pick, K.v_move, K.v_outcome
 v_scales, v_update, v_learn = K.v_scales, K.v_update, K.v_learn
-_sense, _slot, _computed_move, _fold = K._lane_sense, K._lane_slot, K._lane_computed_move, \
-    K._lane_fold
+_inputs, _slot, _computed_move, _fold = K._lane_inputs, K._lane_slot, \
+    K._lane_computed_move, K._lane_fold
 _wall, _back_to_start, _rows = K._lane_wall, K._lane_back_to_start, K._lane_rows
 _cmd, _success = K._lane_cmd, K._lane_success
 
@@ -92,6 +97,7 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, ablate=0):
     p = 0
     task = w.tasks[ti]
     size, margin = P[K.P_ARENA], P[K.P_MARGIN]
+    scale = (P[K.P_INV_RES], P[K.P_PAD])
     step = r.lr_actor * r.entropy
     entropic = r.policy == 1 and r.entropy > 0.0
     reward = P[K.P_ADULT_REWARD]
@@ -104,10 +110,13 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, ablate=0):
         c3, x3 = L3.work.bufs[p], L3.work.bufs[1 - p]
         # each lane's one uniform of the step, for its choice (nothing else in the step draws
         # before it, so drawn first: fewer values live across the calls)
-        u0 = L0.rng.random() * 1.0
-        u1 = L1.rng.random() * 1.0
-        u2 = L2.rng.random() * 1.0
-        u3 = L3.rng.random() * 1.0
+        if ablate & 128:
+            u0 = u1 = u2 = u3 = 0.4
+        else:
+            u0 = L0.rng.random() * 1.0
+            u1 = L1.rng.random() * 1.0
+            u2 = L2.rng.random() * 1.0
+            u3 = L3.rng.random() * 1.0
         # the commands' slots (lane by lane)
         if ablate & 4:
             sl0 = sl1 = sl2 = sl3 = np.int64(5)
@@ -188,10 +197,23 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, ablate=0):
             m0, m1, m2, m3 = n0, n1, n2, n3
             x0, x1, x2, x3 = c0, c1, c2, c3
         else:
-            m0, k0 = _sense(w, D[X + 0], D[Y + 0], D[C + 0], D[S_ + 0], x0)
-            m1, k1 = _sense(w, D[X + 1], D[Y + 1], D[C + 1], D[S_ + 1], x1)
-            m2, k2 = _sense(w, D[X + 2], D[Y + 2], D[C + 2], D[S_ + 2], x2)
-            m3, k3 = _sense(w, D[X + 3], D[Y + 3], D[C + 3], D[S_ + 3], x3)
+            if ablate & 32:  # the retina lane by lane (the kernel before v_retina)
+                k0 = K.retina_pattern(w.raster, w.ahead, w.lateral, (D[X], D[Y]),
+                                      (D[C], D[S_]), scale)
+                k1 = K.retina_pattern(w.raster, w.ahead, w.lateral, (D[X + 1], D[Y + 1]),
+                                      (D[C + 1], D[S_ + 1]), scale)
+                k2 = K.retina_pattern(w.raster, w.ahead, w.lateral, (D[X + 2], D[Y + 2]),
+                                      (D[C + 2], D[S_ + 2]), scale)
+                k3 = K.retina_pattern(w.raster, w.ahead, w.lateral, (D[X + 3], D[Y + 3]),
+                                      (D[C + 3], D[S_ + 3]), scale)
+            elif ablate & 64:  # the cells by a vector gather
+                k0, k1, k2, k3 = v_retina_gather(D, w.raster, w.ahead, w.lateral, scale, 15)
+            else:
+                k0, k1, k2, k3 = K.v_retina(D, w.raster, w.ahead, w.lateral, scale, 15)
+            m0 = _inputs(k0, x0)
+            m1 = _inputs(k1, x1)
+            m2 = _inputs(k2, x2)
+            m3 = _inputs(k3, x3)
         # the selector's update (kernels.learn_and_score), its scalars in lanes; a cut lane
         # only scores (kernels.scores). The traces' new scales (kernels._decayed_scale):
         low = v_scales(D, T, decay_a, decay_v) & learn
@@ -309,9 +331,15 @@ def time_modes(repeats: int, ablate: bool = False) -> dict:
                 L.SU.tolist(), L.su.tolist(), str(L.rng.bit_generator.state),
                 L.child.diverged.tolist()]
 
+    # the same lives: the retina lane by lane (the kernel before kernels.v_retina), and
+    # with the cells loaded by a vector gather
+    variants = {"retina_by_lane": 32, "retina_gather": 64}
     modes = {"single": single, "lanes": in_lanes}
+    for name, a in variants.items():
+        modes[name] = lambda lanes, a=a: in_lanes(lanes, a)
     for name, a in (("no_sense", 1), ("no_rows", 2), ("no_probe", 4), ("no_softmax", 8),
-                    ("no_update", 16), ("no_update_rows", 18), ("no_sense_rows", 3)):
+                    ("no_update", 16), ("no_draws", 128), ("no_update_rows", 18),
+                    ("no_sense_rows", 3)):
         if ablate:
             modes[name] = lambda lanes, a=a: in_lanes(lanes, a)
     t0 = time.perf_counter()
@@ -320,6 +348,7 @@ def time_modes(repeats: int, ablate: bool = False) -> dict:
     compile_s = time.perf_counter() - t0
     times: dict[str, list[float]] = {m: [] for m in modes}
     same = True
+    same_variants: dict[str, bool] = {}
     for i in range(1, repeats + 1):
         lives = {}
         for mode, run in modes.items():
@@ -329,15 +358,20 @@ def time_modes(repeats: int, ablate: bool = False) -> dict:
             times[mode].append((time.perf_counter() - t) / (NL * adult) * 1e9)
             lives[mode] = [life(L) for L in lanes]
         same = same and lives["single"] == lives["lanes"]
+        for name in variants:
+            same_variants[name] = same_variants.get(name, True) and lives["single"] == lives[name]
     out: dict = {"adult_steps_per_lifetime": adult, "n_lanes": NL,
                  "first_call_s": round(compile_s, 1)}
     for mode, ts in times.items():
         out[mode] = {"best": round(min(ts), 1), "median": round(statistics.median(ts), 1),
                      "per_repeat": [round(v, 1) for v in ts]}
-    ratios = [b / a for a, b in zip(times["single"], times["lanes"], strict=True)]
-    out["lanes_over_single"] = {"median": round(statistics.median(ratios), 3),
-                                "per_repeat": [round(v, 3) for v in ratios]}
+    for name, base in (("lanes_over_single", "single"),
+                       *((f"lanes_over_{v}", v) for v in variants)):
+        ratios = [b / a for a, b in zip(times[base], times["lanes"], strict=True)]
+        out[name] = {"median": round(statistics.median(ratios), 3),
+                     "per_repeat": [round(v, 3) for v in ratios]}
     out["same_lives"] = same
+    out["same_lives_variants"] = same_variants
     return out
 
 
@@ -402,7 +436,8 @@ def main(argv: list[str] | None = None) -> int:
     p = Parser(description=summary(__doc__))
     p.add_argument("--repeats", type=positive, default=7)
     p.add_argument("--ablate", action="store_true",
-                   help="also time the lanes without the retina, the rows or the probe "
+                   help="also time the lanes without the retina, the rows, the probe, the "
+                        "softmax, the update or the draws "
                         "(timing only: those lives are not the model's)")
     p.add_argument("--count", action="store_true",
                    help="count instructions per lifetime-step with valgrind instead")

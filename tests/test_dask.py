@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from evoimrl.config import load_config
@@ -73,11 +74,12 @@ def test_dask_cluster_gives_the_process_pool_result(cluster, pool_run, tmp_path)
 
 
 def test_killing_a_worker_mid_generation_changes_nothing(cluster, pool_run, tmp_path):
-    from evoimrl.evolution.evaluate import DEFAULT_BATCH
+    from evoimrl.evolution.evaluate import make_jobs
 
     address, workers = cluster
     ex, client = dask_executor(address)
-    jobs = -(-load_config("smoke").evolution.population // DEFAULT_BATCH)  # of generation 1
+    n = load_config("smoke").evolution.population
+    jobs = len(make_jobs(1, "", np.zeros((n, 1, 1)), np.arange(n)))  # of generation 1
 
     class KillsAWorker:
         """Forwards to the Dask executor; kills worker 0 once generation 1 is submitted."""

@@ -18,6 +18,7 @@ from evoimrl.evolution.evaluate import InlineExecutor
 from evoimrl.evolution.executors import local_executor
 from evoimrl.evolution.rundir import RunDir
 from evoimrl.evolution.runner import evolve
+from test_replay import _default_sigint  # tests/test_replay.py
 
 EVOIMRL = [sys.executable, "-m", "evoimrl.cli"]
 RESULT_FILES = ["config.toml", "run.json", "individuals.csv", "best.json", "checkpoint.json"]
@@ -118,10 +119,11 @@ def test_two_worker_processes_give_the_same_run(reference_run, tmp_path):
 
 
 def _jobs(cfg):
-    """Jobs per generation (evaluate.DEFAULT_BATCH individuals each)."""
-    from evoimrl.evolution.evaluate import DEFAULT_BATCH
+    """Jobs per generation (evaluate.make_jobs with its default batch)."""
+    from evoimrl.evolution.evaluate import make_jobs
 
-    return -(-cfg.evolution.population // DEFAULT_BATCH)
+    n = cfg.evolution.population
+    return len(make_jobs(0, "", np.zeros((n, 1, 1)), np.arange(n)))
 
 
 class CrashAfter(InlineExecutor):
@@ -176,7 +178,8 @@ def test_ctrl_c_prints_one_line_and_no_worker_traceback(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([*EVOIMRL, "evolve", "--preset", "smoke", "--workers", "2",
                              "--out", str(out), "--set", "evolution.generations=100000"],
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_default_sigint)
     seen = []
     while not seen or not (seen[-1].startswith("gen 2/") or not seen[-1]):
         seen.append(proc.stderr.readline())  # workers up, generations finishing

@@ -4,6 +4,7 @@ cover and lives the others alone."""
 
 import json
 
+import numba
 import numpy as np
 import pytest
 
@@ -11,6 +12,7 @@ from evoimrl.config import load_config
 from evoimrl.genomes import handcoded_genome, random_genome
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime import run as R
+from evoimrl.world.robot import read_retina
 from evoimrl.world.world import build_world
 from test_kernel_reference import _arrays  # tests/test_kernel_reference.py
 
@@ -154,3 +156,56 @@ def test_a_heading_that_wraps_to_exactly_two_pi_stays_there_in_lanes():
         a_arrays, b_arrays = dict(_arrays(a)), dict(_arrays(b))
         for path in a_arrays.keys() - SCRATCH:
             assert np.array_equal(a_arrays[path], b_arrays[path], equal_nan=True), path
+
+
+@numba.njit(_nrt=False)
+def _patterns(D, raster, ahead, lateral, scale, active, out):
+    """kernels.v_retina's 4 patterns (out[0]) and kernels.retina_pattern's for each live
+    lane (out[1])."""
+    keys = K.v_retina(D, raster, ahead, lateral, scale, active)
+    for li in range(4):
+        out[0, li] = keys[li]
+        if active >> li & 1:
+            out[1, li] = K.retina_pattern(raster, ahead, lateral,
+                                          (D[K.LN_X + li], D[K.LN_Y + li]),
+                                          (D[K.LN_C + li], D[K.LN_S + li]), scale)
+
+
+@pytest.mark.parametrize("floor", [["world.floor=hexagon"], ["world.floor=triangles"],
+                                   ["world.floor=squares", "world.tasks=squares4"]])
+def test_the_retina_in_lanes_reads_each_live_lanes_pattern(floor):
+    """v_retina gives each live lane the pattern of its retina alone (retina_pattern, and
+    the plain reading of world.robot.read_retina), and an idle lane 0, whatever its pose,
+    including poses beside the walls and a lane whose pose is not a number."""
+    cfg = load_config("paper", overrides=floor)
+    world = build_world(cfg.world, cfg.robot)
+    P = R._setting(cfg, world, 0).P
+    scale = (P[K.P_INV_RES], P[K.P_PAD])
+    size, margin = cfg.world.arena_size, cfg.robot.wall_margin
+    rng = np.random.default_rng(4)
+    D = np.zeros(K.STACK_SCRATCH)
+    out = np.zeros((2, 4), dtype=np.int64)
+    seen = set()
+    for trial in range(400):
+        active = trial % 16
+        for li in range(4):
+            x, y = rng.uniform(margin, size - margin, size=2)
+            if trial % 5 == 0:  # against a wall
+                x = margin if li % 2 else size - margin
+            h = rng.uniform(0, 2 * np.pi)
+            D[K.LN_X + li], D[K.LN_Y + li], D[K.LN_H + li] = x, y, h
+            D[K.LN_C + li], D[K.LN_S + li] = np.cos(h), np.sin(h)
+            if not active >> li & 1 and trial % 3 == 0:  # an idle lane's pose: anything
+                D[K.LN_X + li] = np.nan
+        _patterns(D, world.raster, world.ahead, world.lateral, scale, active, out)
+        for li in range(4):
+            if active >> li & 1:
+                assert out[0, li] == out[1, li]
+                if trial < 40:  # the plain reading
+                    bits = read_retina(world.floor, cfg.robot, D[K.LN_X + li],
+                                       D[K.LN_Y + li], D[K.LN_H + li])
+                    assert out[0, li] == sum(1 << int(i) for i in np.flatnonzero(bits))
+                seen.add(int(out[0, li]))
+            else:
+                assert out[0, li] == 0
+    assert len(seen) > 20  # the poses met many patterns

@@ -270,10 +270,12 @@ def test_ctrl_c_on_a_study_says_what_is_saved_without_tracebacks(tmp_path):
     import subprocess
     import sys
 
+    from test_replay import _default_sigint  # tests/test_replay.py
+
     out = tmp_path / "s"
     proc = subprocess.Popen([sys.executable, "-m", "evoimrl.cli", "study", str(SMOKE),
                              "--workers", "2", "--out", str(out)], stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=_default_sigint)
     line = "-"
     while line and not line.startswith("study: 1/"):
         line = proc.stderr.readline()

@@ -6,6 +6,7 @@ exactly as it would alone, so results do not depend on how a generation is cut i
 from __future__ import annotations
 
 import functools
+import itertools
 import tomllib
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass
@@ -32,12 +33,18 @@ class Job:
 
 def make_jobs(generation: int, config_toml: str, genomes: np.ndarray, seeds: np.ndarray,
               batch: int = DEFAULT_BATCH) -> list[Job]:
-    """The generation's individuals in order, ``batch`` to a job (the last may hold fewer)."""
+    """The generation's individuals in order, ``batch`` to a job, and the 1 to ``batch`` - 1
+    left over one to a job: the generation's last jobs are its shortest, so its workers end
+    it closer together (a job of 2 lives in lanes takes about 0.6 of the time of 4, and one
+    worker would run it while the others wait)."""
     if batch < 1:
         raise ValueError(f"batch must be at least 1, got {batch}")
-    return [Job(generation, tuple(range(i, min(i + batch, len(genomes)))), config_toml,
-                genomes[i:i + batch], tuple(int(s) for s in seeds[i:i + batch]))
-            for i in range(0, len(genomes), batch)]
+    n = len(genomes)
+    sizes = [batch] * (n // batch) + [1] * (n % batch)
+    starts = list(itertools.accumulate(sizes, initial=0))[:-1]
+    return [Job(generation, tuple(range(i, i + m)), config_toml, genomes[i:i + m],
+                tuple(int(s) for s in seeds[i:i + m]))
+            for i, m in zip(starts, sizes, strict=True)]
 
 
 @functools.lru_cache(maxsize=4)

@@ -2396,11 +2396,16 @@ def _c(x):
     return ir.Constant(_V4, [ir.Constant(ir.DoubleType(), x)] * LANES)
 
 
+def _broadcast(builder, x, vt):
+    """A vector of type ``vt`` with the runtime scalar x in every lane."""
+    v = builder.insert_element(ir.Constant(vt, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
+    return builder.shuffle_vector(v, ir.Constant(vt, ir.Undefined),
+                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+
+
 def _splat(builder, x):
     """A vector of the runtime double x in every lane."""
-    v = builder.insert_element(ir.Constant(_V4, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
-    return builder.shuffle_vector(v, ir.Constant(_V4, ir.Undefined),
-                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+    return _broadcast(builder, x, _V4)
 
 
 def _bits(builder, m):
@@ -2629,13 +2634,9 @@ def v_update(typingctx, D, E, T, US, k0, k1, k2, k3, step, entropic, experts):
 
 def _splat_i1(builder, flag):
     """A vector of the boolean (i8 or i1) ``flag`` in every lane, as i8."""
-    i8v = ir.VectorType(ir.IntType(8), LANES)
     if flag.type != ir.IntType(8):
         flag = builder.zext(flag, ir.IntType(8))
-    v = builder.insert_element(ir.Constant(i8v, ir.Undefined), flag,
-                               ir.Constant(ir.IntType(32), 0))
-    return builder.shuffle_vector(v, ir.Constant(i8v, ir.Undefined),
-                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+    return _broadcast(builder, flag, ir.VectorType(ir.IntType(8), LANES))
 
 
 @intrinsic
@@ -2684,10 +2685,7 @@ def v_learn(typingctx, D, T, US, learn, gamma, lr_actor, lr_critic, experts):
 
 
 def _splat_int(builder, x):
-    iv = ir.VectorType(_I64, LANES)
-    v = builder.insert_element(ir.Constant(iv, ir.Undefined), x, ir.Constant(ir.IntType(32), 0))
-    return builder.shuffle_vector(v, ir.Constant(iv, ir.Undefined),
-                                  ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES))
+    return _broadcast(builder, x, ir.VectorType(x.type, LANES))
 
 
 @intrinsic
@@ -2758,19 +2756,68 @@ def _lane_pose_out(D, l, pose):
     pose[4] = D[LN_S + l]
 
 
+@intrinsic
+def v_retina(typingctx, D, raster, ahead, lateral, scale, active):
+    """:func:`retina_pattern` of the 4 lanes at their poses in D, in one lane-major pass:
+    each sampling point's coordinates and cell indices for the 4 lanes in one vector (the
+    same IEEE operations in the same order, so the same cells), then each live lane's cell
+    (its bit set in ``active``; the others read no memory and get the pattern 0). ``scale`` =
+    (inv_res, pad). Returns the 4 patterns. (The lanes' cells loaded by a vector gather
+    instead took 1.11 times as long on this machine: docs/performance.md.)"""
+    if not (_contiguous(D, ahead, lateral, ndims=(1, 1, 1))
+            and _contiguous(raster, ndims=(2,), dtype=types.uint8)
+            and _number_pairs(scale) and _integers(active)):
+        return None
+
+    def impl(context, builder, sig, args):
+        i32 = ir.IntType(32)
+        iv = ir.VectorType(i32, LANES)
+        d = _lane_data(context, builder, sig.args[0], args[0])
+        ras = context.make_array(sig.args[1])(context, builder, args[1])
+        ahd = context.make_array(sig.args[2])(context, builder, args[2])
+        lat = context.make_array(sig.args[3])(context, builder, args[3])
+        inv, pad = (context.cast(builder, v, t, types.float64) for v, t in zip(
+            cgutils.unpack_tuple(builder, args[4], 2), sig.args[4], strict=True))
+        vx, vy, vc, vs = (_vl(builder, d, off) for off in (LN_X, LN_Y, LN_C, LN_S))
+        vinv, vpad = _splat(builder, inv), _splat(builder, pad)
+        row = builder.trunc(cgutils.unpack_tuple(builder, ras.strides, 2)[0], i32)  # bytes
+        vrow = _broadcast(builder, row, iv)
+        live = [builder.icmp_unsigned("!=", builder.and_(args[5], ir.Constant(
+            args[5].type, 1 << li)), ir.Constant(args[5].type, 0)) for li in range(LANES)]
+        keys = [cgutils.alloca_once_value(builder, ir.Constant(_I64, 0)) for _ in range(LANES)]
+        points = cgutils.unpack_tuple(builder, ahd.shape, 1)[0]
+        with cgutils.for_range(builder, points) as loop:
+            j = loop.index
+            a = _splat(builder, builder.load(builder.gep(ahd.data, [j])))
+            lt = _splat(builder, builder.load(builder.gep(lat.data, [j])))
+            px = builder.fsub(builder.fadd(vx, builder.fmul(a, vc)), builder.fmul(lt, vs))
+            py = builder.fadd(builder.fadd(vy, builder.fmul(a, vs)), builder.fmul(lt, vc))
+            ix = builder.fptosi(builder.fadd(builder.fmul(px, vinv), vpad), iv)
+            iy = builder.fptosi(builder.fadd(builder.fmul(py, vinv), vpad), iv)
+            flat = builder.add(builder.mul(iy, vrow), ix)
+            shift = builder.mul(j, ir.Constant(_I64, 3))
+            for li in range(LANES):
+                with builder.if_then(live[li], likely=True):
+                    at = builder.zext(builder.extract_element(flat, ir.Constant(i32, li)), _I64)
+                    cell = builder.zext(builder.load(builder.gep(ras.data, [at])), _I64)
+                    bits = builder.and_(cell, ir.Constant(_I64, 7))
+                    builder.store(builder.or_(builder.load(keys[li]), builder.shl(bits, shift)),
+                                  keys[li])
+        return context.make_tuple(builder, sig.return_type, [builder.load(k) for k in keys])
+    return types.UniTuple(types.int64, LANES)(D, raster, ahead, lateral, scale, active), impl
+
+
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _lane_sense(w, x, y, c, s, active):
-    """:func:`kernels.sense_key`'s noise-free path (at most 63 inputs) at pose (x, y; c, s)."""
-    P = w.P
-    key = retina_pattern(w.raster, w.ahead, w.lateral, (x, y), (c, s),
-                           (P[P_INV_RES], P[P_PAD]))
+def _lane_inputs(key, active):
+    """:func:`kernels.sense_key`'s list of the active inputs (at most 63) from the pattern
+    ``key``: the indices of its set bits, in increasing order, into ``active``."""
     n = 0
     m = key
     while m != 0:
         active[np.uint64(n)] = _trailing_zeros(m)
         n += 1
         m &= m - 1
-    return n, key
+    return n
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: a new pattern is rare
@@ -2891,6 +2938,7 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active):
     a0, a1, a2, a3 = (active & 1) != 0, (active & 2) != 0, (active & 4) != 0, (active & 8) != 0
     task = w.tasks[ti]
     size, margin = P[P_ARENA], P[P_MARGIN]
+    scale = (P[P_INV_RES], P[P_PAD])
     step = r.lr_actor * r.entropy
     entropic = r.policy == 1 and r.entropy > 0.0
     reward = P[P_ADULT_REWARD]
@@ -2984,16 +3032,12 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active):
                 _lane_back_to_start(w, L3, D, 3, ti)
         learn = ((0 if cut0 else 1) | (0 if cut1 else 2) | (0 if cut2 else 4)
                  | (0 if cut3 else 8)) & active
-        # the next input (lane by lane)
-        m0 = m1 = m2 = m3 = 0
-        if a0:
-            m0, k0 = _lane_sense(w, D[LN_X + 0], D[LN_Y + 0], D[LN_C + 0], D[LN_S + 0], x0)
-        if a1:
-            m1, k1 = _lane_sense(w, D[LN_X + 1], D[LN_Y + 1], D[LN_C + 1], D[LN_S + 1], x1)
-        if a2:
-            m2, k2 = _lane_sense(w, D[LN_X + 2], D[LN_Y + 2], D[LN_C + 2], D[LN_S + 2], x2)
-        if a3:
-            m3, k3 = _lane_sense(w, D[LN_X + 3], D[LN_Y + 3], D[LN_C + 3], D[LN_S + 3], x3)
+        # the next input: the retina in lanes, the list of active inputs lane by lane
+        k0, k1, k2, k3 = v_retina(D, w.raster, w.ahead, w.lateral, scale, active)
+        m0 = _lane_inputs(k0, x0) if a0 else 0
+        m1 = _lane_inputs(k1, x1) if a1 else 0
+        m2 = _lane_inputs(k2, x2) if a2 else 0
+        m3 = _lane_inputs(k3, x3) if a3 else 0
         # the selector's update (kernels.learn_and_score), its scalars in lanes; a cut lane
         # only scores (kernels.scores). The traces' new scales (kernels._decayed_scale):
         low = v_scales(D, T, decay_a, decay_v) & learn
