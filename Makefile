@@ -27,8 +27,7 @@ run: $(STAMP)  ## the paper's experiment (paper preset), then its figures and re
 	else \
 		$(BIN)/evoimrl evolve --preset $(RUN_PRESET) --out $(RUN_DIR); \
 	fi
-	$(BIN)/evoimrl figures $(RUN_DIR) --quiet
-	$(BIN)/evoimrl report $(RUN_DIR) --quiet
+	$(BIN)/evoimrl report $(RUN_DIR) --format png,svg --quiet
 	@echo "figures: $(RUN_DIR)/figures/  (PNG and SVG)"
 	@echo "report:  $(RUN_DIR)/report.html  (open in a browser)"
 	@echo "next:    $(BIN)/evoimrl lifetime $(RUN_DIR)   # replay the best individual"

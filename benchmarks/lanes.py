@@ -1,6 +1,7 @@
 """Four lifetimes' adult steps in the 4 lanes of AVX2 vectors, against the four in turn.
 
-    python benchmarks/lanes.py [--repeats 7] [--ablate] [--count] [--out FILE.json]
+    python benchmarks/lanes.py [--repeats 7] [--ablate] [--genomes random] [--count]
+        [--out FILE.json]
 
 The adulthood of the ``paper`` preset's packed selector (``kernels.packed_step``) for 4
 lifetimes at once: the prototype of ``kernels.adult_lanes``, now its loop with the kernel's
@@ -295,9 +296,9 @@ def _covered(cfg, setting) -> str | None:
     return ("the lanes cover only " + "; ".join(missing)) if missing else None
 
 
-def time_modes(repeats: int, ablate: bool = False) -> dict:
+def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -> dict:
     from evoimrl.config import load_config
-    from evoimrl.genomes import handcoded_genome
+    from evoimrl.genomes import handcoded_genome, random_genome
     from evoimrl.lifetime.run import _prepare, _setting
     from evoimrl.world.world import build_world
 
@@ -307,12 +308,16 @@ def time_modes(repeats: int, ablate: bool = False) -> dict:
     why = _covered(cfg, setting)
     if why:
         refuse(why)
-    genome = handcoded_genome(cfg)
+    if genomes == "random":  # the GA's initial genomes, one per life
+        pick = [random_genome(cfg, np.random.default_rng(1000 + i)) for i in range(NL * 64)]
+    else:
+        pick = [handcoded_genome(cfg)] * (NL * 64)
     tag = K.experts_tag(cfg.experts.n_experts)
     adult = len(world.tasks) * cfg.lifetime.adulthood_steps_per_task
 
     def four(i: int) -> tuple:
-        lanes = tuple(_prepare(cfg, world, genome, 10 * i + j + 1, 0, None) for j in range(NL))
+        lanes = tuple(_prepare(cfg, world, pick[(NL * i + j) % len(pick)], 10 * i + j + 1, 0,
+                               None) for j in range(NL))
         for L in lanes:
             K.childhood(setting, L, tag)
         return lanes
@@ -439,6 +444,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="also time the lanes without the retina, the rows, the probe, the "
                         "softmax, the update or the draws "
                         "(timing only: those lives are not the model's)")
+    p.add_argument("--genomes", choices=("handcoded", "random"), default="handcoded",
+                   help="the hand-coded reinforcers in every life (default), or a random "
+                        "genome per life, as in the GA's first generation")
     p.add_argument("--count", action="store_true",
                    help="count instructions per lifetime-step with valgrind instead")
     p.add_argument("--counted", nargs=2, help=argparse.SUPPRESS)
@@ -452,7 +460,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.count:
         result["instructions_per_lifetime_step"] = count()
     else:
-        result.update(time_modes(args.repeats, args.ablate))
+        result.update(time_modes(args.repeats, args.ablate, args.genomes))
     return emit(result, args.out)
 
 

@@ -95,6 +95,26 @@ def test_bad_format_and_missing_run_are_clear(tmp_path, run_dir):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
 
 
+def test_report_draws_the_svgs_too_when_asked(tmp_path):
+    """``make run``'s one drawing: report --format png,svg leaves what figures leaves."""
+    out = tmp_path / "run"
+    evolve(load_config("smoke"), RunDir(out), 4, InlineExecutor(), quiet=True)
+    r = subprocess.run([*EVOIMRL, "report", str(out), "--format", "png,svg", "--quiet"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    from evoimrl.plots.make import FIGURES
+
+    for name in FIGURES:
+        for ext in ("png", "svg"):
+            assert (out / "figures" / f"{name}.{ext}").stat().st_size > 10_000, (name, ext)
+    assert (out / "report.html").read_text().count("data:image/png;base64,") == len(FIGURES)
+    for bad in ("svg", "gif", ""):  # the page embeds PNG files
+        r = subprocess.run([*EVOIMRL, "report", str(out), "--format", bad],
+                           capture_output=True, text=True)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and "--format" in r.stderr, \
+            (bad, r.stderr)
+
+
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 

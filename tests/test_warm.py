@@ -205,14 +205,17 @@ def test_kernels_that_must_compile_compile_apart_and_are_then_loaded(monkeypatch
     apart.clear(), loaded.clear()
     warm.warm_all([3, 4], jobs=1)  # one core: here, one after the other
     cached[3] = True
-    warm.warm_all([3, 4], jobs=2, announce=False)  # one to compile: here
-    assert apart == [] and loaded == [3, 4, 3, 4]
+    warm.warm_all([3, 4], jobs=2, announce=False)  # one to compile: here; 3 not loaded
+    assert apart == [] and loaded == [3, 4, 4]
+    cached[4] = True
+    warm.warm_all([3, 4], jobs=2, announce=False)  # all in the cache: nothing loaded
+    assert apart == [] and loaded == [3, 4, 4]
     assert capsys.readouterr().err.count("compiling") == 2  # jobs=1 announces; False: silent
 
     def fails(ns, jobs):
         raise RuntimeError("compiling the lifetime kernel failed for 4 children: boom")
 
-    cached[3] = False
+    cached[3] = cached[4] = False
     monkeypatch.setattr(warm, "_compile_apart", fails)
     loaded.clear()
     warm.warm_all([3, 4], jobs=2, announce=False)

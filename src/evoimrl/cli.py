@@ -305,9 +305,10 @@ def _start_executor(args: argparse.Namespace, n_experts: list[int]
                     ) -> tuple[Any, Any, Any, str]:
     """(executor, Dask client or None, a factory of a new local pool or None, where): the
     Dask cluster of --scheduler, or local workers after each compiled kernel the run uses
-    (``n_experts``: one number of children per kernel, ``run.kernel_numbers``) is compiled
-    or loaded here, once, before they start (several to compile: at the same time,
-    ``warm.warm_all``); each worker then loads them all."""
+    (``n_experts``: one number of children per kernel, ``run.kernel_numbers``) is in numba's
+    cache, compiled here, once, before they start if it was not (several to compile: at the
+    same time, ``warm.warm_all``); each worker then loads from the cache the kernels its
+    jobs use."""
     from evoimrl.evolution.executors import (
         dask_executor,
         default_workers,
@@ -483,13 +484,17 @@ def cmd_report(args: argparse.Namespace) -> int:
         _check_out_dir(Path(args.run_dir) / "figures", "STUDY_DIR")
         build_study_report(Path(args.run_dir), out, args.quiet)
         return 0
+    formats = _formats(args.format)
+    if "png" not in formats:
+        raise ConfigError(f"--format: the report embeds the PNG files, so the list must "
+                          f"include png, got {args.format!r}")
     run = RunDir(args.run_dir)
     cfg, _, _, _ = run.best_replay()  # a clear error for a broken run, before drawing
     run.read_generations()
     out = _check_out_file(args.out if args.out else run.report_file, "--out", (".html",))
     _check_out_dir(run.figures_dir, "RUN_DIR")
     _compile_notice(args, cfg.experts.n_experts + cfg.selector.sub_selectors)
-    build_report(run.path, out, args.quiet)
+    build_report(run.path, out, args.quiet, formats)
     return 0
 
 
@@ -728,6 +733,10 @@ def build_parser() -> argparse.ArgumentParser:
                        "verdicts and figures.")
     r.add_argument("run_dir", metavar="RUN_DIR", help="an evoimrl evolve or study directory")
     r.add_argument("--out", metavar="FILE.html", help="default RUN_DIR/report.html")
+    r.add_argument("--format", default="png",
+                   help="the formats of a run's figures in RUN_DIR/figures, a list with png "
+                        "(embedded): png,svg draws what evoimrl figures draws too (default "
+                        "png)")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_report)
 

@@ -254,12 +254,15 @@ def _compile_apart(numbers: Sequence[int], jobs: int) -> None:
 
 
 def warm_all(numbers: Sequence[int], jobs: int | None = None, announce: bool = True) -> None:
-    """Load or compile the lifetime kernel of each number of children in ``numbers`` (one
-    number per compiled kernel: ``run.kernel_numbers``; the numbers are passed to
-    :func:`warm_up`). When more than one of them must compile, they compile at the same time
-    in up to ``jobs`` processes (default: the cores available), then this process loads
-    them from the cache (if a process fails, they compile here, one at a time); one kernel
-    compiles here. ``announce``: print the compile notice for each kernel that must compile
+    """Compile into numba's cache the lifetime kernel of each number of children in
+    ``numbers`` that is not there yet (one number per compiled kernel: ``run.kernel_numbers``;
+    the numbers are passed to :func:`warm_up`). When more than one must compile, they compile
+    at the same time in up to ``jobs`` processes (default: the cores available; if a process
+    fails, they compile here, one at a time); one kernel compiles here. A kernel already in
+    the cache is not loaded here: each process that lives a lifetime loads the kernels it
+    uses when it first needs them (a loaded kernel costs a process memory, about 100 MB for
+    the first: docs/performance.md), and one that cannot tell (:func:`kernel_cached` is
+    None) loads it. ``announce``: print the compile notice for each kernel that must compile
     (a caller that printed its own, :func:`evoimrl.compile_notice.notice_compile`, passes
     False)."""
     from evoimrl.lifetime.kernels import kernel_name
@@ -281,7 +284,8 @@ def warm_all(numbers: Sequence[int], jobs: int | None = None, announce: bool = T
             print(f"evoimrl: {e}; compiling here, one kernel at a time", file=sys.stderr,
                   flush=True)
     for n in numbers:
-        warm_up(n)
+        if kernel_cached(n) is not True:
+            warm_up(n)
 
 
 def default_numbers(cores: int | None = None) -> list[int]:

@@ -34,7 +34,10 @@ def _settle_generation(best: np.ndarray, frac: float = 0.95) -> int:
     return int(np.argmax(best >= target)) if best[-1] > 0 else len(best) - 1
 
 
-def build_report(run_dir: Path, out: Path | None = None, quiet: bool = False) -> Path:
+def build_report(run_dir: Path, out: Path | None = None, quiet: bool = False,
+                 formats: tuple[str, ...] = ("png",)) -> Path:
+    """Draw the run's figures into its figures folder in ``formats`` (with png, which the
+    page embeds) and write the page (default RUN_DIR/report.html)."""
     from evoimrl.plots.figures import reinforcer_verdict
 
     run_dir = Path(run_dir)
@@ -43,7 +46,8 @@ def build_report(run_dir: Path, out: Path | None = None, quiet: bool = False) ->
     gens = run.read_generations()
     config_text = run.saved_config()
     fig_dir = run.figures_dir
-    draw_all(cfg, genome, seed, fig_dir, [gens], ("png",), quiet)
+    draw_all(cfg, genome, seed, fig_dir, [gens], tuple(dict.fromkeys(("png", *formats))),
+             quiet)
     from evoimrl.genomes import living_reinforcers
 
     verdicts = [reinforcer_verdict(w, cfg) for w in living_reinforcers(cfg, genome)[1]]
