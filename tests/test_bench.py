@@ -81,6 +81,9 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
     ("lanes.py", ["--repeats", "0"], "--repeats"),
     ("lanes_floor.py", ["--repeats", "0"], "--repeats"),
     ("lanes_floor.py", ["--seed", "x"], "--seed"),
+    ("lanes.py", ["--genomes", "evolved"], "--genomes"),
+    ("make_run_parts.py", ["/nonexistent/run"], "RUN_DIR"),
+    ("make_run_parts.py", [".", "--repeats", "0"], "--repeats"),
 ])
 def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     """Before any compile: exit 2, one line naming the argument."""
