@@ -82,6 +82,7 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
     ("lanes_floor.py", ["--repeats", "0"], "--repeats"),
     ("lanes_floor.py", ["--seed", "x"], "--seed"),
     ("lanes.py", ["--genomes", "evolved"], "--genomes"),
+    ("lanes_two_groups.py", ["--repeats", "0"], "--repeats"),
     ("make_run_parts.py", ["/nonexistent/run"], "RUN_DIR"),
     ("make_run_parts.py", [".", "--repeats", "0"], "--repeats"),
 ])
