@@ -161,6 +161,9 @@ CASES = [
     (["lifetime", *H, "--set", "nodot=1"], "section.key"),
     (["lifetime", *H, "--set", "world.arena_size=1e9"], "world.arena_size"),  # not 4e18 cells
     (["lifetime", *H, "--set", "robot.retina_rows=[0, 1e9]"], "robot.retina_rows"),
+    # 32-bit cell indices: a fine raster with the border of a far-reaching retina
+    (["lifetime", *H, "--set", "world.arena_size=200", "--set", "world.raster_resolution=0.04",
+      "--set", "robot.retina_rows=[1000, 900]"], "world.raster_resolution"),
     (["lifetime", *H, "--set", "selector.control=options"], "selector.control"),
     (["lifetime", *H, "--set", "experts.max_experts=2"], "experts.max_experts"),
     (["lifetime", *H, "--set", "selector.hidden=-1"], "selector.hidden"),

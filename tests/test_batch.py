@@ -70,14 +70,18 @@ def test_jobs_cover_the_generation_in_order():
     jobs = make_jobs(0, "", g, np.arange(5), batch=2)
     assert [j.indices for j in jobs] == [(0, 1), (2, 3), (4,)]
     assert [j.seeds for j in jobs] == [(0, 1), (2, 3), (4,)]
-    # the ones left over after the full jobs go one to a job, last
+    # the ones left over after the full jobs: in two jobs, the larger first, last
     jobs = make_jobs(0, "", np.zeros((11, 3, 37)), np.arange(11) + 7, batch=4)
-    assert [j.indices for j in jobs] == [(0, 1, 2, 3), (4, 5, 6, 7), (8,), (9,), (10,)]
-    assert [j.seeds for j in jobs] == [(7, 8, 9, 10), (11, 12, 13, 14), (15,), (16,), (17,)]
-    assert [j.genomes.shape[0] for j in jobs] == [4, 4, 1, 1, 1]
+    assert [j.indices for j in jobs] == [(0, 1, 2, 3), (4, 5, 6, 7), (8, 9), (10,)]
+    assert [j.seeds for j in jobs] == [(7, 8, 9, 10), (11, 12, 13, 14), (15, 16), (17,)]
+    assert [j.genomes.shape[0] for j in jobs] == [4, 4, 2, 1]
     assert make_jobs(0, "", np.zeros((0, 3, 37)), np.arange(0)) == []
-    assert [j.indices for j in make_jobs(0, "", np.zeros((3, 3, 37)), np.arange(3))] == \
-        [(0,), (1,), (2,)]
+
+    def sizes(n, batch=4):
+        return [len(j.indices) for j in make_jobs(0, "", np.zeros((n, 3, 37)), np.arange(n),
+                                                  batch)]
+    assert sizes(50) == [4] * 12 + [1, 1] and sizes(49) == [4] * 12 + [1]
+    assert sizes(3) == [2, 1] and sizes(8) == [4, 4] and sizes(15, 8) == [8, 4, 3]
     with pytest.raises(ValueError, match="at least 1"):
         make_jobs(0, "", g, np.arange(5), batch=0)
 

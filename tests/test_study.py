@@ -258,6 +258,9 @@ def test_report_of_a_study(smoke_run, tmp_path):
     page = (out / "report.html").read_text()
     assert page.count("<img") == 2 and "Reinforcer verdicts" in page and "evolve_k2" in page
     assert (out / "figures" / "fitness_per_generation.png").stat().st_size > 10_000
+    r = _cli("report", str(out), "--format", "png,svg")  # a study's figures: png only
+    assert r.returncode == 2 and "--format" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
     (out / "summary.csv").unlink()  # a study that has not finished
     r = _cli("report", str(out))
     assert r.returncode == 2 and "summary.csv" in r.stderr and "Traceback" not in r.stderr

@@ -475,8 +475,16 @@ def cmd_report(args: argparse.Namespace) -> int:
     from evoimrl.plots.report import build_report
 
     _need_matplotlib()
+    formats = _formats(args.format)
+    if "png" not in formats:
+        raise ConfigError(f"--format: the report embeds the PNG files, so the list must "
+                          f"include png, got {args.format!r}")
     if (Path(args.run_dir) / "study.json").is_file():  # a study directory
         from evoimrl.plots.study import build_study_report, check_study_results
+
+        if formats != ("png",):
+            raise ConfigError(f"--format: a study's report draws its figures as png only, "
+                              f"got {args.format!r}")
 
         check_study_results(Path(args.run_dir))
         out = _check_out_file(args.out if args.out else Path(args.run_dir) / "report.html",
@@ -484,10 +492,6 @@ def cmd_report(args: argparse.Namespace) -> int:
         _check_out_dir(Path(args.run_dir) / "figures", "STUDY_DIR")
         build_study_report(Path(args.run_dir), out, args.quiet)
         return 0
-    formats = _formats(args.format)
-    if "png" not in formats:
-        raise ConfigError(f"--format: the report embeds the PNG files, so the list must "
-                          f"include png, got {args.format!r}")
     run = RunDir(args.run_dir)
     cfg, _, _, _ = run.best_replay()  # a clear error for a broken run, before drawing
     run.read_generations()
@@ -736,7 +740,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--format", default="png",
                    help="the formats of a run's figures in RUN_DIR/figures, a list with png "
                         "(embedded): png,svg draws what evoimrl figures draws too (default "
-                        "png)")
+                        "png; a study's report: png only)")
     r.add_argument("--quiet", action="store_true", help="no progress output")
     r.set_defaults(func=cmd_report)
 

@@ -280,6 +280,17 @@ class Config:
                  "lifetime.curve_bin", f"must be >= the childhood's steps / {MAX_CURVE_BINS:,} "
                  f"({self.childhood_steps:,} steps: at most {MAX_CURVE_BINS:,} bins of a "
                  "learning curve)", self.lifetime.curve_bin)
+        # the floor raster with its border for the retina's reach (world.build_world): the
+        # kernel's cell indices are 32-bit (kernels.retina_pattern, kernels.v_retina)
+        w, rb = self.world, self.robot
+        reach = max(math.hypot(a, b) for a in rb.retina_rows for b in rb.retina_columns)
+        pad = max(1, math.ceil((reach - rb.wall_margin + 1.0) / w.raster_resolution)) + 1
+        side = math.ceil(w.arena_size / w.raster_resolution) + 2 * pad
+        _require(side * side < 2 ** 31, "world.raster_resolution",
+                 f"is too fine for the retina's reach of {reach:g} cm: the floor raster with "
+                 f"its border would have about {side * side:,} cells, more than 2^31 - 1 "
+                 "(use a coarser resolution or retina points nearer the robot)",
+                 w.raster_resolution)
         no_childhood = self.lifetime.childhood_steps_per_expert == 0
         _require(self.lifetime.controller == "hierarchy" or no_childhood,
                  "lifetime.childhood_steps_per_expert",

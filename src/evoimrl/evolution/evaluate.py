@@ -33,14 +33,16 @@ class Job:
 
 def make_jobs(generation: int, config_toml: str, genomes: np.ndarray, seeds: np.ndarray,
               batch: int = DEFAULT_BATCH) -> list[Job]:
-    """The generation's individuals in order, ``batch`` to a job, and the 1 to ``batch`` - 1
-    left over one to a job: the generation's last jobs are its shortest, so its workers end
-    it closer together (a job of 2 lives in lanes takes about 0.6 of the time of 4, and one
-    worker would run it while the others wait)."""
+    """The generation's individuals in order, ``batch`` to a job, then the 1 to ``batch`` - 1
+    left over in two jobs (the larger first) when there are 2 or more: the generation's last
+    jobs are its shortest, and two workers end the generation side by side (in lanes a job
+    of 2 lives takes about 0.6 of the time of 4 and a job of 1 about 0.45, docs/performance.md;
+    one job of the leftovers would run on one worker while the others wait)."""
     if batch < 1:
         raise ValueError(f"batch must be at least 1, got {batch}")
-    n = len(genomes)
-    sizes = [batch] * (n // batch) + [1] * (n % batch)
+    n, left = len(genomes), len(genomes) % batch
+    sizes = [batch] * (n // batch) + ([left - left // 2, left // 2] if left >= 2 else
+                                      [left] * left)
     starts = list(itertools.accumulate(sizes, initial=0))[:-1]
     return [Job(generation, tuple(range(i, i + m)), config_toml, genomes[i:i + m],
                 tuple(int(s) for s in seeds[i:i + m]))

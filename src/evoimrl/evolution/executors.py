@@ -29,8 +29,8 @@ def _leave_quietly(signum: int, frame: Any) -> None:
 
 def _pool_worker(parent: int, n_experts: tuple[int, ...]) -> None:
     """Initializer of a pool worker: leave when the parent process dies (a killed ``evolve``
-    would otherwise leave its workers waiting forever), then load the kernels. Ctrl-C (which
-    reaches the whole process group) ends a worker at once and without a traceback: the
+    would otherwise leave its workers waiting forever). Ctrl-C (which reaches the whole
+    process group) ends a worker at once and without a traceback: the
     parent says what was kept and how to go on, and the workers hold nothing to save. The
     kernels (``n_experts``: compiled by the parent before the pool starts) are loaded from
     the cache by the first job that needs each: a worker loads only those its jobs use (each

@@ -2338,11 +2338,12 @@ def world_reset(P, raster, ahead, lateral, pose, task, active, rng):
 # Four lives of one setting step their adulthood together (adult_lanes): what is the same
 # arithmetic in every lane runs on lane-major arrays of 4 doubles in the intrinsics v_*
 # below, each doing for the 4 lanes exactly the IEEE operations of the kernel's functions
-# named in its docstring, in their order; what depends on a lane's own pose and inputs runs
-# lane by lane with the kernel's functions. Each lane keeps its generator and arrays and
-# draws in the order of its life alone, so each life is its life alone bit for bit
-# (tests/test_lanes.py). Covered: the packed adult path (lanes_cover); docs/performance.md,
-# "Four lifetimes in the lanes".
+# named in its docstring, in their order (the retina's sampling points too: v_retina); what
+# depends on a lane's own inputs (its list of active inputs, its pattern cache, its draws, its
+# selector's rows) runs lane by lane with the kernel's functions. Each lane keeps its
+# generator and arrays and draws in the order of its life alone, so each life is its life
+# alone bit for bit (tests/test_lanes.py). Covered: the packed adult path (lanes_cover);
+# docs/performance.md, "Four lifetimes in the lanes".
 # Lane-major arrays (4 doubles each, lane l at offset + l), passed in (lanes_scratch): in D
 # the pose, the logits z_j of the experts (at LN_Z + 4 j), the lazy-trace scalars,
 # V(current); in E the probabilities pi_j (at 4 j); in T the moved pose, the reward, whether
@@ -2646,11 +2647,13 @@ def v_learn(typingctx, D, T, US, learn, gamma, lr_actor, lr_critic, experts):
     and LN_V(next) in D from the sums (lane l's 8 at US[LN_SS + 8 l]). Returns the bits of the
     lanes whose LN_V(next) is not finite."""
     ne = _ne(experts)
-    if ne is None or 2 * ne + 2 != 8 or any(a != _F64 for a in (D, T, US)):
+    if ne is None or 2 * ne + 2 != 8 or any(a != _F64 for a in (D, T, US)) or \
+            not _integers(learn):
         return None
 
     def impl(context, builder, sig, args):
         d, t, us = (_lane_data(context, builder, _F64, a) for a in args[:3])
+        learn_bits = context.cast(builder, args[3], sig.args[3], types.int64)
         cols = []
         for blk in range(2):
             cols += _transpose(builder, [_vl(builder, us, LN_SS + 8 * li + 4 * blk)
@@ -2658,7 +2661,8 @@ def v_learn(typingctx, D, T, US, learn, gamma, lr_actor, lr_critic, experts):
         bits = ir.Constant(ir.VectorType(_I64, LANES), [ir.Constant(_I64, 1 << li)
                                                      for li in range(LANES)])
         zeros = ir.Constant(ir.VectorType(_I64, LANES), [ir.Constant(_I64, 0)] * LANES)
-        lv = builder.icmp_unsigned("!=", builder.and_(_splat_int(builder, args[3]), bits), zeros)
+        lv = builder.icmp_unsigned("!=", builder.and_(_splat_int(builder, learn_bits), bits),
+                                   zeros)
         sw, se = cols[2 * ne], cols[2 * ne + 1]
         ba, bv = _vl(builder, d, LN_BA), _vl(builder, d, LN_BV)
         ca, cv = _vl(builder, t, LN_NCA), _vl(builder, t, LN_NCV)
@@ -2763,7 +2767,7 @@ def v_retina(typingctx, D, raster, ahead, lateral, scale, active):
     same IEEE operations in the same order, so the same cells), then each live lane's cell
     (its bit set in ``active``; the others read no memory and get the pattern 0). ``scale`` =
     (inv_res, pad). Returns the 4 patterns. (The lanes' cells loaded by a vector gather
-    instead took 1.11 times as long on this machine: docs/performance.md.)"""
+    instead took 1.12 times as long on this machine: docs/performance.md.)"""
     if not (_contiguous(D, ahead, lateral, ndims=(1, 1, 1))
             and _contiguous(raster, ndims=(2,), dtype=types.uint8)
             and _number_pairs(scale) and _integers(active)):
