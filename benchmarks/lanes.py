@@ -21,7 +21,8 @@ arrays and draws in the order of its life alone, so each life is its life alone 
 (``same_lives``: successes, curves, returns to the start, the final selector, the
 generator's state and the divergence record of every lane, in every repeat).
 
-Timed: the four lives' adulthood (after their childhoods, not timed), in turn with
+Timed: the four lives' adulthood (after their childhoods, lived one after the other as in
+``kernels.lifetime_lanes`` and timed apart: ``childhood_ns_per_step``), in turn with
 ``kernels.adulthood_task`` (``single``), in lanes (``lanes``) and in lanes with the retina
 of the kernel before ``v_retina``, lane by lane (``retina_by_lane``), or with the cells
 loaded by a vector gather (``retina_gather``, ``benchmarks/_retina_gather.py``), alternating
@@ -318,9 +319,13 @@ def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -
     def four(i: int) -> tuple:
         lanes = tuple(_prepare(cfg, world, pick[(NL * i + j) % len(pick)], 10 * i + j + 1, 0,
                                None) for j in range(NL))
+        t = time.perf_counter()
         for L in lanes:
             K.childhood(setting, L, tag)
+        child_ns.append((time.perf_counter() - t) / (NL * cfg.childhood_steps) * 1e9)
         return lanes
+
+    child_ns: list[float] = []  # each childhood step, lived alone (the lanes' childhoods)
 
     def single(lanes) -> None:
         for L in lanes:
@@ -366,7 +371,10 @@ def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -
         for name in variants:
             same_variants[name] = same_variants.get(name, True) and lives["single"] == lives[name]
     out: dict = {"adult_steps_per_lifetime": adult, "n_lanes": NL,
-                 "first_call_s": round(compile_s, 1)}
+                 "first_call_s": round(compile_s, 1),
+                 "childhood_steps_per_lifetime": cfg.childhood_steps,
+                 "childhood_ns_per_step": {"median": round(statistics.median(child_ns[-len(
+                     modes) * repeats:]), 1), "best": round(min(child_ns), 1)}}
     for mode, ts in times.items():
         out[mode] = {"best": round(min(ts), 1), "median": round(statistics.median(ts), 1),
                      "per_repeat": [round(v, 1) for v in ts]}
