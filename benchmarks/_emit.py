@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import statistics
 import sys
 from pathlib import Path
 
@@ -55,3 +56,15 @@ def positive(text: str) -> int:
     if not text.strip().isdigit() or int(text) < 1:
         raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
     return int(text)
+
+
+def spread(values: list[float], digits: int = 1) -> dict:
+    """Repeated timings as ``{"best", "median", "per_repeat"}``, rounded to ``digits``."""
+    return {"best": round(min(values), digits), "median": round(statistics.median(values), digits),
+            "per_repeat": [round(v, digits) for v in values]}
+
+
+def ratios(num: list[float], den: list[float]) -> dict:
+    """Repeat-by-repeat ratios num / den as ``{"median", "per_repeat"}`` (3 digits)."""
+    rs = [a / b for a, b in zip(num, den, strict=True)]
+    return {"median": round(statistics.median(rs), 3), "per_repeat": [round(v, 3) for v in rs]}

@@ -62,7 +62,7 @@ def main() -> None:
     warm_up(n)
     with tempfile.TemporaryDirectory() as d:
         serial = timed_run(cfg, Path(d) / "serial", a.seed, InlineExecutor())
-        pool = local_executor(a.workers, n)
+        pool = local_executor(a.workers)
         pool.submit(warm_up, n).result()  # start the workers before timing
         try:
             parallel = timed_run(cfg, Path(d) / "pool", a.seed, pool)

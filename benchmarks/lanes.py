@@ -43,7 +43,16 @@ import time
 
 import numba
 import numpy as np
-from _emit import Parser, cpu, emit, positive, refuse, summary  # benchmarks/_emit.py
+from _emit import (  # benchmarks/_emit.py
+    Parser,
+    cpu,
+    emit,
+    positive,
+    ratios,
+    refuse,
+    spread,
+    summary,
+)
 from _retina_gather import v_retina_gather  # benchmarks/_retina_gather.py
 
 from evoimrl.bench import bench_steps
@@ -61,7 +70,7 @@ CA, BA, CV, BV, V = K.LN_CA, K.LN_BA, K.LN_CV, K.LN_BV, K.LN_V
 NH, NC, NS, NX, NY, NCA, NCV = K.LN_NH, K.LN_NC, K.LN_NS, K.LN_NX, K.LN_NY, K.LN_NCA, K.LN_NCV
 v_softmax, v_pick, v_move, v_outcome = K.v_softmax, K.v_pick, K.v_move, K.v_outcome
 v_scales, v_update, v_learn = K.v_scales, K.v_update, K.v_learn
-_inputs, _slot, _computed_move, _fold = K._lane_inputs, K._lane_slot, \
+_inputs, _slot, _computed_move, _fold = K.pattern_inputs, K._lane_slot, \
     K._lane_computed_move, K._lane_fold
 _wall, _back_to_start, _rows = K._lane_wall, K._lane_back_to_start, K._lane_rows
 _cmd, _success = K._lane_cmd, K._lane_success
@@ -376,13 +385,10 @@ def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -
                  "childhood_ns_per_step": {"median": round(statistics.median(child_ns[-len(
                      modes) * repeats:]), 1), "best": round(min(child_ns), 1)}}
     for mode, ts in times.items():
-        out[mode] = {"best": round(min(ts), 1), "median": round(statistics.median(ts), 1),
-                     "per_repeat": [round(v, 1) for v in ts]}
+        out[mode] = spread(ts)
     for name, base in (("lanes_over_single", "single"),
                        *((f"lanes_over_{v}", v) for v in variants)):
-        ratios = [b / a for a, b in zip(times[base], times["lanes"], strict=True)]
-        out[name] = {"median": round(statistics.median(ratios), 3),
-                     "per_repeat": [round(v, 3) for v in ratios]}
+        out[name] = ratios(times["lanes"], times[base])
     out["same_lives"] = same
     out["same_lives_variants"] = same_variants
     return out

@@ -38,13 +38,12 @@ valgrind (as ``benchmarks/instruction_count.py`` counts the kernel's; about 3 mi
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 
 import numba
 import numpy as np
-from _emit import Parser, cpu, emit, positive, summary  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, positive, ratios, spread, summary  # benchmarks/_emit.py
 
 from evoimrl.bench import bench_steps
 from evoimrl.lifetime import kernels as K
@@ -179,11 +178,8 @@ def time_both(seed: int, repeats: int) -> dict:
             times[mode].append(run(i))
     out: dict = {"adult_steps": steps}
     for mode, ts in times.items():
-        out[mode] = {"best": round(min(ts), 1), "median": round(statistics.median(ts), 1),
-                     "per_repeat": [round(v, 1) for v in ts]}
-    ratios = [f / r for f, r in zip(times["floor"], times["real"], strict=True)]
-    out["floor_over_real"] = {"median": round(statistics.median(ratios), 3),
-                              "per_repeat": [round(v, 3) for v in ratios]}
+        out[mode] = spread(ts)
+    out["floor_over_real"] = ratios(times["floor"], times["real"])
     fl, re = out["floor"]["median"], out["real"]["median"]
     out["bound"] = {"median": round(fl + (re - fl) / 4, 1),
                     "best": round(out["floor"]["best"]

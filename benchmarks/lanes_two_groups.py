@@ -23,7 +23,6 @@ from __future__ import annotations
 import ast
 import inspect
 import re
-import statistics
 import sys
 import textwrap
 import time
@@ -31,7 +30,7 @@ import time
 import lanes as LN  # benchmarks/lanes.py
 import numba
 import numpy as np
-from _emit import Parser, cpu, emit, positive, summary  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, positive, ratios, spread, summary  # benchmarks/_emit.py
 
 from evoimrl.lifetime import kernels as K
 
@@ -176,11 +175,8 @@ def time_modes(repeats: int) -> dict:
         same = same and lives["alone"] == lives["one_then_other"] == lives["interleaved"]
     out: dict = {"adult_steps_per_lifetime": adult, "first_call_s": round(first, 1)}
     for mode, ts in times.items():
-        out[mode] = {"best": round(min(ts), 1), "median": round(statistics.median(ts), 1),
-                     "per_repeat": [round(v, 1) for v in ts]}
-    ratios = [b / a for a, b in zip(times["one_then_other"], times["interleaved"], strict=True)]
-    out["interleaved_over_one_then_other"] = {"median": round(statistics.median(ratios), 3),
-                                              "per_repeat": [round(v, 3) for v in ratios]}
+        out[mode] = spread(ts)
+    out["interleaved_over_one_then_other"] = ratios(times["interleaved"], times["one_then_other"])
     out["same_lives"] = same
     return out
 

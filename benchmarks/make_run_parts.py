@@ -16,13 +16,12 @@ the modes alternating. The run directory's figures and report are rewritten.
 from __future__ import annotations
 
 import os
-import statistics
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from _emit import Parser, cpu, emit, positive, refuse, summary  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, positive, refuse, spread, summary  # benchmarks/_emit.py
 
 PY = sys.executable
 EVOIMRL = [PY, "-m", "evoimrl.cli"]
@@ -73,10 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     out: dict = {"command": "python benchmarks/make_run_parts.py " + " ".join(sys.argv[1:]),
                  "cpu": cpu()}
     for mode in modes:
-        out[mode] = {"wall_s": {"best": round(min(walls[mode]), 2),
-                                "median": round(statistics.median(walls[mode]), 2),
-                                "per_repeat": [round(v, 2) for v in walls[mode]]},
-                     "peak_rss_mib": round(max(peaks[mode]), 1)}
+        out[mode] = {"wall_s": spread(walls[mode], 2), "peak_rss_mib": round(max(peaks[mode]), 1)}
     return emit(out, args.out)
 
 

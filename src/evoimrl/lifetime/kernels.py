@@ -637,6 +637,20 @@ def _trailing_zeros(typingctx, m):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def pattern_inputs(key, active):
+    """The indices of the set bits of the pattern ``key`` (at most 63 inputs) into
+    ``active``, lowest first (a few instructions per active input, about 4 of 36); returns
+    their number."""
+    n = 0
+    m = key
+    while m != 0:
+        active[np.uint64(n)] = _trailing_zeros(m)
+        n += 1
+        m &= m - 1
+    return n
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
 def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, rng):
     """Write the indices of the active receptors into ``active``, in increasing order; return
     (their number, the input pattern as a bit mask: bit i set when input i is active,
@@ -669,13 +683,9 @@ def sense_key(pose, raster, inv_res, pad, ahead, lateral, active, sensor_noise, 
                     key |= 1 << (3 * j + col)
     elif 3 * ahead.shape[0] <= 63:
         # the pattern first (vector arithmetic: retina_pattern), then the active inputs from
-        # its set bits, lowest first (a few instructions per active input, about 4 of 36)
+        # its set bits
         key = retina_pattern(raster, ahead, lateral, (x, y), (c, s), (inv_res, pad))
-        m = key
-        while m != 0:
-            active[np.uint64(n)] = _trailing_zeros(m)
-            n += 1
-            m &= m - 1
+        n = pattern_inputs(key, active)
     else:
         for j in range(ahead.shape[0]):
             b = _raster_at(raster, x, y, c, s, ahead[j], lateral[j], inv_res, pad)
@@ -2811,19 +2821,6 @@ def v_retina(typingctx, D, raster, ahead, lateral, scale, active):
     return types.UniTuple(types.int64, LANES)(D, raster, ahead, lateral, scale, active), impl
 
 
-@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def _lane_inputs(key, active):
-    """:func:`kernels.sense_key`'s list of the active inputs (at most 63) from the pattern
-    ``key``: the indices of its set bits, in increasing order, into ``active``."""
-    n = 0
-    m = key
-    while m != 0:
-        active[np.uint64(n)] = _trailing_zeros(m)
-        n += 1
-        m &= m - 1
-    return n
-
-
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: a new pattern is rare
 def _lane_fill(w, L, key, cur, n_cur, fill, experts):
     work = L.work
@@ -3038,10 +3035,10 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active):
                  | (0 if cut3 else 8)) & active
         # the next input: the retina in lanes, the list of active inputs lane by lane
         k0, k1, k2, k3 = v_retina(D, w.raster, w.ahead, w.lateral, scale, active)
-        m0 = _lane_inputs(k0, x0) if a0 else 0
-        m1 = _lane_inputs(k1, x1) if a1 else 0
-        m2 = _lane_inputs(k2, x2) if a2 else 0
-        m3 = _lane_inputs(k3, x3) if a3 else 0
+        m0 = pattern_inputs(k0, x0) if a0 else 0
+        m1 = pattern_inputs(k1, x1) if a1 else 0
+        m2 = pattern_inputs(k2, x2) if a2 else 0
+        m3 = pattern_inputs(k3, x3) if a3 else 0
         # the selector's update (kernels.learn_and_score), its scalars in lanes; a cut lane
         # only scores (kernels.scores). The traces' new scales (kernels._decayed_scale):
         low = v_scales(D, T, decay_a, decay_v) & learn
