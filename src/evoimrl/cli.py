@@ -323,7 +323,7 @@ def _start_executor(args: argparse.Namespace, n_experts: list[int]
     # kernels that must compile: announced, then compiled at the same time
     warm_all(n_experts, announce=not getattr(args, "quiet", False))
     workers = args.workers or default_workers()
-    return (local_executor(workers, n_experts), None, executor_factory(workers, n_experts),
+    return (local_executor(workers), None, executor_factory(workers),
             f"{workers} local worker{'s' if workers > 1 else ''}")
 
 

@@ -8,7 +8,7 @@ import os
 import signal
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor
 from typing import Any
 
@@ -27,30 +27,28 @@ def _leave_quietly(signum: int, frame: Any) -> None:
     os._exit(128 + signum)
 
 
-def _pool_worker(parent: int, n_experts: tuple[int, ...]) -> None:
+def _pool_worker(parent: int) -> None:
     """Initializer of a pool worker: leave when the parent process dies (a killed ``evolve``
     would otherwise leave its workers waiting forever). Ctrl-C (which reaches the whole
     process group) ends a worker at once and without a traceback: the
     parent says what was kept and how to go on, and the workers hold nothing to save. The
-    kernels (``n_experts``: compiled by the parent before the pool starts) are loaded from
-    the cache by the first job that needs each: a worker loads only those its jobs use (each
-    costs its memory: docs/performance.md)."""
+    kernels (compiled before the pool starts: ``warm.warm_all``) are loaded from the cache by
+    the first job that needs each: a worker loads only those its jobs use (each costs its
+    memory: docs/performance.md)."""
     if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # (ignored: the parent's too)
         signal.signal(signal.SIGINT, _leave_quietly)
     threading.Thread(target=_exit_with_parent, args=(parent, 1.0), daemon=True).start()
-    del n_experts
 
 
-def local_executor(workers: int, n_experts: int | Sequence[int] = 3) -> Executor:
+def local_executor(workers: int) -> Executor:
     """``workers`` = 1: in this process; otherwise a pool of fresh (spawned) processes that
-    load the compiled kernels their jobs use (compiled beforehand for each number of children
-    in ``n_experts``, ``run.kernel_numbers``) and exit if this process dies."""
+    load the compiled kernels their jobs use (compile them beforehand: ``warm.warm_all``)
+    and exit if this process dies."""
     if workers == 1:
         return InlineExecutor()
-    numbers = (n_experts,) if isinstance(n_experts, int) else tuple(n_experts)
     ctx = multiprocessing.get_context("spawn")
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_pool_worker,
-                               initargs=(os.getpid(), numbers))
+                               initargs=(os.getpid(),))
 
 
 def dask_executor(address: str, timeout: float = 10.0) -> tuple[Executor, Any]:
@@ -73,6 +71,5 @@ def default_workers() -> int:
                else (os.cpu_count() or 1))
 
 
-def executor_factory(workers: int, n_experts: int | Sequence[int] = 3
-                     ) -> Callable[[], Executor]:
-    return lambda: local_executor(workers, n_experts)
+def executor_factory(workers: int) -> Callable[[], Executor]:
+    return lambda: local_executor(workers)
