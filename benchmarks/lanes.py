@@ -1,7 +1,7 @@
 """Four lifetimes' adult steps in the 4 lanes of AVX2 vectors, against the four in turn.
 
-    python benchmarks/lanes.py [--repeats 7] [--ablate] [--genomes random] [--count]
-        [--out FILE.json]
+    python benchmarks/lanes.py [--repeats 7] [--ablate] [--genomes random] [--childhood]
+        [--count] [--out FILE.json]
 
 The adulthood of the ``paper`` preset's packed selector (``kernels.packed_step``) for 4
 lifetimes at once: the prototype of ``kernels.adult_lanes``, now its loop with the kernel's
@@ -21,13 +21,17 @@ arrays and draws in the order of its life alone, so each life is its life alone 
 (``same_lives``: successes, curves, returns to the start, the final selector, the
 generator's state and the divergence record of every lane, in every repeat).
 
-Timed: the four lives' adulthood (after their childhoods, lived one after the other as in
-``kernels.lifetime_lanes`` and timed apart: ``childhood_ns_per_step``), in turn with
+Timed: the four lives' adulthood (after their childhoods, lived one after the other and
+timed apart: ``childhood_ns_per_step``), in turn with
 ``kernels.adulthood_task`` (``single``), in lanes (``lanes``) and in lanes with the retina
 of the kernel before ``v_retina``, lane by lane (``retina_by_lane``), or with the cells
 loaded by a vector gather (``retina_gather``, ``benchmarks/_retina_gather.py``), alternating
 repeat by repeat in one process (pin it: ``taskset -c 1``); ns per lifetime-step. ``--ablate`` also
 times the lanes without some of their work (timing only: those lives are not the model's).
+``--childhood``: the four childhoods instead, one after the other (``kernels.childhood``, as
+``kernels.lifetime_lanes`` lives them) against in lanes (``benchmarks/_child_lanes.py``: a
+variant, measured slower), the same lives (``same_lives``: weights, counts, divergence
+record, final pose and generator state).
 ``--count``: instructions per lifetime-step counted by valgrind instead (about 6 minutes).
 The loop compiles in this process, uncached (about a minute). Only the ``paper`` preset's
 adult path is covered: the script refuses a lifetime outside it.
@@ -43,6 +47,7 @@ import time
 
 import numba
 import numpy as np
+from _child_lanes import child_lanes  # benchmarks/_child_lanes.py
 from _emit import (  # benchmarks/_emit.py
     Parser,
     cpu,
@@ -306,10 +311,12 @@ def _covered(cfg, setting) -> str | None:
     return ("the lanes cover only " + "; ".join(missing)) if missing else None
 
 
-def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -> dict:
+def _bench_lives(genomes: str) -> tuple:
+    """The bench lifetime's config, world and setting, and the genomes to live: the hand-coded
+    reinforcers in every life, or (``random``) the GA's initial genomes, one per life."""
     from evoimrl.config import load_config
     from evoimrl.genomes import handcoded_genome, random_genome
-    from evoimrl.lifetime.run import _prepare, _setting
+    from evoimrl.lifetime.run import _setting
     from evoimrl.world.world import build_world
 
     cfg = load_config("paper", overrides=bench_steps())
@@ -318,10 +325,40 @@ def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -
     why = _covered(cfg, setting)
     if why:
         refuse(why)
-    if genomes == "random":  # the GA's initial genomes, one per life
+    if genomes == "random":
         pick = [random_genome(cfg, np.random.default_rng(1000 + i)) for i in range(NL * 64)]
     else:
         pick = [handcoded_genome(cfg)] * (NL * 64)
+    return cfg, world, setting, pick
+
+
+def _rounds(modes: dict, four, life, repeats: int, steps: int, check) -> tuple:
+    """Each mode once on lives ``four(0)`` (the cached kernel loaded, the loops here
+    compiled: the first call's seconds), then ``repeats`` rounds of every mode, each on fresh
+    lives ``four(i)``, the same lives in every mode of a round: ns per lifetime-step of each
+    mode (``steps`` per lifetime) and ``check`` given each round's ``life`` of every lane per
+    mode."""
+    t0 = time.perf_counter()
+    for run in modes.values():
+        run(four(0))
+    compile_s = time.perf_counter() - t0
+    times: dict[str, list[float]] = {m: [] for m in modes}
+    for i in range(1, repeats + 1):
+        lives = {}
+        for mode, run in modes.items():
+            lanes = four(i)
+            t = time.perf_counter()
+            run(lanes)
+            times[mode].append((time.perf_counter() - t) / (NL * steps) * 1e9)
+            lives[mode] = [life(L) for L in lanes]
+        check(lives)
+    return compile_s, times
+
+
+def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -> dict:
+    from evoimrl.lifetime.run import _prepare
+
+    cfg, world, setting, pick = _bench_lives(genomes)
     tag = K.experts_tag(cfg.experts.n_experts)
     adult = len(world.tasks) * cfg.lifetime.adulthood_steps_per_task
 
@@ -361,24 +398,15 @@ def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -
                     ("no_sense_rows", 3)):
         if ablate:
             modes[name] = lambda lanes, a=a: in_lanes(lanes, a)
-    t0 = time.perf_counter()
-    for run in modes.values():
-        run(four(0))  # the cached kernel loaded, the lanes' loop compiled
-    compile_s = time.perf_counter() - t0
-    times: dict[str, list[float]] = {m: [] for m in modes}
     same = True
     same_variants: dict[str, bool] = {}
-    for i in range(1, repeats + 1):
-        lives = {}
-        for mode, run in modes.items():
-            lanes = four(i)
-            t = time.perf_counter()
-            run(lanes)
-            times[mode].append((time.perf_counter() - t) / (NL * adult) * 1e9)
-            lives[mode] = [life(L) for L in lanes]
+
+    def check(lives: dict) -> None:
+        nonlocal same
         same = same and lives["single"] == lives["lanes"]
         for name in variants:
             same_variants[name] = same_variants.get(name, True) and lives["single"] == lives[name]
+    compile_s, times = _rounds(modes, four, life, repeats, adult, check)
     out: dict = {"adult_steps_per_lifetime": adult, "n_lanes": NL,
                  "first_call_s": round(compile_s, 1),
                  "childhood_steps_per_lifetime": cfg.childhood_steps,
@@ -391,6 +419,48 @@ def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -
         out[name] = ratios(times["lanes"], times[base])
     out["same_lives"] = same
     out["same_lives_variants"] = same_variants
+    return out
+
+
+def time_childhood(repeats: int, genomes: str = "handcoded") -> dict:
+    """``--childhood``: the four lives' childhoods one after the other (``K.childhood``, as
+    ``kernels.lifetime_lanes`` lives them) and in lanes (``benchmarks/_child_lanes.py``), the
+    same four lives in both, alternating repeat by repeat; ns per childhood lifetime-step."""
+    from evoimrl.lifetime.run import _prepare
+
+    cfg, world, setting, pick = _bench_lives(genomes)
+    tag = K.experts_tag(cfg.experts.n_experts)
+    scratch = K.lanes_scratch()
+
+    def four(i: int) -> tuple:
+        return tuple(_prepare(cfg, world, pick[(NL * i + j) % len(pick)], 10 * i + j + 1, 0,
+                              None) for j in range(NL))
+
+    def in_turn(lanes) -> None:
+        for L in lanes:
+            K.childhood(setting, L, tag)
+
+    def in_lanes(lanes) -> None:
+        child_lanes(setting, lanes, tag, *scratch[:3], (1 << NL) - 1)
+
+    def life(L) -> list:
+        return [L.A.tolist(), L.V.tolist(), L.SU.tolist(), L.su.tolist(), L.stats.tolist(),
+                L.child.counts.tolist(), L.child.bins.tolist(), L.child.diverged.tolist(),
+                L.work.pose.tolist(), str(L.rng.bit_generator.state)]
+
+    modes = {"childhood_in_turn": in_turn, "childhood_in_lanes": in_lanes}
+    same = True
+
+    def check(lives: dict) -> None:
+        nonlocal same
+        same = same and lives["childhood_in_turn"] == lives["childhood_in_lanes"]
+    compile_s, times = _rounds(modes, four, life, repeats, cfg.childhood_steps, check)
+    out: dict = {"childhood_steps_per_lifetime": cfg.childhood_steps, "n_lanes": NL,
+                 "genomes": genomes, "first_call_s": round(compile_s, 1)}
+    for mode, ts in times.items():
+        out[mode] = spread(ts)
+    out["lanes_over_in_turn"] = ratios(times["childhood_in_lanes"], times["childhood_in_turn"])
+    out["same_lives"] = same
     return out
 
 
@@ -461,6 +531,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--genomes", choices=("handcoded", "random"), default="handcoded",
                    help="the hand-coded reinforcers in every life (default), or a random "
                         "genome per life, as in the GA's first generation")
+    p.add_argument("--childhood", action="store_true",
+                   help="time the four childhoods in lanes (benchmarks/_child_lanes.py) "
+                        "against one after the other instead")
     p.add_argument("--count", action="store_true",
                    help="count instructions per lifetime-step with valgrind instead")
     p.add_argument("--counted", nargs=2, help=argparse.SUPPRESS)
@@ -473,6 +546,8 @@ def main(argv: list[str] | None = None) -> int:
               "cpu": cpu()}
     if args.count:
         result["instructions_per_lifetime_step"] = count()
+    elif args.childhood:
+        result.update(time_childhood(args.repeats, args.genomes))
     else:
         result.update(time_modes(args.repeats, args.ablate, args.genomes))
     return emit(result, args.out)

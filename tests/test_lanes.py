@@ -29,17 +29,29 @@ VARIANTS = {
     # the selector's values stop being finite in the first task
     "diverging": ["selector.child_reward=none", "selector.lr_critic=1e6",
                   "selector.lr_actor=1e6"],
+    # the childhood's other options (kernels.child_lanes): its rewards, a useless reinforcer
+    # drawn at random, the selector's traces, a fixed noise region, experts with a hidden
+    # layer, the other actor rule
+    "prediction-error": ["selector.child_reward=prediction_error",
+                         "experts.useless_reinforcers=1", "experts.useless_kind=random"],
+    "competence-progress": ["selector.child_reward=competence_progress",
+                            "selector.childhood_traces=true", "experts.actor_rule=gaussian"],
+    "surprise-corrected": ["selector.child_reward=surprise_corrected",
+                           "world.noise_region=[0, 0, 140, 140]"],
+    "hidden-experts": ["experts.hidden=3"],
 }
+MEASURED = "measured"  # the paper preset with the childhood measures' actor snapshots
 
 
-def _lives(cfg, in_lanes, slots=None):
+def _lives(cfg, in_lanes, slots=None, measures=False):
     """Four lives of ``cfg`` (the hand-coded genome and three random ones), in lanes or
     alone: their trace rows, every array of each lane and each generator's state."""
     world = build_world(cfg.world, cfg.robot)
-    setting = R._setting(cfg, world, 0)
+    setting = R._setting(cfg, world, 0, measures)
     rng = np.random.default_rng(9)
     genomes = [handcoded_genome(cfg)] + [random_genome(cfg, rng) for _ in range(3)]
-    lanes = [R._prepare(cfg, world, g, 11 + j, 0, None) for j, g in enumerate(genomes)]
+    lanes = [R._prepare(cfg, world, g, 11 + j, 0, None, measures)
+             for j, g in enumerate(genomes)]
     if slots:  # a small pattern cache, full after 3/4 of its slots
         lanes = [L._replace(work=L.work._replace(
             ckeys=np.full(slots, -1, dtype=np.int64), cvals=np.zeros((slots, 12))))
@@ -52,16 +64,20 @@ def _lives(cfg, in_lanes, slots=None):
     return rows, [(dict(_arrays(L)), L.rng.bit_generator.state) for L in lanes]
 
 
-@pytest.mark.parametrize("variant", [*VARIANTS, "small-cache"])
+@pytest.mark.parametrize("variant", [*VARIANTS, "small-cache", MEASURED])
 def test_four_lives_in_lanes_are_their_lives_alone_bit_for_bit(variant):
     """Every weight, count, curve, divergence record and generator state of each of the
     four lives, in lanes and alone: the same bits."""
-    cfg = load_config("paper", overrides=SHORT + VARIANTS.get(variant, []))
+    measures = variant == MEASURED  # (a childhood long enough for three snapshots)
+    longer = ["lifetime.childhood_steps_per_expert=4000"] if measures else []
+    cfg = load_config("paper", overrides=SHORT + VARIANTS.get(variant, []) + longer)
     world = build_world(cfg.world, cfg.robot)
     assert R.lanes_cover(cfg, R._setting(cfg, world, 0))
     slots = 64 if variant == "small-cache" else None
-    rows_a, alone = _lives(cfg, False, slots)
-    rows_b, lanes = _lives(cfg, True, slots)
+    if measures:
+        assert 2 * R.snap_every(cfg, True) < cfg.childhood_steps
+    rows_a, alone = _lives(cfg, False, slots, measures)
+    rows_b, lanes = _lives(cfg, True, slots, measures)
     assert tuple(rows_a) == tuple(rows_b)
     for (a, state_a), (b, state_b) in zip(alone, lanes, strict=True):
         assert a.keys() == b.keys()
