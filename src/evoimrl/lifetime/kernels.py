@@ -821,7 +821,10 @@ def move_turned(pose, turn, cos_turn, sin_turn, dist, size, margin, rng):
     return False
 
 
-CACHE_SLOTS = 1 << 14  # size of the adult actor cache (a power of 2); 3/4 of it is filled
+# size of the adult actor cache (a power of 2); 3/4 of it is filled. 8,192 slots: as fast as
+# 16,384 in lanes (a life meets 8,000-12,000 patterns, most steps among its first few
+# thousand) at half the memory per life (docs/performance.md)
+CACHE_SLOTS = 1 << 13
 
 
 # numbers of children (experts plus sub-selectors) with a kernel of their own, N a constant

@@ -1,0 +1,100 @@
+"""Where a pool worker's memory goes: its resident set stage by stage, and by mapping.
+
+    python benchmarks/worker_memory.py [--preset paper] [--set SECTION.KEY=VALUE ...]
+        [--out FILE.json]
+
+A fresh process does what a worker of ``evoimrl evolve`` does, stage by stage: Python and
+numpy, numba, the package as a spawned worker imports it (``evoimrl.cli``, the console
+script's module), the kernels' module, then one job of 4 lives of the preset, full length
+unless ``--set`` shortens them (the kernel ``run_lifetimes`` picks is loaded from numba's
+cache and run; the pages of a life's pattern cache count once its patterns touch them, so a
+short life shows less of it). After each stage it reads ``/proc/self/status``
+(VmRSS, VmHWM) and ``/proc/self/smaps_rollup`` (the anonymous memory, and the file-backed
+rest); at the end ``/proc/self/smaps`` by mapping (each library's resident, private dirty
+and anonymous MiB). File-backed pages count in VmRSS as far as the page cache holds them and
+the process touched (or the kernel mapped around) them, and a library's pages still dirty
+in the page cache (just installed, not yet written back) count as private dirty: the
+resident set of one same run differs from machine to machine, and the anonymous memory is
+the part the process itself makes. Linux only; the numba cache must hold the kernel
+(``python -m evoimrl.lifetime.warm``).
+"""
+
+from __future__ import annotations
+
+import collections
+import sys
+from pathlib import Path
+
+from _emit import Parser, cpu, emit, refuse, summary  # benchmarks/_emit.py
+
+MIB = 1024.0
+
+
+def _status() -> dict:
+    out = {}
+    for line in Path("/proc/self/status").read_text().splitlines():
+        key, _, value = line.partition(":")
+        if key in ("VmRSS", "VmHWM"):
+            out[key] = round(int(value.split()[0]) / MIB, 1)
+    for line in Path("/proc/self/smaps_rollup").read_text().splitlines():
+        parts = line.split()
+        if parts and parts[0] == "Anonymous:":
+            out["anonymous"] = round(int(parts[1]) / MIB, 1)
+    out["file_backed"] = round(out["VmRSS"] - out["anonymous"], 1)
+    return out
+
+
+def _by_mapping(top: int = 8) -> list[dict]:
+    """The ``top`` mappings by resident MiB, the segments of one file summed per permission."""
+    rows: dict[tuple[str, str], collections.Counter] = collections.defaultdict(
+        collections.Counter)
+    key = ("?", "?")
+    for line in Path("/proc/self/smaps").read_text().splitlines():
+        parts = line.split()
+        if parts and "-" in parts[0] and not parts[0].endswith(":"):
+            name = parts[5] if len(parts) > 5 else "[anonymous]"
+            key = (Path(name).name if name.startswith("/") else name, parts[1])
+        elif parts and parts[0] in ("Rss:", "Private_Dirty:", "Anonymous:"):
+            rows[key][parts[0].rstrip(":")] += int(parts[1])
+    ranked = sorted(rows.items(), key=lambda kv: -kv[1]["Rss"])[:top]
+    return [{"mapping": name, "perms": perms, "rss": round(c["Rss"] / MIB, 1),
+             "private_dirty": round(c["Private_Dirty"] / MIB, 1),
+             "anonymous": round(c["Anonymous"] / MIB, 1)} for (name, perms), c in ranked]
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = Parser(description=summary(__doc__))
+    p.add_argument("--preset", default="paper")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    p.add_argument("--out", default=None, help="also write the JSON here")
+    args = p.parse_args(argv)
+    if not Path("/proc/self/smaps_rollup").exists():
+        refuse("needs Linux's /proc/self/smaps_rollup")
+    stages = {}
+    import numpy as np  # noqa: F401
+    stages["python_numpy"] = _status()
+    import numba  # noqa: F401
+    stages["numba"] = _status()
+    import evoimrl.cli  # noqa: F401
+    stages["evoimrl_cli"] = _status()
+    from evoimrl.config import load_config
+    from evoimrl.errors import ConfigError
+    from evoimrl.genomes import handcoded_genome
+    from evoimrl.lifetime import kernels  # noqa: F401
+    from evoimrl.lifetime.run import run_lifetimes
+    stages["kernels_module"] = _status()
+    try:
+        cfg = load_config(args.preset, overrides=args.set)
+    except ConfigError as e:
+        refuse(str(e))
+    run_lifetimes(cfg, [handcoded_genome(cfg)] * 4, [0, 1, 2, 3])
+    stages["one_job_of_4"] = _status()
+    result = {"command": "python benchmarks/worker_memory.py " + " ".join(sys.argv[1:]),
+              "cpu": cpu(), "preset": args.preset, "overrides": args.set, "unit": "MiB",
+              "package": str(Path(evoimrl.cli.__file__).parents[1]), "stages": stages,
+              "by_mapping": _by_mapping()}
+    return emit(result, args.out)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
