@@ -10,7 +10,8 @@ after the other, then their adulthood in lanes (``kernels.adult_lanes``, as
 sizes alternating round by round, the same four lives for every size. The cache changes no
 life: ``same_lives`` checks each lane's successes, curves, final selector and generator state
 across the sizes. Reports ns per adult lifetime-step per size, the patterns each lane cached
-(``filled``: at most 3/4 of the slots) and the memory of each lane's table. Pin it
+(``filled``: at most 3/4 of the slots) and the memory of each lane's table. Sizes from 4 to
+65,536 (the kernel's probe hashes a pattern to 16 bits). Pin it
 (``taskset -c 1``) on an otherwise idle machine. The kernel must be in numba's cache
 (``python -m evoimrl.lifetime.warm``).
 """
@@ -44,8 +45,11 @@ def _sizes(text: str) -> list[int]:
         sizes = [int(v) for v in text.split(",")]
     except ValueError:
         sizes = []
-    if len(sizes) < 2 or any(s < 4 or s & (s - 1) for s in sizes):
-        refuse(f"--slots: {text!r}: two or more powers of 2 of at least 4, comma-separated")
+    # (the kernel's probe hashes a pattern to 16 bits: a larger table is not all reached)
+    if (len(sizes) < 2 or len(set(sizes)) < len(sizes)
+            or any(s < 4 or s > 65_536 or s & (s - 1) for s in sizes)):
+        refuse(f"--slots: {text!r}: two or more different powers of 2 from 4 to 65536, "
+               "comma-separated")
     return sizes
 
 
@@ -65,9 +69,9 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         cfg = load_config("paper", overrides=args.set)
+        world = build_world(cfg.world, cfg.robot)
     except ConfigError as e:
         refuse(str(e))
-    world = build_world(cfg.world, cfg.robot)
     setting = _setting(cfg, world, 0)
     if not lanes_cover(cfg, setting):
         refuse("the adult lanes do not cover this setting (kernels.lanes_cover)")
@@ -99,8 +103,8 @@ def main(argv: list[str] | None = None) -> int:
         return time.perf_counter() - t, fills
 
     def life(L) -> list:
-        return [L.successes.tolist(), L.curves.tolist(), L.SU.tolist(), L.su.tolist(),
-                str(L.rng.bit_generator.state)]
+        return [L.successes.tolist(), L.curves.tolist(), L.decisions.tolist(), L.SU.tolist(),
+                L.su.tolist(), str(L.rng.bit_generator.state)]
 
     steps = NL * len(world.tasks) * cfg.lifetime.adulthood_steps_per_task
     adult(four(0, sizes[0]))  # the kernel loaded

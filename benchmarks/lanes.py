@@ -33,8 +33,9 @@ times the lanes without some of their work (timing only: those lives are not the
 variant, measured slower), the same lives (``same_lives``: weights, counts, divergence
 record, final pose and generator state).
 ``--count``: instructions per lifetime-step counted by valgrind instead (about 6 minutes).
-The loop compiles in this process, uncached (about a minute). Only the ``paper`` preset's
-adult path is covered: the script refuses a lifetime outside it.
+The loop compiles in this process, uncached (about a minute; with ``--childhood``, 3-4
+minutes). Only the ``paper`` preset's adult path is covered: the script refuses a lifetime
+outside it.
 """
 
 from __future__ import annotations
@@ -542,6 +543,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.counted:
         _counted(int(args.counted[0]), args.counted[1])
         return 0
+    if args.childhood and (args.ablate or args.count):
+        refuse("--childhood times the childhoods: not with --ablate or --count")
     result = {"command": "python benchmarks/lanes.py " + " ".join(sys.argv[1:]),
               "cpu": cpu()}
     if args.count:

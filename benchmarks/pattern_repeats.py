@@ -43,6 +43,9 @@ def patterns(world, P: np.ndarray, trace: np.ndarray) -> tuple[np.ndarray, np.nd
     return key, n
 
 
+CHUNK = 100_000  # traced steps per chunk of bound_reads
+
+
 def cell_margins(raster: np.ndarray, cap: int = 80) -> np.ndarray:
     """Per raster cell, its chessboard distance in cells to the nearest cell of another colour
     (the bits ``& 7``), at most ``cap`` (a smaller value is a safe underestimate)."""
@@ -73,20 +76,22 @@ def bound_reads(world, P: np.ndarray, trace: np.ndarray, margins: np.ndarray) ->
     robot) stays below the smallest distance from a sampling point to a cell of another colour
     (its cell's margin less one cell): no sampling point can then have left its colour."""
     x, y, h = (trace[:, c] for c in (K.T_X, K.T_Y, K.T_HEADING))
-    c, s = np.cos(h), np.sin(h)
+    safe = np.empty(len(x))
     ahead, lateral = world.ahead[None], world.lateral[None]
-    px = x[:, None] + ahead * c[:, None] - lateral * s[:, None]
-    py = y[:, None] + ahead * s[:, None] + lateral * c[:, None]
-    ix = (px * P[K.P_INV_RES] + P[K.P_PAD]).astype(np.int64)
-    iy = (py * P[K.P_INV_RES] + P[K.P_PAD]).astype(np.int64)
-    safe = (margins[iy, ix] - 1).min(axis=1) / P[K.P_INV_RES] - 1e-6  # cm
+    for a in range(0, len(x), CHUNK):  # (12 points a step: in chunks, a few MB at a time)
+        b = min(a + CHUNK, len(x))
+        c, s = np.cos(h[a:b, None]), np.sin(h[a:b, None])
+        ix = ((x[a:b, None] + ahead * c - lateral * s) * P[K.P_INV_RES] + P[K.P_PAD])
+        iy = ((y[a:b, None] + ahead * s + lateral * c) * P[K.P_INV_RES] + P[K.P_PAD])
+        m = margins[iy.astype(np.int64), ix.astype(np.int64)]
+        safe[a:b] = (m - 1).min(axis=1) / P[K.P_INV_RES] - 1e-6  # cm
     rho = float(np.hypot(world.ahead, world.lateral).max())
     turn = np.abs((np.diff(h) + math.pi) % (2 * math.pi) - math.pi)
     moved = np.hypot(np.diff(x), np.diff(y)) + rho * turn
     reads, acc, budget = 1, 0.0, safe[0]
     for t in range(1, len(x)):
         acc += moved[t - 1]
-        if acc >= budget:
+        if acc > 0.0 and acc >= budget:  # (a robot that has not moved senses the same)
             reads, acc, budget = reads + 1, 0.0, safe[t]
     return reads / len(x)
 

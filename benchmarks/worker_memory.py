@@ -7,16 +7,15 @@ A fresh process does what a worker of ``evoimrl evolve`` does, stage by stage: P
 numpy, numba, the package as a spawned worker imports it (``evoimrl.cli``, the console
 script's module), the kernels' module, then one job of 4 lives of the preset, full length
 unless ``--set`` shortens them (the kernel ``run_lifetimes`` picks is loaded from numba's
-cache and run; the pages of a life's pattern cache count once its patterns touch them, so a
-short life shows less of it). After each stage it reads ``/proc/self/status``
-(VmRSS, VmHWM) and ``/proc/self/smaps_rollup`` (the anonymous memory, and the file-backed
-rest); at the end ``/proc/self/smaps`` by mapping (each library's resident, private dirty
-and anonymous MiB). File-backed pages count in VmRSS as far as the page cache holds them and
-the process touched (or the kernel mapped around) them, and a library's pages still dirty
-in the page cache (just installed, not yet written back) count as private dirty: the
-resident set of one same run differs from machine to machine, and the anonymous memory is
-the part the process itself makes. Linux only; the numba cache must hold the kernel
-(``python -m evoimrl.lifetime.warm``).
+cache and run; the pages of a life's pattern cache's commands count once its patterns touch
+them, so a short life shows less of it). After each stage it reads ``/proc/self/status``
+(VmRSS and its anonymous and file-backed parts, VmHWM); at the end ``/proc/self/smaps`` by
+mapping (each library's resident, private dirty and anonymous MiB). File-backed pages count
+in VmRSS as far as the page cache holds them and the process touched (or the kernel mapped
+around) them, and a library's pages still dirty in the page cache (just installed, not yet
+written back) count as private dirty: the resident set of one same run differs from machine
+to machine, and the anonymous memory is the part the process itself makes. Linux only; the
+numba cache must hold the kernel (``python -m evoimrl.lifetime.warm``).
 """
 
 from __future__ import annotations
@@ -31,16 +30,15 @@ MIB = 1024.0
 
 
 def _status() -> dict:
+    """VmRSS and VmHWM, and VmRSS's anonymous and file-backed (and shared-memory) parts, from
+    one reading of /proc/self/status."""
+    names = {"VmRSS": "VmRSS", "VmHWM": "VmHWM", "RssAnon": "anonymous",
+             "RssFile": "file_backed", "RssShmem": "shared_memory"}
     out = {}
     for line in Path("/proc/self/status").read_text().splitlines():
         key, _, value = line.partition(":")
-        if key in ("VmRSS", "VmHWM"):
-            out[key] = round(int(value.split()[0]) / MIB, 1)
-    for line in Path("/proc/self/smaps_rollup").read_text().splitlines():
-        parts = line.split()
-        if parts and parts[0] == "Anonymous:":
-            out["anonymous"] = round(int(parts[1]) / MIB, 1)
-    out["file_backed"] = round(out["VmRSS"] - out["anonymous"], 1)
+        if key in names:
+            out[names[key]] = round(int(value.split()[0]) / MIB, 1)
     return out
 
 
@@ -52,7 +50,7 @@ def _by_mapping(top: int = 8) -> list[dict]:
     for line in Path("/proc/self/smaps").read_text().splitlines():
         parts = line.split()
         if parts and "-" in parts[0] and not parts[0].endswith(":"):
-            name = parts[5] if len(parts) > 5 else "[anonymous]"
+            name = " ".join(parts[5:]) if len(parts) > 5 else "[anonymous]"
             key = (Path(name).name if name.startswith("/") else name, parts[1])
         elif parts and parts[0] in ("Rss:", "Private_Dirty:", "Anonymous:"):
             rows[key][parts[0].rstrip(":")] += int(parts[1])
@@ -68,8 +66,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
     p.add_argument("--out", default=None, help="also write the JSON here")
     args = p.parse_args(argv)
-    if not Path("/proc/self/smaps_rollup").exists():
-        refuse("needs Linux's /proc/self/smaps_rollup")
+    if not Path("/proc/self/smaps").exists():
+        refuse("needs Linux's /proc/self/smaps")
     stages = {}
     import numpy as np  # noqa: F401
     stages["python_numpy"] = _status()
@@ -77,14 +75,19 @@ def main(argv: list[str] | None = None) -> int:
     stages["numba"] = _status()
     import evoimrl.cli  # noqa: F401
     stages["evoimrl_cli"] = _status()
+    from evoimrl.presets import PRESETS  # (before the kernels and the job: the stages' imports
+    if args.preset not in PRESETS:      # are a second's work, and the package's first)
+        refuse(f"--preset: {args.preset!r}: one of {', '.join(PRESETS)}")
     from evoimrl.config import load_config
     from evoimrl.errors import ConfigError
     from evoimrl.genomes import handcoded_genome
     from evoimrl.lifetime import kernels  # noqa: F401
     from evoimrl.lifetime.run import run_lifetimes
     stages["kernels_module"] = _status()
+    from evoimrl.world.world import build_world
     try:
         cfg = load_config(args.preset, overrides=args.set)
+        build_world(cfg.world, cfg.robot)
     except ConfigError as e:
         refuse(str(e))
     run_lifetimes(cfg, [handcoded_genome(cfg)] * 4, [0, 1, 2, 3])

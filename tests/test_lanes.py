@@ -29,9 +29,9 @@ VARIANTS = {
     # the selector's values stop being finite in the first task
     "diverging": ["selector.child_reward=none", "selector.lr_critic=1e6",
                   "selector.lr_actor=1e6"],
-    # the childhood's other options (kernels.child_lanes): its rewards, a useless reinforcer
-    # drawn at random, the selector's traces, a fixed noise region, experts with a hidden
-    # layer, the other actor rule
+    # the childhood's other options, before the adulthood in lanes: its rewards, a useless
+    # reinforcer drawn at random, the selector's traces, a fixed noise region, experts with
+    # a hidden layer, the other actor rule
     "prediction-error": ["selector.child_reward=prediction_error",
                          "experts.useless_reinforcers=1", "experts.useless_kind=random"],
     "competence-progress": ["selector.child_reward=competence_progress",

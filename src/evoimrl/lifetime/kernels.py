@@ -822,8 +822,8 @@ def move_turned(pose, turn, cos_turn, sin_turn, dist, size, margin, rng):
 
 
 # size of the adult actor cache (a power of 2); 3/4 of it is filled. 8,192 slots: as fast as
-# 16,384 in lanes (a life meets 8,000-12,000 patterns, most steps among its first few
-# thousand) at half the memory per life (docs/performance.md)
+# 16,384 in lanes (a full life meets some 6,000 to more than 12,000 patterns, most of its
+# steps among its first few thousand) at half the memory per life (docs/performance.md)
 CACHE_SLOTS = 1 << 13
 
 
