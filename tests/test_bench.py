@@ -85,6 +85,15 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
     ("lanes_two_groups.py", ["--repeats", "0"], "--repeats"),
     ("make_run_parts.py", ["/nonexistent/run"], "RUN_DIR"),
     ("make_run_parts.py", [".", "--repeats", "0"], "--repeats"),
+    ("lanes.py", ["--childhood", "--ablate"], "--childhood"),
+    ("lanes.py", ["--childhood", "--count"], "--childhood"),
+    ("cache_slots.py", ["--slots", "8192,8192"], "--slots"),
+    ("cache_slots.py", ["--slots", "8192,3000"], "--slots"),
+    ("cache_slots.py", ["--slots", "131072,8192"], "--slots"),
+    ("cache_slots.py", ["--slots", "8192"], "--slots"),
+    ("cache_slots.py", ["--set", "world.floor=moon"], "world.floor"),
+    ("cache_slots.py", ["--repeats", "0"], "--repeats"),
+    ("worker_memory.py", ["--preset", "nope"], "--preset"),
 ])
 def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     """Before any compile: exit 2, one line naming the argument."""
