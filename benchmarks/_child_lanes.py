@@ -7,14 +7,13 @@ setting ``kernels.lanes_cover`` accepts: the retina in one pass (``kernels.v_ret
 softmax and the choice (``kernels.v_softmax``, ``kernels.v_pick``) and the actors' sigmoids
 (``v_sigmoid``) in lanes; each lane's inputs, rows, draws (in the order of its life alone),
 learning, counts and move lane by lane with the kernel's functions, so each life is its
-childhood alone bit for bit (``same_lives``). The few helpers below that take a lane's pose
-as scalars, or split a kernel function in two, do the kernel's arithmetic in its order.
+childhood alone bit for bit (``same_lives``). The kernel's functions that take a pose as
+scalars (``kernels.moved``, ``kernels.context_at``) or do part of another
+(``kernels.selector_logits``, ``kernels.expert_nets``, ``kernels.act_noise``) serve it.
 Compiled uncached in the process that imports it.
 """
 
 from __future__ import annotations
-
-import math
 
 import numba
 from numba.core import types
@@ -41,8 +40,6 @@ from evoimrl.lifetime.kernels import (
     LN_Y,
     LN_Z,
     P_ARENA,
-    P_CENTRE_AHEAD,
-    P_CENTRE_LATERAL,
     P_CHILD_REWARD_SCALE,
     P_E_GAMMA,
     P_E_LR_ACTOR,
@@ -52,17 +49,12 @@ from evoimrl.lifetime.kernels import (
     P_NOISE_END,
     P_NOISE_START,
     P_PAD,
-    P_REGION_X0,
-    P_REGION_X1,
-    P_REGION_Y0,
-    P_REGION_Y1,
     P_S_ACTOR_TRACE,
     P_S_CRITIC_TRACE,
     P_S_ENTROPY,
     P_S_GAMMA,
     P_S_LR_ACTOR,
     P_S_LR_CRITIC,
-    TS_BETA_A,
     _c,
     _clear_hidden_traces,
     _clear_traces,
@@ -71,108 +63,26 @@ from evoimrl.lifetime.kernels import (
     _lane_data,
     _lane_pose_in,
     _lane_pose_out,
-    _nets,
     _vl,
     _vs,
-    _wrap,
+    act_noise,
+    centre_in_region_at,
     child_signal,
+    context_at,
     expert_learn,
-    expert_out_hidden,
+    expert_nets,
     motor,
+    moved,
     pattern_inputs,
     reinforcement,
+    selector_logits,
     selector_traces_end,
     selector_update,
     set_heading,
-    stack_scratch,
     v_pick,
     v_retina,
     v_softmax,
 )
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy")
-def context_at(P, raster, x, y, c, s):
-    """The colour under the retina (model.md#childhood-rewards) of a robot at (x, y) heading
-    (c, s) = (cos, sin): the floor's colour bits at the centre of the sampling patch, as 0-2
-    one colour, 3 bare floor, 4 several (junction)."""
-    cx = x + P[P_CENTRE_AHEAD] * c - P[P_CENTRE_LATERAL] * s
-    cy = y + P[P_CENTRE_AHEAD] * s + P[P_CENTRE_LATERAL] * c
-    b = raster[int(cy * P[P_INV_RES] + P[P_PAD]), int(cx * P[P_INV_RES] + P[P_PAD])] & 7
-    if b == 0:
-        return 3
-    if b & (b - 1):
-        return 4
-    return 0 if b == 1 else (1 if b == 2 else 2)
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy")
-def centre_in_region_at(P, x, y, c, s):
-    """Is the centre of the retina's sampling patch of a robot at (x, y) heading (c, s)
-    inside the noise region?"""
-    cx = x + P[P_CENTRE_AHEAD] * c - P[P_CENTRE_LATERAL] * s
-    cy = y + P[P_CENTRE_AHEAD] * s + P[P_CENTRE_LATERAL] * c
-    return P[P_REGION_X0] <= cx < P[P_REGION_X1] and P[P_REGION_Y0] <= cy < P[P_REGION_Y1]
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy")
-def moved(x, y, h, turn, dist, size, margin, rng):
-    """The pose (x, y, heading, cos, sin) after rotating by ``turn``, then translating by
-    ``dist``, and whether a wall stopped it: at a wall the robot stays and turns randomly
-    (one uniform drawn only then)."""
-    h = _wrap(h + turn)
-    c = math.cos(h)
-    s = math.sin(h)
-    nx = x + dist * c
-    ny = y + dist * s
-    if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
-        h = _wrap(h + 2.0 * math.pi * rng.random() - math.pi)
-        return x, y, h, math.cos(h), math.sin(h), True
-    return nx, ny, h, c, s, False
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy")
-def selector_logits(SU, EU, ts, active, n, probs, ne):
-    """probs[:ne] = the selector's logits U x~ on the current input. The weights are U = SU +
-    beta EU while an eligibility trace is active (see ``kernels.selector_learn``; beta =
-    ``ts[TS_BETA_A]``). ``ne`` = N, the number of experts, as a compile-time constant where
-    the caller has one (see ``kernels.lifetime_kernel``)."""
-    beta = ts[TS_BETA_A]
-    if beta == 0.0:
-        _nets(SU, 0, ne, active, n, probs)
-    else:  # one pass over the active inputs for both parts of the lazy weights
-        b = SU.shape[0] - 1
-        acc = stack_scratch()  # (sums kept in registers: see stack_scratch)
-        for j in range(ne):
-            acc[j] = SU[b, j] + beta * EU[b, j]
-        for i in range(n):
-            r = active[i]
-            for j in range(ne):
-                acc[j] += SU[r, j] + beta * EU[r, j]
-        for j in range(ne):
-            probs[j] = acc[j]
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy")
-def expert_nets(A, EH, k, active, n, y):
-    """y = the two pre-sigmoid outputs A_k x~ of expert k's actor (with a hidden layer:
-    ``kernels.expert_out_hidden``)."""
-    if EH.h.shape[0] > 1:
-        expert_out_hidden(EH, k, active, n, y)
-    else:
-        _nets(A, 2 * k, 2, active, n, y)
-
-
-@numba.njit(inline="always", _nrt=False, error_model="numpy")
-def act_noise(y, a, sigma, rng):
-    """a = clip(y + N(0, sigma^2), 0, 1) for the actor's outputs y (two normals drawn if
-    sigma > 0, in output order)."""
-    for o in range(2):
-        v = y[o]
-        if sigma > 0.0:
-            v += sigma * rng.normal()
-        a[o] = min(1.0, max(0.0, v))
-
 
 LN_AY = 64  # (in T) the actors' two outputs y_0, y_1 of the lanes' childhood steps
 

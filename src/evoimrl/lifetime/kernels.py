@@ -737,11 +737,12 @@ def region_noise(P, pose, ahead, lateral, active, n, scratch, rng):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def context_of(P, raster, pose):
-    """The colour under the retina (model.md#childhood-rewards): the floor's colour bits at
-    the centre of the sampling patch, as 0-2 one colour, 3 bare floor, 4 several (junction)."""
-    cx = pose[0] + P[P_CENTRE_AHEAD] * pose[3] - P[P_CENTRE_LATERAL] * pose[4]
-    cy = pose[1] + P[P_CENTRE_AHEAD] * pose[4] + P[P_CENTRE_LATERAL] * pose[3]
+def context_at(P, raster, x, y, c, s):
+    """The colour under the retina (model.md#childhood-rewards) of a robot at (x, y) heading
+    (c, s) = (cos, sin): the floor's colour bits at the centre of the sampling patch, as 0-2
+    one colour, 3 bare floor, 4 several (junction)."""
+    cx = x + P[P_CENTRE_AHEAD] * c - P[P_CENTRE_LATERAL] * s
+    cy = y + P[P_CENTRE_AHEAD] * s + P[P_CENTRE_LATERAL] * c
     b = raster[int(cy * P[P_INV_RES] + P[P_PAD]), int(cx * P[P_INV_RES] + P[P_PAD])] & 7
     if b == 0:
         return 3
@@ -751,11 +752,24 @@ def context_of(P, raster, pose):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def centre_in_region(P, pose):
-    """Is the centre of the retina's sampling patch inside the noise region?"""
-    cx = pose[0] + P[P_CENTRE_AHEAD] * pose[3] - P[P_CENTRE_LATERAL] * pose[4]
-    cy = pose[1] + P[P_CENTRE_AHEAD] * pose[4] + P[P_CENTRE_LATERAL] * pose[3]
+def context_of(P, raster, pose):
+    """:func:`context_at` of ``pose`` (x, y, heading, cos, sin)."""
+    return context_at(P, raster, pose[0], pose[1], pose[3], pose[4])
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def centre_in_region_at(P, x, y, c, s):
+    """Is the centre of the retina's sampling patch of a robot at (x, y) heading (c, s)
+    inside the noise region?"""
+    cx = x + P[P_CENTRE_AHEAD] * c - P[P_CENTRE_LATERAL] * s
+    cy = y + P[P_CENTRE_AHEAD] * s + P[P_CENTRE_LATERAL] * c
     return P[P_REGION_X0] <= cx < P[P_REGION_X1] and P[P_REGION_Y0] <= cy < P[P_REGION_Y1]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def centre_in_region(P, pose):
+    """:func:`centre_in_region_at` of ``pose``."""
+    return centre_in_region_at(P, pose[0], pose[1], pose[3], pose[4])
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -784,19 +798,28 @@ def set_heading(pose, h):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def move(pose, turn, dist, size, margin, rng):
-    """Rotate by ``turn``, then translate by ``dist``; at a wall, stay and turn randomly
-    (one uniform drawn only then). Updates pose (x, y, heading, cos, sin) in place; returns
-    True on a wall hit."""
-    set_heading(pose, _wrap(pose[2] + turn))
-    nx = pose[0] + dist * pose[3]
-    ny = pose[1] + dist * pose[4]
+def moved(x, y, h, turn, dist, size, margin, rng):
+    """The pose (x, y, heading, cos, sin) after rotating by ``turn``, then translating by
+    ``dist``, and whether a wall stopped it: at a wall the robot stays and turns randomly
+    (one uniform drawn only then)."""
+    h = _wrap(h + turn)
+    c = math.cos(h)
+    s = math.sin(h)
+    nx = x + dist * c
+    ny = y + dist * s
     if nx < margin or nx > size - margin or ny < margin or ny > size - margin:
-        set_heading(pose, _wrap(pose[2] + 2.0 * math.pi * rng.random() - math.pi))
-        return True
-    pose[0] = nx
-    pose[1] = ny
-    return False
+        h = _wrap(h + 2.0 * math.pi * rng.random() - math.pi)
+        return x, y, h, math.cos(h), math.sin(h), True
+    return nx, ny, h, c, s, False
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def move(pose, turn, dist, size, margin, rng):
+    """:func:`moved` of ``pose`` (x, y, heading, cos, sin), in place; returns True on a wall
+    hit."""
+    pose[0], pose[1], pose[2], pose[3], pose[4], hit = moved(pose[0], pose[1], pose[2], turn,
+                                                             dist, size, margin, rng)
+    return hit
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -935,12 +958,11 @@ def choose(policy, ne, probs, rng):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def select(SU, EU, ts, active, n, policy, probs, rng, ne):
-    """Choose an expert from the selector's outputs on the current input (one uniform; see
-    :func:`choose`). The weights are U = SU + beta EU while an eligibility trace is active
-    (see :func:`selector_learn`; beta = ``ts[TS_BETA_A]``). ``ne`` = N, the number of
-    experts, as a compile-time constant where the caller has one (see
-    :func:`lifetime_kernel`)."""
+def selector_logits(SU, EU, ts, active, n, probs, ne):
+    """probs[:ne] = the selector's logits U x~ on the current input. The weights are U = SU +
+    beta EU while an eligibility trace is active (see :func:`selector_learn`; beta =
+    ``ts[TS_BETA_A]``). ``ne`` = N, the number of experts, as a compile-time constant where
+    the caller has one (see :func:`lifetime_kernel`)."""
     beta = ts[TS_BETA_A]
     if beta == 0.0:
         _nets(SU, 0, ne, active, n, probs)
@@ -955,6 +977,13 @@ def select(SU, EU, ts, active, n, policy, probs, rng, ne):
                 acc[j] += SU[r, j] + beta * EU[r, j]
         for j in range(ne):
             probs[j] = acc[j]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def select(SU, EU, ts, active, n, policy, probs, rng, ne):
+    """Choose an expert from the selector's outputs on the current input
+    (:func:`selector_logits`, then :func:`choose`: one uniform)."""
+    selector_logits(SU, EU, ts, active, n, probs, ne)
     return choose(policy, ne, probs, rng)
 
 
@@ -1564,19 +1593,34 @@ def expert_learn(A, V, EH, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r, gamma
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def expert_act(A, EH, k, active, n, sigma, y, a, rng):
-    """y = sigmoid(A_k x~) (with a hidden layer: :func:`expert_out_hidden`);
-    a = clip(y + N(0, sigma^2), 0, 1) (two normals drawn if sigma > 0)."""
+def expert_nets(A, EH, k, active, n, y):
+    """y = the two pre-sigmoid outputs A_k x~ of expert k's actor (with a hidden layer:
+    :func:`expert_out_hidden`)."""
     if EH.h.shape[0] > 1:
         expert_out_hidden(EH, k, active, n, y)
     else:
         _nets(A, 2 * k, 2, active, n, y)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def act_noise(y, a, sigma, rng):
+    """a = clip(y + N(0, sigma^2), 0, 1) for the actor's outputs y (two normals drawn if
+    sigma > 0, in output order)."""
     for o in range(2):
-        y[o] = _sigmoid(y[o])
         v = y[o]
         if sigma > 0.0:
             v += sigma * rng.normal()
         a[o] = min(1.0, max(0.0, v))
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def expert_act(A, EH, k, active, n, sigma, y, a, rng):
+    """y = sigmoid(A_k x~) (:func:`expert_nets`); a = clip(y + N(0, sigma^2), 0, 1)
+    (:func:`act_noise`)."""
+    expert_nets(A, EH, k, active, n, y)
+    for o in range(2):
+        y[o] = _sigmoid(y[o])
+    act_noise(y, a, sigma, rng)
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
