@@ -1732,6 +1732,139 @@ def _diverged(L, phase, t, network):
         d[2] = network
 
 
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def child_select(L, active, n, policy, probs, sums, ne):
+    """:func:`select` for :func:`childhood`'s fused steps (the selector without traces or
+    hidden layer, no sub-selectors), whose one pass over the active inputs also sums the
+    units the learning step needs on x_t: ``sums[:N]`` every reinforcer's R_j x~,
+    ``sums[N:2N]`` every evaluator's V_j x~, ``sums[2N]`` the selector's evaluation. Each
+    sum adds the bias, then the rows in input order, as :func:`_nets` does."""
+    SU, su, R, V = L.SU, L.su, L.R, L.V
+    b = SU.shape[0] - 1
+    acc = stack_scratch()  # (sums kept in registers: see stack_scratch)
+    for j in range(ne):
+        acc[j] = SU[b, j]
+        acc[ne + j] = R[b, j]
+        acc[2 * ne + j] = V[b, j]
+    u = su[b, 0]
+    for i in range(n):
+        r = active[i]
+        for j in range(ne):
+            acc[j] += SU[r, j]
+            acc[ne + j] += R[r, j]
+            acc[2 * ne + j] += V[r, j]
+        u += su[r, 0]
+    for j in range(ne):
+        probs[j] = acc[j]
+        sums[j] = acc[ne + j]
+        sums[ne + j] = acc[2 * ne + j]
+    sums[2 * ne] = u
+    return choose(policy, ne, probs, L.rng)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def child_act(L, k, active, n, sigma, y, a):
+    """:func:`expert_act` for :func:`childhood`'s fused steps, whose pass over x_t also sums
+    V_k x~ and the selector's evaluation on it, after this step's updates: the values of
+    x_t the next step's learning needs (it becomes x_{t-1}, and nothing changes V or the
+    selector's weights before that step's updates). Returns them."""
+    A, V, su = L.A, L.V, L.su
+    b = A.shape[0] - 1
+    z0, z1, v, u = A[b, 2 * k], A[b, 2 * k + 1], V[b, k], su[b, 0]
+    for i in range(n):
+        r = active[i]
+        z0 += A[r, 2 * k]
+        z1 += A[r, 2 * k + 1]
+        v += V[r, k]
+        u += su[r, 0]
+    y[0] = _sigmoid(z0)
+    y[1] = _sigmoid(z1)
+    act_noise(y, a, sigma, L.rng)
+    return v, u
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _child_row(L, q, k, steps, ga, ge, policy, entropic, ne):
+    """:func:`child_learn_fused`'s updates of input row q: V_k, the actor's two units of k,
+    the selector's evaluation and its actor (the chosen unit's step with policy 0; with
+    policy 1 every unit's step, then its entropy step)."""
+    step_v, step_a0, step_a1, step_s, step_u = steps
+    L.V[q, k] += step_v
+    L.A[q, 2 * k] += step_a0
+    L.A[q, 2 * k + 1] += step_a1
+    L.su[q, 0] += step_s
+    if policy == 0:
+        L.SU[q, k] += step_u
+    else:
+        for j in range(ne):
+            L.SU[q, j] += ga[j]
+        if entropic:
+            for j in range(ne):
+                L.SU[q, j] += ge[j]
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def child_learn_fused(w, L, k, prev, n_prev, sums, v_prev, u_prev, c_prev, c, t, ne):
+    """Step 2 of :func:`childhood` in its fused form: expert k (k == k_{t-1}) learns, and the
+    selector learns from its childhood reward, in one pass over the active inputs of x_{t-1}
+    instead of eleven passes of :func:`reinforcement`, :func:`expert_learn` and
+    :func:`selector_learn`. The sums on x_t come from :func:`child_select` (``sums``), those
+    on x_{t-1} from the previous step's :func:`child_act` (``v_prev`` = V_k x~_{t-1},
+    ``u_prev`` the selector's evaluation); one loop then updates V_k, the actor's two units
+    of k and the selector (its actor step, then its entropy step: two additions in that
+    order, as in the separate passes).
+
+    Each sum adds the same terms in the same order and each weight gets the same additions:
+    the same arithmetic as the separate functions, bit for bit, and the same draws (a useless
+    reinforcer's uniform). Leaves ``work.grad`` as :func:`selector_learn` does. Returns the
+    expert's surprise s."""
+    P, I = w.P, w.I
+    if k >= ne - I[I_USELESS]:
+        rr = 2.0 * L.rng.random() - 1.0 if I[I_USELESS_RANDOM] != 0 else 0.0
+    else:
+        rr = 2.0 * _sigmoid(sums[k]) - 1.0
+    s = rr + P[P_E_GAMMA] * sums[ne + k] - v_prev
+    if s - s != 0.0:  # nan or inf: expert k's evaluator is no longer finite
+        _diverged(L, -1.0, t, k)
+    step_v = P[P_E_LR_CRITIC] * s
+    work = L.work
+    g0 = work.a_prev[0] - work.y_prev[0]
+    g1 = work.a_prev[1] - work.y_prev[1]
+    if I[I_ACTOR_RULE] == 0:
+        g0 *= work.y_prev[0] * (1.0 - work.y_prev[0])
+        g1 *= work.y_prev[1] * (1.0 - work.y_prev[1])
+    step_a0 = P[P_E_LR_ACTOR] * s * g0
+    step_a1 = P[P_E_LR_ACTOR] * s * g1
+    reward = P[P_CHILD_REWARD_SCALE] * child_signal(P, I[I_CHILD_REWARD], L.child, k, c_prev,
+                                                    c, prev, n_prev, rr, s)
+    delta = reward + P[P_S_GAMMA] * sums[2 * ne] - u_prev
+    grad = work.grad
+    policy = I[I_SELECTOR_POLICY]
+    lr_a = P[P_S_LR_ACTOR]
+    selector_actor_grad(work.probs_prev, k, ne, policy, grad)
+    grad[ne] = 1.0  # (selector_learn's scratch slot of the evaluator's factor)
+    ga = stack_scratch()  # the actor step, then the entropy step (in registers)
+    ge = stack_scratch()
+    entropic = policy == 1 and P[P_S_ENTROPY] > 0.0
+    step_u = 0.0
+    if policy == 0:
+        step_u = lr_a * delta * grad[k]
+    else:
+        f = lr_a * delta
+        for j in range(ne):
+            grad[j] *= f
+            ga[j] = grad[j]
+        if entropic:
+            _entropy_factors(work.probs_prev, ne, lr_a * P[P_S_ENTROPY], grad)
+            for j in range(ne):
+                ge[j] = grad[j]
+    steps = (step_v, step_a0, step_a1, P[P_S_LR_CRITIC] * delta, step_u)
+    _child_row(L, L.V.shape[0] - 1, k, steps, ga, ge, policy, entropic, ne)
+    for i in range(n_prev):
+        _child_row(L, prev[i], k, steps, ga, ge, policy, entropic, ne)
+    return s
+
+
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def childhood(w, L, experts):
     """Sec. III-C childhood of lane ``L`` (:class:`Lane`) from its start pose, steps
@@ -1762,7 +1895,12 @@ def childhood(w, L, experts):
     when e_t == e_{t-1} (whoever chose it), and when k_t == k_{t-1} >= N the sub-selector
     learns from its own reinforcement r_{k_t}(x_t) (:func:`sub_learn`, drawn after the
     expert's): its TD error is the selector's surprise. ``experts``: see
-    :func:`lifetime_kernel`. Returns the next free trace row."""
+    :func:`lifetime_kernel`. Returns the next free trace row.
+
+    The common case (a choice every step, a childhood reward, no selector traces, hidden
+    layers or sub-selectors) runs steps 1-3 in three passes over the active inputs, not
+    thirteen: :func:`child_select`, :func:`child_learn_fused` and :func:`child_act`, the
+    same arithmetic (docs/performance.md, "The childhood step in three passes")."""
     ne = len(experts)
     P, I, rng, work = w.P, w.I, L.rng, L.work
     ch = L.child
@@ -1791,6 +1929,13 @@ def childhood(w, L, experts):
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
     persist = I[I_CONTROL] != 0
+    # the common case in fewer passes over the inputs: child_select, child_learn_fused and
+    # child_act (no sub-selectors, hidden layers or selector traces; a choice every step)
+    fused = (mode != CR_NONE and not persist and lam_a == 0.0 and lam_v == 0.0
+             and nr == ne and 3 * ne < STACK_SCRATCH and L.EH.h.shape[0] <= 1
+             and L.SH.h.shape[0] <= 1)
+    sums = stack_scratch()  # child_select's sums on x_t
+    v_prev = u_prev = 0.0  # child_act's on x_{t-1}
     dec = work.bufs[3]  # the input of the last choice (persist)
     n_dec = n_learned = 0
     g_ret, g_acc = 0.0, 1.0  # the option's discounted reward so far, gamma^(its rewards)
@@ -1806,8 +1951,13 @@ def childhood(w, L, experts):
         if dynamic:
             n_cur, _ = region_noise(P, pose, w.ahead, w.lateral, cur, n_cur, work.bufs[2], rng)
         c = context_of(P, w.raster, pose)
-        decide = (not persist) or k_prev < 0 or hands_back(L, k_prev)
-        k = selector_choose(L, cur, n_cur, I[I_SELECTOR_POLICY], probs, ne) if decide else k_prev
+        if fused:
+            decide = True
+            k = child_select(L, cur, n_cur, I[I_SELECTOR_POLICY], probs, sums, ne)
+        else:
+            decide = (not persist) or k_prev < 0 or hands_back(L, k_prev)
+            k = (selector_choose(L, cur, n_cur, I[I_SELECTOR_POLICY], probs, ne) if decide
+                 else k_prev)
         if probs[k] != probs[k]:  # nan: the selector's weights are no longer finite
             _diverged(L, -1.0, t, -1.0)
         e = k  # the expert that acts: k, or sub-selector k - nr's choice
@@ -1815,15 +1965,21 @@ def childhood(w, L, experts):
             e = sub_choose(L.Q, k - nr, cur, n_cur, rng)
         s = s_e = np.nan
         r = 0.0
-        if e == e_prev:  # (with no sub-selectors: when k == k_prev)
+        quick = fused and k == k_prev
+        if quick:  # the common learning step, in fewer passes
+            s = child_learn_fused(w, L, k, prev, n_prev, sums, v_prev, u_prev, c_prev, c, t,
+                                  ne)
+            L.stats[k, 1] += 1.0
+            L.stats[k, 2] += s
+        elif e == e_prev:  # (with no sub-selectors: when k == k_prev)
             r = reinforcement(R, e, cur, n_cur, nr, useless, useless_random, rng)
             s_e = expert_learn(A, V, L.EH, e, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
                                P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR],
                                I[I_ACTOR_RULE])
             if s_e - s_e != 0.0:  # nan or inf: expert e's evaluator is no longer finite
                 _diverged(L, -1.0, t, e)
-        if k == k_prev:  # the selector's child learned: expert k (e == k) or a sub-selector
-            s = s_e
+        if k == k_prev and not quick:  # the selector's child learned: expert k (e == k) or a
+            s = s_e  # sub-selector
             if k >= nr:  # sub-selector k - nr learns from its reinforcer; its surprise
                 r = reinforcement(R, k, cur, n_cur, ne, 0, useless_random, rng)  # never useless
                 s = sub_learn(L.Q, k - nr, prev, n_prev, cur, n_cur, e_prev, r, P[P_E_GAMMA],
@@ -1863,7 +2019,10 @@ def childhood(w, L, experts):
         if has_region and centre_in_region(P, pose):
             ch.noise[0] += 1.0
         sigma = sigma0 + (sigma1 - sigma0) * t / steps  # linear schedule: assumption
-        expert_act(A, L.EH, e, cur, n_cur, sigma, y, a, rng)
+        if fused:
+            v_prev, u_prev = child_act(L, e, cur, n_cur, sigma, y, a)
+        else:
+            expert_act(A, L.EH, e, cur, n_cur, sigma, y, a, rng)
         if every > 0 and t % every == 0:
             row = _record(L.trace, row, -1.0, t, pose, k, s, 0.0)
         turn, dist = motor(P, a, rng)
