@@ -126,6 +126,25 @@ def test_move_turned_matches_move(x):
     assert (hits > 0) == (x > 200)  # both cases happen
 
 
+@pytest.mark.parametrize("x", [100.0, 224.0])  # free move, wall hit
+def test_move_gives_the_cosine_and_sine_of_the_new_heading_exactly(x):
+    """The compiled move's cosine and sine of its new heading are math.cos's and math.sin's,
+    bit for bit (move_turned's differ from them by rounding), and a move is stopped exactly
+    when its target is outside the walls."""
+    rng = np.random.default_rng(6)
+    hits = 0
+    for _ in range(20_000):
+        h, turn, dist = rng.uniform(0, 2 * math.pi), rng.uniform(-0.6, 0.6), rng.uniform(0, 2)
+        p = np.array([x, 100.0, h, math.cos(h), math.sin(h)])
+        hit = K.move(p, turn, dist, 240.0, 15.0, np.random.default_rng(1))
+        assert p[3] == math.cos(p[2]) and p[4] == math.sin(p[2])
+        h1 = K._wrap(h + turn)
+        tx, ty = x + dist * math.cos(h1), 100.0 + dist * math.sin(h1)
+        assert hit == (not (15.0 <= tx <= 225.0 and 15.0 <= ty <= 225.0))
+        hits += hit
+    assert (hits > 0) == (x > 200)  # both cases happen
+
+
 def _values(W, E, beta, active, n):
     rows = np.r_[active[:n], D - 1]
     return (W[rows] + beta * E[rows]).sum(axis=0)
