@@ -1,6 +1,6 @@
 """The kernel's fast paths agree with the plain functions they replace: the adult pattern cache,
-turning by rotation, the fused selector update on the packed selector, and the input bit
-mask."""
+turning by rotation, the fused selector update on the packed selector, the input bit mask,
+and the childhood's fused steps."""
 
 import math
 
@@ -129,8 +129,7 @@ def test_move_turned_matches_move(x):
 @pytest.mark.parametrize("x", [100.0, 224.0])  # free move, wall hit
 def test_move_gives_the_cosine_and_sine_of_the_new_heading_exactly(x):
     """The compiled move's cosine and sine of its new heading are math.cos's and math.sin's,
-    bit for bit (move_turned's differ from them by rounding), and a move is stopped exactly
-    when its target is outside the walls."""
+    bit for bit, and a move is stopped exactly when its target is outside the walls."""
     rng = np.random.default_rng(6)
     hits = 0
     for _ in range(20_000):
@@ -464,3 +463,49 @@ def test_the_fused_childhood_steps_are_the_plain_ones_bit_for_bit(variant):
     _same_lanes(a, b, variant)
     # the non-finite reinforcer was recorded (a useless expert's is never read)
     assert b.child.diverged[0] == -1.0 or variant.startswith("useless")
+
+
+LIFE_VARIANTS = {
+    "paper": [],
+    "literal": None,
+    "no-entropy": ["selector.entropy=0"],
+    "prediction-error": ["selector.child_reward=prediction_error",
+                         "experts.useless_reinforcers=1", "experts.useless_kind=random"],
+    "competence-progress": ["selector.child_reward=competence_progress",
+                            "experts.actor_rule=gaussian"],
+    "surprise-corrected": ["selector.child_reward=surprise_corrected",
+                           "world.noise_region=[0, 0, 140, 140]",
+                           "world.noise_region_mode=dynamic"],
+    "surprise-positive": ["selector.child_reward=surprise_positive", "robot.sensor_noise=0.05",
+                          "robot.motor_noise_turn_deg=3.0"],
+    "4-experts": ["experts.n_experts=4"],  # the kernel that reads N at run time
+}
+
+
+@pytest.mark.parametrize("variant", list(LIFE_VARIANTS))
+def test_a_life_with_the_fused_childhood_steps_is_its_life_without_them(variant):
+    """kernels.lifetime_kernel with the childhood's fused steps and with I_CHILD_PLAIN (the
+    separate functions every step): every array of the lane (weights, counts, curves, trace
+    rows, the actors' snapshots), the generator's state and the rows, the same bits."""
+    from evoimrl.genomes import random_genome
+    from evoimrl.lifetime import run as R
+
+    short = ["lifetime.childhood_steps_per_expert=4000", "lifetime.adulthood_steps_per_task=500",
+             "lifetime.fitness_window=500", "lifetime.curve_bin=500"]
+    extra = LIFE_VARIANTS[variant]
+    cfg = (load_config("literal", overrides=short) if extra is None
+           else load_config("paper", overrides=short + extra))
+    world = build_world(cfg.world, cfg.robot)
+    genome = random_genome(cfg, np.random.default_rng(8))
+    lanes = []
+    for plain in (0, 1):
+        w = R._setting(cfg, world, 7, measures=True)  # trace rows and actor snapshots
+        w.I[K.I_CHILD_PLAIN] = plain
+        lane = R._prepare(cfg, world, genome, 12, 7, None, measures=True)
+        rows = K.lifetime_kernel(w, lane, K.experts_tag(cfg.experts.n_experts))
+        lanes.append((rows, lane))
+    (rows_a, a), (rows_b, b) = lanes
+    assert rows_a == rows_b > 0
+    _same_lanes(a, b, variant)
+    assert a.stats[:, 1].sum() > 1000  # learning steps: the fused ones ran
+    assert a.child.snaps.shape[0] >= 2

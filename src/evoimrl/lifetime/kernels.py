@@ -111,7 +111,8 @@ I_FLAT = 19  # 1: the flat actor-critic baseline (flat_task) instead of experts 
 I_GIVEN_SELECTORS = 20  # 1: each task's selector actor starts from Lane.S0 (evolved)
 I_CONTROL = 21  # 0: a choice every step; 1: prolonged control (config.CONTROLS, Lane.B)
 I_S_HIDDEN = 22  # the selector's hidden units (selector.hidden; Lane.SH); 0: none
-N_I = 23
+I_CHILD_PLAIN = 23  # 1: childhood without its fused steps (child_learn_fused; for tests)
+N_I = 24
 
 # --- the selector's childhood rewards (I_CHILD_REWARD; learners/intrinsic.py) ---
 CR_SURPRISE = 0
@@ -1898,9 +1899,11 @@ def childhood(w, L, experts):
     :func:`lifetime_kernel`. Returns the next free trace row.
 
     The common case (a choice every step, a childhood reward, no selector traces, hidden
-    layers or sub-selectors) runs steps 1-3 in three passes over the active inputs, not
-    thirteen: :func:`child_select`, :func:`child_learn_fused` and :func:`child_act`, the
-    same arithmetic (docs/performance.md, "The childhood step in three passes")."""
+    layers or sub-selectors, at most STACK_SCRATCH / 3 experts) runs steps 1-3 in three
+    passes over the active inputs, not thirteen: :func:`child_select`,
+    :func:`child_learn_fused` and :func:`child_act`, the same arithmetic
+    (docs/performance.md, "The childhood step in three passes"; ``I_CHILD_PLAIN`` turns
+    them off)."""
     ne = len(experts)
     P, I, rng, work = w.P, w.I, L.rng, L.work
     ch = L.child
@@ -1931,9 +1934,9 @@ def childhood(w, L, experts):
     persist = I[I_CONTROL] != 0
     # the common case in fewer passes over the inputs: child_select, child_learn_fused and
     # child_act (no sub-selectors, hidden layers or selector traces; a choice every step)
-    fused = (mode != CR_NONE and not persist and lam_a == 0.0 and lam_v == 0.0
-             and nr == ne and 3 * ne < STACK_SCRATCH and L.EH.h.shape[0] <= 1
-             and L.SH.h.shape[0] <= 1)
+    fused = (I[I_CHILD_PLAIN] == 0 and mode != CR_NONE and not persist and lam_a == 0.0
+             and lam_v == 0.0 and nr == ne and 3 * ne <= STACK_SCRATCH
+             and L.EH.h.shape[0] <= 1 and L.SH.h.shape[0] <= 1)
     sums = stack_scratch()  # child_select's sums on x_t
     v_prev = u_prev = 0.0  # child_act's on x_{t-1}
     dec = work.bufs[3]  # the input of the last choice (persist)
