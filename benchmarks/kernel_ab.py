@@ -194,6 +194,18 @@ def _convert(value, K):
     return value
 
 
+def _widened(setting, K):
+    """``setting`` (of BEFORE's package) with its parameter arrays P and I as long as kernel
+    module ``K``'s (``N_P``, ``N_I``): fields that K has and BEFORE has not are 0
+    (``I_CHILD_PLAIN``'s default, for one), not memory read past the array's end."""
+    import numpy as np
+
+    def wide(a, n):
+        return a if len(a) >= n else np.concatenate([a, np.zeros(n - len(a), dtype=a.dtype)])
+
+    return setting._replace(P=wide(setting.P, K.N_P), I=wide(setting.I, K.N_I))
+
+
 def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
     """The lives of ``--in-process``, in this process (BEFORE's package on the path;
     ``after``: :func:`private_copy` of AFTER's kernel module)."""
@@ -220,7 +232,7 @@ def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:
         setting = _setting(cfg, world, 0)
         if K is KA:
             lane = _convert(lane, KA)._replace(work=KA.workspace(nc, cfg.robot.n_inputs + 1))
-            setting = _convert(setting, KA)
+            setting = _convert(_widened(setting, KA), KA)
         t = time.perf_counter()
         K.lifetime_kernel(setting, lane, tag)
         ns = (time.perf_counter() - t) / steps * 1e9

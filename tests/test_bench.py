@@ -117,6 +117,28 @@ def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkey
     assert kab.private_copy(ROOT / "src") == copy  # the same kernel: the same copy (and cache)
 
 
+def test_kernel_ab_in_process_widens_an_older_settings_parameters(monkeypatch):
+    """An older package's P and I, shorter than the kernel's, get the new fields as 0 (a
+    kernel reads them without bounds checks); arrays as long are passed as they are."""
+    import importlib.util
+
+    import numpy as np
+
+    from evoimrl.lifetime import kernels as K
+
+    spec = importlib.util.spec_from_file_location("kernel_ab", ROOT / "benchmarks" /
+                                                  "kernel_ab.py")
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    kab = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(kab)
+    old = K.Setting(np.ones(K.N_P - 2), np.ones(K.N_I - 1, dtype=np.int64), 0, 0, 0, 0)
+    wide = kab._widened(old, K)
+    assert wide.P.tolist() == [1.0] * (K.N_P - 2) + [0.0, 0.0]
+    assert wide.I.tolist() == [1] * (K.N_I - 1) + [0] and wide.I.dtype == np.int64
+    same = K.Setting(np.ones(K.N_P), np.ones(K.N_I, dtype=np.int64), 0, 0, 0, 0)
+    assert kab._widened(same, K).I is same.I
+
+
 def _refused(script, args, field, tmp_path=None):
     """The benchmark script refuses ``args``: exit 2, one line naming ``field``; with
     ``tmp_path`` (a script that takes ``--out``), no file written."""
