@@ -361,37 +361,6 @@ def _libm_is_glibc_fma():
             and "fma" in flags and "avx2" in flags)
 
 
-CHILD_VARIANTS = {
-    "paper": [],
-    "literal": None,  # the literal preset: pseudo-probabilities, no entropy
-    "no-entropy": ["selector.entropy=0"],
-    "gaussian-actor": ["experts.actor_rule=gaussian"],
-    "surprise-positive": ["selector.child_reward=surprise_positive"],
-    "surprise-corrected": ["selector.child_reward=surprise_corrected"],
-    "prediction-error": ["selector.child_reward=prediction_error"],
-    "competence-progress": ["selector.child_reward=competence_progress"],
-    "useless-constant": ["experts.useless_reinforcers=1"],
-    "useless-random": ["experts.useless_reinforcers=1", "experts.useless_kind=random"],
-}
-
-
-def _plain_learning_step(w, L, k, prev, n_prev, cur, n_cur, c_prev, c, nr, ne):
-    """Step 2 of the childhood for expert k, function by function (kernels.childhood's
-    general path, without traces)."""
-    P, I, work = w.P, w.I, L.work
-    r = K.reinforcement(L.R, k, cur, n_cur, nr, I[K.I_USELESS], I[K.I_USELESS_RANDOM] != 0,
-                        L.rng)
-    s = K.expert_learn(L.A, L.V, L.EH, k, prev, n_prev, cur, n_cur, work.a_prev, work.y_prev, r,
-                       P[K.P_E_GAMMA], P[K.P_E_LR_CRITIC], P[K.P_E_LR_ACTOR],
-                       I[K.I_ACTOR_RULE])
-    reward = P[K.P_CHILD_REWARD_SCALE] * K.child_signal(P, I[K.I_CHILD_REWARD], L.child, k,
-                                                        c_prev, c, prev, n_prev, r, s)
-    K.selector_update(L, prev, n_prev, cur, n_cur, work.probs_prev, k, reward, False,
-                      P[K.P_S_GAMMA], P[K.P_S_LR_CRITIC], P[K.P_S_LR_ACTOR], 0.0, 0.0,
-                      I[K.I_SELECTOR_POLICY], P[K.P_S_ENTROPY], ne)
-    return s
-
-
 def _same_lanes(a, b, variant):
     """Every array of lanes a and b (by its path) and their generators' states: the same."""
     from test_kernel_reference import _arrays  # tests/test_kernel_reference.py
@@ -401,68 +370,6 @@ def _same_lanes(a, b, variant):
     for path in arrays_a:
         assert np.array_equal(arrays_a[path], arrays_b[path], equal_nan=True), (variant, path)
     assert a.rng.bit_generator.state == b.rng.bit_generator.state
-
-
-@pytest.mark.parametrize("variant", list(CHILD_VARIANTS))
-def test_the_fused_childhood_steps_are_the_plain_ones_bit_for_bit(variant):
-    """kernels.child_select, child_learn_fused and child_act against selector_choose,
-    reinforcement, expert_learn, child_signal, selector_update and expert_act one after the
-    other, over 150 childhood steps on random inputs (longer, shorter, empty; a reinforcer
-    that stops being finite after step 100): the same choices and surprises, then every
-    array of the lane and the generator's state, the same bits."""
-    import copy
-
-    from evoimrl.genomes import random_genome
-    from evoimrl.lifetime import run as R
-
-    extra = CHILD_VARIANTS[variant]
-    cfg = load_config("literal") if extra is None else load_config("paper", overrides=extra)
-    world = build_world(cfg.world, cfg.robot)
-    w = R._setting(cfg, world, 0)
-    P, I = w.P, w.I
-    rng = np.random.default_rng(4)
-    lane = R._prepare(cfg, world, random_genome(cfg, rng), 7, 0, None)
-    ne = nr = cfg.experts.n_experts
-    policy = I[K.I_SELECTOR_POLICY]
-    lane.V[:] = rng.normal(size=lane.V.shape)
-    lane.child.Wp[:] = rng.normal(size=lane.child.Wp.shape)
-    start = copy.deepcopy(lane)
-    a, b = lane, copy.deepcopy(lane)
-    d = lane.A.shape[0]
-    sums = np.zeros(3 * ne + 1)
-    prev = np.zeros(d + 3, dtype=np.uint64)  # (the kernel's input buffers)
-    n_prev, k_prev, c_prev, v_prev, u_prev = 0, -1, 3, 0.0, 0.0
-    learned = 0
-    for t in range(150):
-        n_cur = int(rng.integers(0, 12))
-        cur = np.zeros(d + 3, dtype=np.uint64)
-        cur[:n_cur] = np.sort(rng.choice(d - 1, size=n_cur, replace=False))
-        c = int(rng.integers(0, K.N_CONTEXTS))
-        if t == 100:  # the same so far, the weights moved; then the reinforcers stop being
-            _same_lanes(a, b, variant)  # finite
-            assert np.abs(b.SU - start.SU).max() > 0 and np.abs(b.A - start.A).max() > 0
-            a.R[d - 1, :] = b.R[d - 1, :] = np.nan
-        k = K.selector_choose(a, cur, n_cur, policy, a.work.probs, ne)
-        assert K.child_select(b, cur, n_cur, policy, b.work.probs, sums, ne) == k, (variant, t)
-        if k == k_prev:
-            s_a = _plain_learning_step(w, a, k, prev, n_prev, cur, n_cur, c_prev, c, nr, ne)
-            if s_a - s_a != 0.0:  # the plain path's divergence record (kernels.childhood's)
-                K._diverged(a, -1.0, t, k)
-            s_b = K.child_learn_fused(w, b, k, prev, n_prev, sums, v_prev, u_prev, c_prev, c,
-                                      t, ne)
-            assert s_a == s_b or (np.isnan(s_a) and np.isnan(s_b)), (variant, t)
-            learned += 1
-        sigma = P[K.P_NOISE_START]
-        K.expert_act(a.A, a.EH, k, cur, n_cur, sigma, a.work.y, a.work.a, a.rng)
-        v_prev, u_prev = K.child_act(b, k, cur, n_cur, sigma, b.work.y, b.work.a)
-        for L in (a, b):  # x_t becomes x_{t-1} (kernels.childhood)
-            L.work.y_prev[:2], L.work.a_prev[:2] = L.work.y[:2], L.work.a[:2]
-            L.work.probs_prev[:2 * ne] = L.work.probs[:2 * ne]
-        prev, n_prev, k_prev, c_prev = cur, n_cur, k, c
-    assert learned >= 20
-    _same_lanes(a, b, variant)
-    # the non-finite reinforcer was recorded (a useless expert's is never read)
-    assert b.child.diverged[0] == -1.0 or variant.startswith("useless")
 
 
 LIFE_VARIANTS = {
@@ -479,14 +386,16 @@ LIFE_VARIANTS = {
     "surprise-positive": ["selector.child_reward=surprise_positive", "robot.sensor_noise=0.05",
                           "robot.motor_noise_turn_deg=3.0"],
     "4-experts": ["experts.n_experts=4"],  # the kernel that reads N at run time
+    "diverging": ["experts.lr_critic=1e6"],  # an expert's evaluator stops being finite
 }
 
 
 @pytest.mark.parametrize("variant", list(LIFE_VARIANTS))
 def test_a_life_with_the_fused_childhood_steps_is_its_life_without_them(variant):
-    """kernels.lifetime_kernel with the childhood's fused steps and with I_CHILD_PLAIN (the
-    separate functions every step): every array of the lane (weights, counts, curves, trace
-    rows, the actors' snapshots), the generator's state and the rows, the same bits."""
+    """kernels.lifetime_kernel with the childhood's fused steps (kernels.child_select,
+    child_learn_fused, child_act) and with I_CHILD_PLAIN (the separate functions every
+    step): every array of the lane (weights, counts, curves, trace rows, the actors'
+    snapshots, the divergence record), the generator's state and the rows, the same bits."""
     from evoimrl.genomes import random_genome
     from evoimrl.lifetime import run as R
 
@@ -509,3 +418,4 @@ def test_a_life_with_the_fused_childhood_steps_is_its_life_without_them(variant)
     _same_lanes(a, b, variant)
     assert a.stats[:, 1].sum() > 1000  # learning steps: the fused ones ran
     assert a.child.snaps.shape[0] >= 2
+    assert (a.child.diverged[0] == -1.0) == (variant == "diverging")  # in childhood
