@@ -100,9 +100,8 @@ def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     _refused(script, args, field)
 
 
-def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkeypatch):
-    """The renamed kernel module is a copy in the user's cache directory, so numba never
-    writes its entries into the checkout's own cache index (which the package loads)."""
+def _kernel_ab(monkeypatch):
+    """benchmarks/kernel_ab.py as a module (its helpers on the path)."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("kernel_ab", ROOT / "benchmarks" /
@@ -110,6 +109,13 @@ def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkey
     monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
     kab = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(kab)
+    return kab
+
+
+def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkeypatch):
+    """The renamed kernel module is a copy in the user's cache directory, so numba never
+    writes its entries into the checkout's own cache index (which the package loads)."""
+    kab = _kernel_ab(monkeypatch)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     copy = kab.private_copy(ROOT / "src")
     assert copy.is_relative_to(tmp_path / "cache") and copy.name == "evoimrl_after_kernels.py"
@@ -120,17 +126,11 @@ def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkey
 def test_kernel_ab_in_process_widens_an_older_settings_parameters(monkeypatch):
     """An older package's P and I, shorter than the kernel's, get the new fields as 0 (a
     kernel reads them without bounds checks); arrays as long are passed as they are."""
-    import importlib.util
-
     import numpy as np
 
     from evoimrl.lifetime import kernels as K
 
-    spec = importlib.util.spec_from_file_location("kernel_ab", ROOT / "benchmarks" /
-                                                  "kernel_ab.py")
-    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
-    kab = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(kab)
+    kab = _kernel_ab(monkeypatch)
     old = K.Setting(np.ones(K.N_P - 2), np.ones(K.N_I - 1, dtype=np.int64), 0, 0, 0, 0)
     wide = kab._widened(old, K)
     assert wide.P.tolist() == [1.0] * (K.N_P - 2) + [0.0, 0.0]
