@@ -1527,7 +1527,13 @@ def reinforcement(R, k, cur, n_cur, ne, useless, useless_random, rng):
     ``useless_random`` a uniform on (-1, 1) drawn now."""
     if k >= ne - useless:
         return 2.0 * rng.random() - 1.0 if useless_random else 0.0
-    return 2.0 * _sigmoid(_net1(R, k, cur, n_cur)) - 1.0
+    return _reinforcer_value(_net1(R, k, cur, n_cur))
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _reinforcer_value(z):
+    """A reinforcer's output 2 sigmoid(z) - 1 for its net input z = R_k x~."""
+    return 2.0 * _sigmoid(z) - 1.0
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: see selector_choose
@@ -1586,11 +1592,19 @@ def expert_learn(A, V, EH, k, prev, n_prev, cur, n_cur, a_prev, y_prev, r, gamma
     s = r + gamma * _net1(V, k, cur, n_cur) - _net1(V, k, prev, n_prev)
     _add1(V, k, prev, n_prev, lr_critic * s)
     for o in range(2):
-        g = a_prev[o] - y_prev[o]
-        if actor_rule == 0:
-            g *= y_prev[o] * (1.0 - y_prev[o])
-        _add1(A, 2 * k + o, prev, n_prev, lr_actor * s * g)
+        _add1(A, 2 * k + o, prev, n_prev, lr_actor * s * _actor_factor(a_prev, y_prev, o,
+                                                                        actor_rule))
     return s
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _actor_factor(a_prev, y_prev, o, actor_rule):
+    """The factor of output o in the actor's update: a - y, times the sigmoid's derivative
+    y (1 - y) with the literal rule (actor_rule 0)."""
+    g = a_prev[o] - y_prev[o]
+    if actor_rule == 0:
+        g *= y_prev[o] * (1.0 - y_prev[o])
+    return g
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -1820,22 +1834,17 @@ def child_learn_fused(w, L, k, prev, n_prev, sums, v_prev, u_prev, c_prev, c, t,
     reinforcer's uniform). Leaves ``work.grad`` as :func:`selector_learn` does. Returns the
     expert's surprise s."""
     P, I = w.P, w.I
-    if k >= ne - I[I_USELESS]:
+    if k >= ne - I[I_USELESS]:  # (reinforcement's rule, its sum from child_select)
         rr = 2.0 * L.rng.random() - 1.0 if I[I_USELESS_RANDOM] != 0 else 0.0
     else:
-        rr = 2.0 * _sigmoid(sums[k]) - 1.0
+        rr = _reinforcer_value(sums[k])
     s = rr + P[P_E_GAMMA] * sums[ne + k] - v_prev
     if s - s != 0.0:  # nan or inf: expert k's evaluator is no longer finite
         _diverged(L, -1.0, t, k)
     step_v = P[P_E_LR_CRITIC] * s
     work = L.work
-    g0 = work.a_prev[0] - work.y_prev[0]
-    g1 = work.a_prev[1] - work.y_prev[1]
-    if I[I_ACTOR_RULE] == 0:
-        g0 *= work.y_prev[0] * (1.0 - work.y_prev[0])
-        g1 *= work.y_prev[1] * (1.0 - work.y_prev[1])
-    step_a0 = P[P_E_LR_ACTOR] * s * g0
-    step_a1 = P[P_E_LR_ACTOR] * s * g1
+    step_a0 = P[P_E_LR_ACTOR] * s * _actor_factor(work.a_prev, work.y_prev, 0, I[I_ACTOR_RULE])
+    step_a1 = P[P_E_LR_ACTOR] * s * _actor_factor(work.a_prev, work.y_prev, 1, I[I_ACTOR_RULE])
     reward = P[P_CHILD_REWARD_SCALE] * child_signal(P, I[I_CHILD_REWARD], L.child, k, c_prev,
                                                     c, prev, n_prev, rr, s)
     delta = reward + P[P_S_GAMMA] * sums[2 * ne] - u_prev
