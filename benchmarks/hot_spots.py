@@ -1,8 +1,9 @@
-"""Where an adult step's instructions are: valgrind's count of every instruction of the
-compiled adult task, per adult step, beside its disassembly.
+"""Where an adult (or childhood) step's instructions are: valgrind's count of every
+instruction of the compiled lifetime kernel, per step, beside its disassembly.
 
-    python benchmarks/hot_spots.py [--set SECTION.KEY=VALUE ...] [--cache DIR]
-                                   [--asm FILE.txt] [--min 0.5] [--out FILE.json]
+    python benchmarks/hot_spots.py [--phase adult|childhood] [--set SECTION.KEY=VALUE ...]
+                                   [--cache DIR] [--asm FILE.txt] [--min 0.5]
+                                   [--out FILE.json]
 
 Needs ``valgrind`` and ``objdump``. The lives and the arithmetic are those of
 ``instruction_count.py`` (a shortened ``paper`` lifetime with hand-coded reinforcers, 10,000
@@ -15,7 +16,9 @@ functions compiled with it (``adulthood_task`` and its callees in the same objec
 function's share, the hottest runs of instructions (contiguous code executed at least
 ``--min`` times per adult step: a loop, a straight stretch), and (``--asm``) the disassembly
 of every instruction executed at least ``--min`` times per adult step, with its count, in
-address order. ``--cache`` keeps the
+address order. ``--phase childhood`` counts per childhood step instead: the two lives of
+``instruction_count.py --phase childhood`` (20,000 and 60,000 childhood steps per expert),
+every function of the kernel's object (the childhood is one of them). ``--cache`` keeps the
 compiled kernel between runs (numba's cache directory for valgrind's CPU; without it, a
 temporary one: 5-10 minutes of compiling). Prints one JSON object.
 """
@@ -33,7 +36,16 @@ from collections import defaultdict
 from pathlib import Path
 
 from _emit import Parser, emit, refuse, summary  # benchmarks/_emit.py
-from instruction_count import LARGE, SMALL, _life, checked_tasks, valgrind_env
+from instruction_count import (
+    CHILD_LARGE,
+    CHILD_SMALL,
+    LARGE,
+    SMALL,
+    _experts,
+    _life,
+    checked_tasks,
+    valgrind_env,
+)
 
 
 def _elf(obj: object) -> bytes | None:
@@ -141,15 +153,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", help="also write the JSON object to this file")
     p.add_argument("--asm", help="write the counted disassembly to this text file")
     p.add_argument("--min", type=float, default=0.5,
-                   help="in --asm, instructions executed at least this often per adult step")
+                   help="in --asm, instructions executed at least this often per step")
+    p.add_argument("--phase", choices=("adult", "childhood"), default="adult",
+                   help="count per adult step (default) or per childhood step")
     p.add_argument("--cache", help="numba's cache directory for valgrind's CPU (kept)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="change the lifetime's configuration (repeatable)")
     p.add_argument("--life", type=int, help=argparse.SUPPRESS)
     p.add_argument("--dump", help=argparse.SUPPRESS)
+    p.add_argument("--child", type=int, default=CHILD_SMALL, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.life is not None:
-        _life(args.life, args.set)
+        _life(args.life, args.set, args.child)
         if args.dump:
             _dump_code(args.dump, os.environ["NUMBA_CACHE_DIR"])
         return 0
@@ -163,20 +178,26 @@ def main(argv: list[str] | None = None) -> int:
         env = valgrind_env(cache)
         print("compiling (or loading) the kernel for valgrind's CPU ...", file=sys.stderr)
         _run(me + ["--life", str(SMALL), *sets], env=env)
-        per: dict[int, dict[int, int]] = {}
-        where: dict[int, dict] = {}
-        for steps in (SMALL, LARGE):
-            print(f"valgrind, {steps} adult steps per task ...", file=sys.stderr)
-            out = Path(tmp) / f"cg.{steps}"
-            dump = str(Path(tmp) / f"code.{steps}")
+        per: list[dict[int, int]] = []
+        where: list[dict] = []
+        child = args.phase == "childhood"
+        lives = ((SMALL, CHILD_SMALL), (SMALL, CHILD_LARGE)) if child else \
+            ((SMALL, CHILD_SMALL), (LARGE, CHILD_SMALL))
+        for i, (adult, kid) in enumerate(lives):
+            print(f"valgrind, {adult} adult steps per task, {kid} childhood steps per expert"
+                  " ...", file=sys.stderr)
+            out = Path(tmp) / f"cg.{i}"
+            dump = str(Path(tmp) / f"code.{i}")
             _run(["valgrind", "--tool=callgrind", "--dump-instr=yes", "--compress-pos=no",
                   "--compress-strings=no", f"--callgrind-out-file={out}", *me, "--life",
-                  str(steps), "--dump", dump, *sets], env=env)
-            per[steps] = _counts(out)
-            where[steps] = json.loads(Path(dump + ".json").read_text())
-        symbols, code = _disassembly(Path(str(Path(tmp) / f"code.{LARGE}") + ".o"))
-    extra = tasks * (LARGE - SMALL)
-    start = symbols[where[LARGE]["symbol"]]
+                  str(adult), "--child", str(kid), "--dump", dump, *sets], env=env)
+            per.append(_counts(out))
+            where.append(json.loads(Path(dump + ".json").read_text()))
+        symbols, code = _disassembly(Path(str(Path(tmp) / "code.1") + ".o"))
+    extra = _experts(args.set) * (CHILD_LARGE - CHILD_SMALL) if child else \
+        tasks * (LARGE - SMALL)
+    unit = "childhood step" if child else "adult step"
+    start = symbols[where[1]["symbol"]]
     ends = sorted(symbols.values()) + [code[-1][0] + 16]
     owner = {}  # offset -> function
     for sym, off in sorted(symbols.items(), key=lambda kv: kv[1]):
@@ -187,9 +208,9 @@ def main(argv: list[str] | None = None) -> int:
     total = 0.0
     for off, text in code:
         counted = []
-        for steps in (SMALL, LARGE):
-            base = where[steps]["address"] - start  # where .ltext was loaded in that run
-            counted.append(per[steps].get(base + off, 0))
+        for i in range(2):
+            base = where[i]["address"] - start  # where .ltext was loaded in that run
+            counted.append(per[i].get(base + off, 0))
         n = (counted[1] - counted[0]) / extra
         if n <= 0:
             continue
@@ -198,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
         total += n
         rows.append((off, fn, n, text))
     if args.asm:
-        lines = [f"# instructions per adult step of the compiled adult task ({total:.1f} in "
+        lines = [f"# instructions per {unit} of the compiled lifetime kernel ({total:.1f} in "
                  f"all), executed >= {args.min} times per step; offset, function, count"]
         last = None
         for off, fn, n, text in rows:
@@ -222,10 +243,11 @@ def main(argv: list[str] | None = None) -> int:
         blocks[-1][1] += 1
         blocks[-1][2] += n
         last = off
-    result = {"adult_steps": extra, "set": args.set,
-              "instructions_per_adult_step": round(total, 1),
+    per_unit = "per_" + unit.replace(" ", "_")
+    result = {unit.replace(" ", "_") + "s": extra, "set": args.set,
+              "instructions_" + per_unit: round(total, 1),
               "hottest_runs": [{"offset": f"{o:x}", "instructions": k,
-                                "per_adult_step": round(c, 1)}
+                                per_unit: round(c, 1)}
                                for o, k, c in sorted(blocks, key=lambda b: -b[2])[:8]],
               "by_function": {k: round(v, 1) for k, v in
                               sorted(by_function.items(), key=lambda kv: -kv[1])}}

@@ -1,21 +1,24 @@
-"""Instructions per adult step of the lifetime kernel, counted by valgrind.
+"""Instructions per adult (or childhood) step of the lifetime kernel, counted by valgrind.
 
-    python benchmarks/instruction_count.py [--caches] [--set SECTION.KEY=VALUE ...]
-                                           [--out FILE.json]
+    python benchmarks/instruction_count.py [--caches] [--phase adult|childhood]
+                                           [--set SECTION.KEY=VALUE ...] [--out FILE.json]
 
 Needs ``valgrind``. Lives a shortened ``paper`` lifetime (hand-coded reinforcers, seed 5,
 20,000 childhood steps per expert) twice under ``valgrind --tool=cachegrind
 --branch-sim=yes``, with 10,000 and with 30,000 adult steps per task, and divides the
-difference of the two counts by the 120,000 extra adult steps. The kernel is compiled first,
-outside valgrind, for valgrind's virtual CPU (``NUMBA_CPU_NAME=haswell`` with an explicit
-feature list, in a cache directory of its own): numba's cache is keyed on the CPU, so under
-valgrind it would otherwise compile again, which takes hours there. Counts: the compiled
-kernel (code without symbols, ``???``) and its branches, and libm's ``exp``. ``--caches``
-simulates the caches instead of the branches (``--cache-sim=yes``, with a core of the AMD EPYC
-(Zen 3) machine of docs/performance.md: 32 KB L1 data, 512 KB L2 as the last level, 8-way,
-64-byte lines) and counts the kernel's data reads and their L1 and L2 misses. ``--set``
-changes the lifetime's configuration (e.g. ``experts.n_experts=6``). Prints one JSON object.
-Takes 5-10 minutes (15-20 with ``--caches``).
+difference of the two counts by the 120,000 extra adult steps. With ``--phase childhood``
+the two lives have 10,000 adult steps per task and 20,000 and 60,000 childhood steps per
+expert, and the difference is divided by the extra childhood steps (120,000 with 3 experts).
+The kernel is compiled first, outside valgrind, for valgrind's virtual CPU
+(``NUMBA_CPU_NAME=haswell`` with an explicit feature list, in a cache directory of its own):
+numba's cache is keyed on the CPU, so under valgrind it would otherwise compile again, which
+takes hours there. Counts: the compiled kernel (code without symbols, ``???``) and its
+branches, and libm's ``exp``. ``--caches`` simulates the caches instead of the branches
+(``--cache-sim=yes``, with a core of the AMD EPYC (Zen 3) machine of docs/performance.md: 32
+KB L1 data, 512 KB L2 as the last level, 8-way, 64-byte lines) and counts the kernel's data
+reads and their L1 and L2 misses. ``--set`` changes the lifetime's configuration (e.g.
+``experts.n_experts=6``). Prints one JSON object. Takes 5-10 minutes (15-20 with
+``--caches``).
 """
 
 from __future__ import annotations
@@ -41,21 +44,25 @@ LENGTHS = ("lifetime.adulthood_steps_per_task", "lifetime.fitness_window",
            "lifetime.childhood_steps_per_expert")  # the two lives' lengths, set here
 
 
-def _config(sets: list[str], adult_steps: int = SMALL):
+CHILD_SMALL, CHILD_LARGE = 20_000, 60_000  # --phase childhood: childhood steps per expert
+
+
+def _config(sets: list[str], adult_steps: int = SMALL, child_steps: int = CHILD_SMALL):
     from evoimrl.config import load_config
 
     return load_config("paper", overrides=[f"lifetime.adulthood_steps_per_task={adult_steps}",
                                            "lifetime.fitness_window=1000",
-                                           "lifetime.childhood_steps_per_expert=20000", *sets])
+                                           f"lifetime.childhood_steps_per_expert={child_steps}",
+                                           *sets])
 
 
-def _life(adult_steps: int, sets: list[str]) -> None:
+def _life(adult_steps: int, sets: list[str], child_steps: int = CHILD_SMALL) -> None:
     import numpy as np
 
     from evoimrl.genomes import handcoded_genome, random_genome
     from evoimrl.lifetime.run import run_lifetime
 
-    cfg = _config(sets, adult_steps)
+    cfg = _config(sets, adult_steps, child_steps)
     # the hand-coded genome exists for 3 experts; other numbers: a random one (seed 5)
     genome = handcoded_genome(cfg) if cfg.experts.n_experts == 3 else \
         random_genome(cfg, np.random.default_rng(5))
@@ -67,6 +74,10 @@ def _tasks(sets: list[str]) -> int:
 
     cfg = _config(sets)
     return len(build_world(cfg.world, cfg.robot).tasks)
+
+
+def _experts(sets: list[str]) -> int:
+    return _config(sets).experts.n_experts
 
 
 def _counts(path: Path) -> dict[str, int]:
@@ -131,10 +142,13 @@ def main(argv: list[str] | None = None) -> int:
                    help="simulate the caches (L1 and L2 misses) instead of the branches")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="change the lifetime's configuration (repeatable)")
+    p.add_argument("--phase", choices=("adult", "childhood"), default="adult",
+                   help="count per adult step (default) or per childhood step")
     p.add_argument("--life", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--child", type=int, default=CHILD_SMALL, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.life is not None:
-        _life(args.life, args.set)
+        _life(args.life, args.set, args.child)
         return 0
     from evoimrl.errors import ConfigError
     from evoimrl.lifetime.warm import specialised
@@ -153,28 +167,35 @@ def main(argv: list[str] | None = None) -> int:
         print("compiling the kernel for valgrind's CPU ...", file=sys.stderr)
         subprocess.run(me + ["--life", str(SMALL), *sets], env=env, check=True,
                        capture_output=True)
-        counts = {}
-        for steps in (SMALL, LARGE):
-            print(f"valgrind, {steps} adult steps per task ...", file=sys.stderr)
-            out = Path(tmp) / f"cg.{steps}"
+        counts = []
+        child = args.phase == "childhood"
+        lives = ((SMALL, CHILD_SMALL), (SMALL, CHILD_LARGE)) if child else \
+            ((SMALL, CHILD_SMALL), (LARGE, CHILD_SMALL))
+        for adult, kid in lives:
+            print(f"valgrind, {adult} adult steps per task, {kid} childhood steps per expert"
+                  " ...", file=sys.stderr)
+            out = Path(tmp) / f"cg.{adult}.{kid}"
             subprocess.run(["valgrind", "--tool=cachegrind", *sim,
-                            f"--cachegrind-out-file={out}", *me, "--life", str(steps), *sets],
+                            f"--cachegrind-out-file={out}", *me, "--life", str(adult),
+                            "--child", str(kid), *sets],
                            env=env, check=True, capture_output=True)
-            counts[steps] = _counts(out)
-    extra = tasks * (LARGE - SMALL)
+            counts.append(_counts(out))
+    extra = _experts(args.set) * (CHILD_LARGE - CHILD_SMALL) if child else \
+        tasks * (LARGE - SMALL)
+    unit = "childhood_step" if child else "adult_step"
 
     def per_step(key: str) -> float:
-        return (counts[LARGE][key] - counts[SMALL][key]) / extra
+        return (counts[1][key] - counts[0][key]) / extra
 
-    result: dict = {"adult_steps": extra, "set": args.set, "specialised": list(kernels),
-                    "kernel_instructions_per_adult_step": round(per_step("kernel")),
-                    "libm_exp_instructions_per_adult_step": round(per_step("exp"))}
+    result: dict = {f"{unit}s": extra, "set": args.set, "specialised": list(kernels),
+                    f"kernel_instructions_per_{unit}": round(per_step("kernel")),
+                    f"libm_exp_instructions_per_{unit}": round(per_step("exp"))}
     if args.caches:
         result["caches"] = "L1 data 32 KB, L2 (last level) 512 KB, 8-way, 64-byte lines"
         for key in ("kernel_reads", "kernel_l1_read_misses", "kernel_l2_read_misses"):
-            result[f"{key}_per_adult_step"] = round(per_step(key), 2)
+            result[f"{key}_per_{unit}"] = round(per_step(key), 2)
     else:
-        result["kernel_branches_per_adult_step"] = round(per_step("kernel_branches"))
+        result[f"kernel_branches_per_{unit}"] = round(per_step("kernel_branches"))
     return emit(result, args.out)
 
 

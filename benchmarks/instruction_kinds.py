@@ -1,9 +1,10 @@
-"""An adult step's instructions by kind, from the counted disassembly of ``hot_spots.py``.
+"""An adult (or childhood) step's instructions by kind, from the counted disassembly of
+``hot_spots.py``.
 
-    python benchmarks/hot_spots.py --asm FILE.txt
+    python benchmarks/hot_spots.py [--phase childhood] --asm FILE.txt
     python benchmarks/instruction_kinds.py FILE.txt [--out FILE.json]
 
-Each line of ``FILE.txt`` (offset, function, executions per adult step, instruction; only
+Each line of ``FILE.txt`` (offset, function, executions per step, instruction; only
 instructions executed at least ``hot_spots.py --min`` times per step) is put in one kind by
 its mnemonic and operands, first match first: an operand on the stack (``[rsp...]``: a
 ``mov`` to it is a spill, a ``mov`` from it a reload, any other instruction with such an
@@ -36,7 +37,9 @@ LANES = 4  # doubles in one AVX2 vector
 
 
 def kinds(lines: list[str]) -> dict:
-    """Executions per adult step by kind, of the listing's instruction lines."""
+    """Executions per step by kind, of the listing's instruction lines (per adult step, or
+    per childhood step when the listing's header says so; the keys name the unit)."""
+    unit = "childhood_step" if lines and "per childhood step" in lines[0] else "adult_step"
     kind: Counter = Counter()
     vec: Counter = Counter()
     listed = 0.0
@@ -66,7 +69,7 @@ def kinds(lines: list[str]) -> dict:
                 "scalar doubles (...sd)" if op.endswith("sd") else "128-bit and other"] += count
         else:
             kind["other scalar instructions"] += count
-    out = {"listed_per_adult_step": round(listed, 1),
+    out = {f"listed_per_{unit}": round(listed, 1),
            "by_kind": {k: round(v, 1) for k, v in kind.most_common()},
            "floating_point_and_vector_split": {k: round(v, 1) for k, v in vec.most_common()}}
     total = re.search(r"\(([0-9.]+) in all\)", lines[0]) if lines else None
@@ -78,7 +81,7 @@ def kinds(lines: list[str]) -> dict:
         ymm = vec["256-bit (ymm)"]
         third = share * (step - ymm) + ymm / LANES
         out["lanes_bound"] = {
-            "lanes": LANES, "instructions_per_adult_step": step,
+            "lanes": LANES, f"instructions_per_{unit}": step,
             "saved_scalar_doubles_shared": round(first, 1),
             "saved_also_other_scalar_shared": round(second, 1),
             "saved_at_most_all_but_full_vectors": round(third, 1),
@@ -100,7 +103,8 @@ def main() -> int:
         lines = path.read_text().splitlines()
     except (OSError, UnicodeDecodeError) as e:
         refuse(f"asm: {args.asm} cannot be read as text ({type(e).__name__})")
-    if not lines or not lines[0].startswith("# instructions per adult step"):
+    if not lines or not lines[0].startswith(("# instructions per adult step",
+                                             "# instructions per childhood step")):
         refuse(f"asm: {args.asm} is not a listing of hot_spots.py --asm")
     return emit(kinds(lines), args.out)
 

@@ -162,6 +162,7 @@ def test_instruction_count_says_it_needs_valgrind(tmp_path):
 @pytest.mark.parametrize("args, field", [
     (["--set", "experts.n_experts=0"], "experts.n_experts"),
     (["--set", "world.floor=moon"], "world.floor"),
+    (["--phase", "teen"], "--phase"),
 ])
 def test_instruction_count_refuses_a_bad_configuration_first(tmp_path, args, field):
     _refused("instruction_count.py", args, field, tmp_path)
@@ -213,6 +214,7 @@ def test_instruction_count_refuses_to_be_told_the_lengths_it_sets(tmp_path):
     (["--set", "experts.n_experts=0"], "experts.n_experts"),
     (["--set", "lifetime.fitness_window=5"], "lifetime.fitness_window"),
     (["--min", "-1"], "--min"),
+    (["--phase", "teen"], "--phase"),
 ])
 def test_hot_spots_refuses_bad_arguments_first(tmp_path, args, field):
     _refused("hot_spots.py", args, field, tmp_path)
