@@ -9,16 +9,17 @@ Needs ``valgrind`` and ``objdump``. The lives and the arithmetic are those of
 ``instruction_count.py`` (a shortened ``paper`` lifetime with hand-coded reinforcers, 10,000
 and 30,000 adult steps per task, the kernel compiled for valgrind's CPU), here under
 ``valgrind --tool=callgrind --dump-instr=yes``, which counts each instruction's executions.
-The life also writes the compiled ``adulthood_task``'s machine code (the object file numba
-keeps for its cache) and the address it was loaded at, so each counted address maps onto an
-instruction of ``objdump -d``. Per adult step: the instructions of the adult task and of the
-functions compiled with it (``adulthood_task`` and its callees in the same object), each
-function's share, the hottest runs of instructions (contiguous code executed at least
+The life also writes the compiled lifetime kernel's machine code (the object file numba
+keeps for its cache) and the address its ``adulthood_task`` was loaded at, so each counted
+address maps onto an instruction of ``objdump -d``. Per adult step: the instructions of
+every function of that object (the lifetime kernel and the functions compiled with it,
+``adulthood_task`` and ``childhood`` among them) that the longer life executes more often,
+each function's share, the hottest runs of instructions (contiguous code executed at least
 ``--min`` times per adult step: a loop, a straight stretch), and (``--asm``) the disassembly
 of every instruction executed at least ``--min`` times per adult step, with its count, in
-address order. ``--phase childhood`` counts per childhood step instead: the two lives of
-``instruction_count.py --phase childhood`` (20,000 and 60,000 childhood steps per expert),
-every function of the kernel's object (the childhood is one of them). ``--cache`` keeps the
+address order. ``--phase childhood`` counts per childhood step instead, over the two lives
+of ``instruction_count.py --phase childhood`` (20,000 and 60,000 childhood steps per
+expert). ``--cache`` keeps the
 compiled kernel between runs (numba's cache directory for valgrind's CPU; without it, a
 temporary one: 5-10 minutes of compiling). Prints one JSON object.
 """
@@ -223,7 +224,9 @@ def main(argv: list[str] | None = None) -> int:
                  f"all), executed >= {args.min} times per step; offset, function, count"]
         last = None
         for off, fn, n, text in rows:
-            if n < args.min:
+            if n < args.min:  # a gap: the next listed instruction starts a new run
+                if last is not None:
+                    lines.append("")
                 last = None
                 continue
             if last is not None and off - last > 16:

@@ -22,7 +22,8 @@ listing's threshold) except the 256-bit ones, which already hold 4 doubles of on
 and of those a quarter (the softmax's 3 exps fill 3 of a vector's 4 lanes; 4 lifetimes' 12
 would fill 3 vectors instead of 4). Only the last is an upper bound; it counts every jump,
 compare, spill and address as shared, which loops, probes and cells that differ from lane to
-lane are not, and lanes add gathers, scatters and masks.
+lane are not, and lanes add gathers, scatters and masks. For a childhood listing the same
+bound is of childhoods in lanes (measured slower: docs/performance.md, "Childhood in lanes").
 """
 
 from __future__ import annotations

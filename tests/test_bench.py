@@ -312,6 +312,16 @@ def test_instruction_kinds_sorts_a_listing_by_kind(tmp_path):
     other = tmp_path / "other.txt"
     other.write_text("not a listing\n")
     _refused("instruction_kinds.py", [str(other)], "asm", tmp_path)
+    child = tmp_path / "child.txt"  # hot_spots.py --phase childhood's listing: per childhood step
+    child.write_text("# instructions per childhood step of the compiled lifetime kernel (3.0 in"
+                     " all), executed\n"
+                     " 10  childhood  2.00  vaddsd xmm0,xmm0,QWORD PTR [rbp+rdx*8]\n"
+                     " 14  childhood  1.00  jne    2b180 <+0x48a0>\n")
+    r = json.loads(subprocess.run([sys.executable, str(ROOT / "benchmarks" /
+                                                           "instruction_kinds.py"), str(child)],
+                                  capture_output=True, text=True, check=True).stdout)
+    assert r["listed_per_childhood_step"] == 3.0 and "listed_per_adult_step" not in r
+    assert r["lanes_bound"]["instructions_per_childhood_step"] == 3.0
 
 
 def test_run_tables_times_both_revisions_and_refuses_a_bad_one(tmp_path):
