@@ -220,6 +220,10 @@ def test_hot_spots_refuses_bad_arguments_first(tmp_path, args, field):
     _refused("hot_spots.py", args, field, tmp_path)
 
 
+def test_compile_parts_refuses_a_bad_part_in_one_line(tmp_path):
+    _refused("compile_parts.py", ["--part", "half"], "--part", tmp_path)
+
+
 def test_hot_spots_reads_callgrinds_instruction_counts(tmp_path):
     """Cost lines 'ADDRESS LINE COUNT' add up per address; the line after a call is the
     callee's inclusive cost and is skipped."""
