@@ -38,13 +38,13 @@ from pathlib import Path
 
 from _emit import Parser, emit, refuse, summary  # benchmarks/_emit.py
 from instruction_count import (
-    CHILD_LARGE,
     CHILD_SMALL,
-    LARGE,
+    PHASES,
     SMALL,
-    _experts,
     _life,
     checked_tasks,
+    phase_lives,
+    phase_steps,
     valgrind_env,
 )
 
@@ -155,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--asm", help="write the counted disassembly to this text file")
     p.add_argument("--min", type=float, default=0.5,
                    help="in --asm, instructions executed at least this often per step")
-    p.add_argument("--phase", choices=("adult", "childhood"), default="adult",
+    p.add_argument("--phase", choices=PHASES, default="adult",
                    help="count per adult step (default) or per childhood step")
     p.add_argument("--cache", help="numba's cache directory for valgrind's CPU (kept)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -181,10 +181,7 @@ def main(argv: list[str] | None = None) -> int:
         _run(me + ["--life", str(SMALL), *sets], env=env)
         per: list[dict[int, int]] = []
         where: list[dict] = []
-        child = args.phase == "childhood"
-        lives = ((SMALL, CHILD_SMALL), (SMALL, CHILD_LARGE)) if child else \
-            ((SMALL, CHILD_SMALL), (LARGE, CHILD_SMALL))
-        for i, (adult, kid) in enumerate(lives):
+        for i, (adult, kid) in enumerate(phase_lives(args.phase)):
             print(f"valgrind, {adult} adult steps per task, {kid} childhood steps per expert"
                   " ...", file=sys.stderr)
             out = Path(tmp) / f"cg.{i}"
@@ -195,9 +192,8 @@ def main(argv: list[str] | None = None) -> int:
             per.append(_counts(out))
             where.append(json.loads(Path(dump + ".json").read_text()))
         symbols, code = _disassembly(Path(str(Path(tmp) / "code.1") + ".o"))
-    extra = _experts(args.set) * (CHILD_LARGE - CHILD_SMALL) if child else \
-        tasks * (LARGE - SMALL)
-    unit = "childhood step" if child else "adult step"
+    extra = phase_steps(args.phase, args.set, tasks)
+    unit = f"{args.phase} step"
     start = symbols[where[1]["symbol"]]
     ends = sorted(symbols.values()) + [code[-1][0] + 16]
     owner = {}  # offset -> function

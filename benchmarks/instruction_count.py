@@ -76,8 +76,22 @@ def _tasks(sets: list[str]) -> int:
     return len(build_world(cfg.world, cfg.robot).tasks)
 
 
-def _experts(sets: list[str]) -> int:
-    return _config(sets).experts.n_experts
+PHASES = ("adult", "childhood")  # --phase: per adult step or per childhood step
+
+
+def phase_lives(phase: str) -> tuple[tuple[int, int], tuple[int, int]]:
+    """The two lives counted for ``phase``: (adult steps per task, childhood steps per
+    expert) of each; they differ only in that phase's length."""
+    if phase == "childhood":
+        return (SMALL, CHILD_SMALL), (SMALL, CHILD_LARGE)
+    return (SMALL, CHILD_SMALL), (LARGE, CHILD_SMALL)
+
+
+def phase_steps(phase: str, sets: list[str], tasks: int) -> int:
+    """The steps of ``phase`` the second life has more than the first (the divisor)."""
+    if phase == "childhood":
+        return _config(sets).experts.n_experts * (CHILD_LARGE - CHILD_SMALL)
+    return tasks * (LARGE - SMALL)
 
 
 def _counts(path: Path) -> dict[str, int]:
@@ -142,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="simulate the caches (L1 and L2 misses) instead of the branches")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="change the lifetime's configuration (repeatable)")
-    p.add_argument("--phase", choices=("adult", "childhood"), default="adult",
+    p.add_argument("--phase", choices=PHASES, default="adult",
                    help="count per adult step (default) or per childhood step")
     p.add_argument("--life", type=int, help=argparse.SUPPRESS)
     p.add_argument("--child", type=int, default=CHILD_SMALL, help=argparse.SUPPRESS)
@@ -168,10 +182,7 @@ def main(argv: list[str] | None = None) -> int:
         subprocess.run(me + ["--life", str(SMALL), *sets], env=env, check=True,
                        capture_output=True)
         counts = []
-        child = args.phase == "childhood"
-        lives = ((SMALL, CHILD_SMALL), (SMALL, CHILD_LARGE)) if child else \
-            ((SMALL, CHILD_SMALL), (LARGE, CHILD_SMALL))
-        for adult, kid in lives:
+        for adult, kid in phase_lives(args.phase):
             print(f"valgrind, {adult} adult steps per task, {kid} childhood steps per expert"
                   " ...", file=sys.stderr)
             out = Path(tmp) / f"cg.{adult}.{kid}"
@@ -180,9 +191,8 @@ def main(argv: list[str] | None = None) -> int:
                             "--child", str(kid), *sets],
                            env=env, check=True, capture_output=True)
             counts.append(_counts(out))
-    extra = _experts(args.set) * (CHILD_LARGE - CHILD_SMALL) if child else \
-        tasks * (LARGE - SMALL)
-    unit = "childhood_step" if child else "adult_step"
+    extra = phase_steps(args.phase, args.set, tasks)
+    unit = f"{args.phase}_step"
 
     def per_step(key: str) -> float:
         return (counts[1][key] - counts[0][key]) / extra
