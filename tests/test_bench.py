@@ -2,6 +2,7 @@
 benchmark scripts refuse bad arguments before any work."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -151,12 +152,17 @@ def _refused(script, args, field, tmp_path=None):
     assert out is None or not out.exists()
 
 
-def test_instruction_count_says_it_needs_valgrind(tmp_path):
-    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "instruction_count.py")],
+def _says_it_needs(script, tool, tmp_path):
+    """Without ``tool`` on PATH the script stops first: exit 2, one line naming it."""
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script)],
                          capture_output=True, text=True, env={**os.environ, "PATH": str(tmp_path)})
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and "valgrind" in lines[0]
+    assert len(lines) == 1 and tool in lines[0]
+
+
+def test_instruction_count_says_it_needs_valgrind(tmp_path):
+    _says_it_needs("instruction_count.py", "valgrind", tmp_path)
 
 
 @pytest.mark.parametrize("args, field", [
@@ -345,3 +351,41 @@ def test_run_tables_times_both_revisions_and_refuses_a_bad_one(tmp_path):
     assert r["same_tables"] is True and r["generations"] == 3
     _refused("run_tables.py", ["--before", "no-such-revision"], "--before", tmp_path)
     _refused("run_tables.py", ["--population", "0"], "--population", tmp_path)
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--jobs", "0"], "--jobs"),
+    (["--min", "-1"], "--min"),
+    (["--set", "world.floor=moon"], "world.floor"),
+])
+def test_sampled_refuses_bad_arguments_first(tmp_path, args, field):
+    if shutil.which("perf") is None or shutil.which("objdump") is None:
+        pytest.skip("needs perf and objdump (their absence is refused first)")
+    _refused("sampled.py", args, field, tmp_path)
+
+
+def test_sampled_says_it_needs_perf(tmp_path):
+    _says_it_needs("sampled.py", "perf", tmp_path)
+
+
+def test_sampled_counts_the_samples_of_the_jobs_by_object_and_kernel_offset():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import sampled
+
+    where = {"start": 10.0, "end": 20.0, "base": 0x7F0000001000, "size": 0x100}
+    script = "\n".join([
+        "     9.500000:     7f0000001010 ([JIT] tid 7)",  # before the jobs: not counted
+        "    10.500000:     7f0000001010 ([JIT] tid 7)",
+        "    11.000000:     7f0000001010 ([unknown])",
+        "    12.000000:     7f00000010ff ([JIT] tid 7)",
+        "    12.500000:     7f0000001100 ([JIT] tid 7)",  # past the kernel's code
+        "    13.000000:     7f1234567890 (/usr/lib/x86_64-linux-gnu/libm.so.6)",
+        "    14.000000:     7f1234567890 (/x/_pcg64.cpython-311-x86_64-linux-gnu.so)",
+        "    15.000000:     ffffffff822f9de6 ([kernel.kallsyms])",
+        "    21.000000:     7f0000001010 ([JIT] tid 7)",  # after
+        "a line perf might print that is not a sample",
+    ])
+    by_object, at = sampled._tally(script, where)
+    assert dict(at) == {0x10: 2, 0xFF: 1}
+    assert by_object == {"lanes kernel": 3, "other compiled code": 1, "libm": 1,
+                         "numpy generator": 1, "operating system": 1}

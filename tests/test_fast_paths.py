@@ -256,6 +256,30 @@ def test_the_vector_intrinsics_add_rows_and_refuse_arrays_they_would_misread():
         acc(S, G.T, 0, 2)
 
 
+
+def test_the_commands_prefetch_emits_two_prefetches_and_changes_nothing():
+    import numba
+    from numba.core.errors import TypingError
+
+    @numba.njit
+    def fetch(a, r):
+        K.prefetch_row(a, r)
+        return a[r, 0]
+
+    cvals = np.arange(4 * 12, dtype=np.float64).reshape(4, 12)  # 96-byte rows, as 3 experts'
+    before = cvals.copy()
+    assert fetch(cvals, 3) == 36.0 and np.array_equal(cvals, before)
+    asm = fetch.inspect_asm(fetch.signatures[0])
+    assert asm.count("prefetcht0") == 2  # the row's first and last byte
+
+    @numba.njit
+    def hint(a, r):
+        K.prefetch_row(a, r)
+
+    with pytest.raises(TypingError):
+        hint(cvals[:, ::2], 0)  # not contiguous: its rows are not where the hint would point
+    with pytest.raises(TypingError):
+        hint(cvals[0], 0)
 def test_exp_in_line_and_in_vector_instructions_is_libms_exp_bit_for_bit():
     import numba
     from numba.core.errors import TypingError

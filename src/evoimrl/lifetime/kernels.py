@@ -351,6 +351,35 @@ def row_sum(typingctx, S, G, r, m):
     return types.none(S, G, r, m), impl
 
 
+@intrinsic
+def prefetch_row(typingctx, a, r):
+    """A hint to the processor to bring row r of the C-contiguous 2-d array a into its
+    cache (``llvm.prefetch`` of the row's first and last byte: every line of a row that spans
+    at most two, as a row of the pattern cache with 3 experts' commands does, 96 bytes at a
+    multiple of 32). Reads nothing and changes no value. The commands are prefetched when
+    their slot is found, so that their load after the choice of the expert, on the step's
+    chain of dependent work, finds them in L1 (docs/performance.md, "The commands
+    prefetched")."""
+    if not (isinstance(a, types.Array) and a.layout == "C" and a.ndim == 2 and _integers(r)):
+        return None
+
+    def impl(context, builder, signature, args):
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        start = builder.bitcast(_row_pointer(context, builder, signature.args[0], args[0],
+                                             args[1]), i8p)
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        last = builder.sub(cgutils.unpack_tuple(builder, ary.strides, 2)[0],
+                           ir.Constant(ir.IntType(64), 1))
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+            "llvm.prefetch.p0")
+        for p in (start, builder.gep(start, [last])):  # read, keep in all levels, data
+            builder.call(fn, [p, ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+    return types.none(a, r), impl
+
+
 def _double_bits(x):
     return int.from_bytes(struct.pack("<d", x), "little")
 
@@ -918,6 +947,7 @@ def adult_commands(P, A, EH, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
                 cvals[i, 4 * k + 3] = math.sin(turn)
             return np.int64(i), fill + 1
         i = (i + np.uint64(1)) & mask
+    prefetch_row(cvals, i)  # (the commands are read after the choice)
     return np.int64(i), fill
 
 
@@ -3056,6 +3086,7 @@ def _lane_slot(w, L, key, cur, n_cur, fill, experts):
         if ckeys[i] == -1:
             return _lane_fill(w, L, key, cur, n_cur, fill, experts)
         i = (i + np.uint64(1)) & mask
+    prefetch_row(L.work.cvals, i)  # (read by v_move, after the choice)
     return np.int64(i), fill
 
 
