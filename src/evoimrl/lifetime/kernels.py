@@ -1905,6 +1905,118 @@ def child_learn_fused(w, L, k, prev, n_prev, sums, v_prev, u_prev, c_prev, c, t,
     return s
 
 
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _child_start(L):
+    """The childhood's start: the robot at its start pose, the selector's traces cleared."""
+    work = L.work
+    pose = work.pose
+    pose[0] = L.start_pose[0]
+    pose[1] = L.start_pose[1]
+    set_heading(pose, L.start_pose[2])
+    _clear_traces(work.EU, work.eu, work.ts)
+    _clear_hidden_traces(L.SH)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _child_sense(w, L, t, cur, snap_every, dynamic):
+    """Childhood step t's sensing: the actors' snapshot when one is due (every
+    ``snap_every`` steps), x_t into ``cur`` (with the draws of a ``dynamic`` noise region),
+    the context under the robot. Returns (inputs in x_t, context)."""
+    P, ch, work = w.P, L.child, L.work
+    if snap_every > 0 and t % snap_every == 0:
+        snap = ch.snaps[t // snap_every]
+        for i in range(L.A.shape[0]):
+            for j in range(L.A.shape[1]):
+                snap[i, j] = L.A[i, j]
+    n_cur = sense(work.pose, w.raster, P[P_INV_RES], P[P_PAD], w.ahead, w.lateral, cur,
+                  P[P_SENSOR_NOISE], L.rng)
+    if dynamic:
+        n_cur, _ = region_noise(P, work.pose, w.ahead, w.lateral, cur, n_cur, work.bufs[2],
+                                L.rng)
+    return n_cur, context_of(P, w.raster, work.pose)
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _child_counts(w, L, k, c, t, window_start, cbin, has_region):
+    """Childhood step t's counts: child k chosen (``L.stats``), in context c (from step
+    ``window_start`` on), in its time bin of ``cbin`` steps, and the robot's centre in the
+    noise region (when ``has_region``). The arguments read from ``w.I`` once per childhood
+    (loads the compiler cannot move out of the loop itself)."""
+    ch = L.child
+    L.stats[k, 0] += 1.0
+    if t >= window_start:
+        ch.counts[k, c] += 1.0
+    ch.bins[k, t // cbin] += 1.0
+    if has_region and centre_in_region(w.P, L.work.pose):
+        ch.noise[0] += 1.0
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _child_keep(work, ne):
+    """The step's actor outputs and selector probabilities become the previous step's."""
+    for o in range(2):
+        work.y_prev[o] = work.y[o]
+        work.a_prev[o] = work.a[o]
+    for j in range(2 * ne):
+        work.probs_prev[j] = work.probs[j]
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")
+def childhood_fused(w, L, experts):
+    """:func:`childhood` in its common case (a choice every step, a childhood reward, no
+    selector traces, hidden layers or sub-selectors, at most STACK_SCRATCH / 3 experts): each
+    step's three passes over the active inputs (:func:`child_select`,
+    :func:`child_learn_fused` when k_t == k_{t-1}, :func:`child_act`), the same calls in the
+    same order as :func:`childhood` made them in its loop. In a function of its own, its
+    loop carries only what this case needs, and the compiler keeps more of it in registers
+    (docs/performance.md, "The childhood's common case in a function of its own").
+    Returns the next free trace row."""
+    ne = len(experts)
+    P, I, rng, work = w.P, w.I, L.rng, L.work
+    has_region, dynamic = I[I_HAS_REGION] != 0, I[I_REGION_DYNAMIC] != 0
+    window_start, snap_every, cbin = I[I_WINDOW_START], I[I_SNAP_EVERY], I[I_CURVE_BIN]
+    policy = I[I_SELECTOR_POLICY]
+    c_prev = 3
+    pose, probs, y, a = work.pose, work.probs, work.y, work.a
+    _child_start(L)
+    steps = I[I_CHILD_STEPS]
+    every = I[I_TRACE_EVERY]
+    cur, prev = work.bufs[0], work.bufs[1]
+    n_prev = 0
+    k_prev = -1
+    row = 0
+    sigma0 = P[P_NOISE_START]
+    sigma1 = P[P_NOISE_END]
+    sums = stack_scratch()  # child_select's sums on x_t
+    v_prev = u_prev = 0.0  # child_act's on x_{t-1}
+    for t in range(steps):
+        n_cur, c = _child_sense(w, L, t, cur, snap_every, dynamic)
+        k = child_select(L, cur, n_cur, policy, probs, sums, ne)
+        if probs[k] != probs[k]:  # nan: the selector's weights are no longer finite
+            _diverged(L, -1.0, t, -1.0)
+        s = np.nan
+        if k == k_prev:  # expert k learns, its surprise the selector's reward
+            s = child_learn_fused(w, L, k, prev, n_prev, sums, v_prev, u_prev, c_prev, c, t,
+                                  ne)
+            L.stats[k, 1] += 1.0
+            L.stats[k, 2] += s
+        _child_counts(w, L, k, c, t, window_start, cbin, has_region)
+        sigma = sigma0 + (sigma1 - sigma0) * t / steps  # linear schedule: assumption
+        v_prev, u_prev = child_act(L, k, cur, n_cur, sigma, y, a)
+        if every > 0 and t % every == 0:
+            row = _record(L.trace, row, -1.0, t, pose, k, s, 0.0)
+        turn, dist = motor(P, a, rng)
+        move(pose, turn, dist, P[P_ARENA], P[P_MARGIN], rng)
+        cur, prev = prev, cur  # (swapped: free without reference counting)
+        n_prev = n_cur
+        _child_keep(work, ne)
+        k_prev = k
+        c_prev = c
+    selector_traces_end(L)
+    work.ckeys[:] = -1  # the experts are frozen from here on: an empty pattern cache
+    return row
+
+
 @numba.njit(cache=True, _nrt=False, error_model="numpy")
 def childhood(w, L, experts):
     """Sec. III-C childhood of lane ``L`` (:class:`Lane`) from its start pose, steps
@@ -1938,68 +2050,51 @@ def childhood(w, L, experts):
     :func:`lifetime_kernel`. Returns the next free trace row.
 
     The common case (a choice every step, a childhood reward, no selector traces, hidden
-    layers or sub-selectors, at most STACK_SCRATCH / 3 experts) runs steps 1-3 in three
-    passes over the active inputs, not thirteen: :func:`child_select`,
-    :func:`child_learn_fused` and :func:`child_act`, the same arithmetic
+    layers or sub-selectors, at most STACK_SCRATCH / 3 experts) is :func:`childhood_fused`:
+    steps 1-3 in three passes over the active inputs, not thirteen, the same arithmetic
     (docs/performance.md, "The childhood step in three passes"; ``I_CHILD_PLAIN`` turns
     them off)."""
     ne = len(experts)
     P, I, rng, work = w.P, w.I, L.rng, L.work
     ch = L.child
     mode = I[I_CHILD_REWARD]
+    nr = L.Q.p_prev.shape[0]  # the experts: children nr.. of the selector are sub-selectors
+    # the common case in three passes over the inputs (no sub-selectors, hidden layers or
+    # selector traces; a choice every step)
+    if (I[I_CHILD_PLAIN] == 0 and mode != CR_NONE and I[I_CONTROL] == 0
+            and (I[I_CHILD_TRACES] == 0
+                 or (P[P_S_ACTOR_TRACE] == 0.0 and P[P_S_CRITIC_TRACE] == 0.0))
+            and nr == ne and 3 * ne <= STACK_SCRATCH
+            and L.EH.h.shape[0] <= 1 and L.SH.h.shape[0] <= 1):
+        return childhood_fused(w, L, experts)
     useless, useless_random = I[I_USELESS], I[I_USELESS_RANDOM] != 0
     has_region, dynamic = I[I_HAS_REGION] != 0, I[I_REGION_DYNAMIC] != 0
     window_start, snap_every, cbin = I[I_WINDOW_START], I[I_SNAP_EVERY], I[I_CURVE_BIN]
     lam_a = P[P_S_ACTOR_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
     lam_v = P[P_S_CRITIC_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
     c_prev = 3
-    pose, ts, probs, probs_prev = work.pose, work.ts, work.probs, work.probs_prev
+    pose, probs, probs_prev = work.pose, work.probs, work.probs_prev
     y, a, y_prev, a_prev = work.y, work.a, work.y_prev, work.a_prev
-    R, A, V, EU, eu = L.R, L.A, L.V, work.EU, work.eu
-    pose[0] = L.start_pose[0]
-    pose[1] = L.start_pose[1]
-    set_heading(pose, L.start_pose[2])
+    R, A, V = L.R, L.A, L.V
+    _child_start(L)
     steps = I[I_CHILD_STEPS]
     every = I[I_TRACE_EVERY]
     cur, prev = work.bufs[0], work.bufs[1]
-    _clear_traces(EU, eu, ts)
-    _clear_hidden_traces(L.SH)
     n_prev = 0
     k_prev = e_prev = -1
-    nr = L.Q.p_prev.shape[0]  # the experts: children nr.. of the selector are sub-selectors
     row = 0
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
     persist = I[I_CONTROL] != 0
-    # the common case in fewer passes over the inputs: child_select, child_learn_fused and
-    # child_act (no sub-selectors, hidden layers or selector traces; a choice every step)
-    fused = (I[I_CHILD_PLAIN] == 0 and mode != CR_NONE and not persist and lam_a == 0.0
-             and lam_v == 0.0 and nr == ne and 3 * ne <= STACK_SCRATCH
-             and L.EH.h.shape[0] <= 1 and L.SH.h.shape[0] <= 1)
-    sums = stack_scratch()  # child_select's sums on x_t
-    v_prev = u_prev = 0.0  # child_act's on x_{t-1}
     dec = work.bufs[3]  # the input of the last choice (persist)
     n_dec = n_learned = 0
     g_ret, g_acc = 0.0, 1.0  # the option's discounted reward so far, gamma^(its rewards)
     child_row = L.decisions.shape[0] - 1
     for t in range(steps):
-        if snap_every > 0 and t % snap_every == 0:
-            snap = ch.snaps[t // snap_every]
-            for i in range(A.shape[0]):
-                for j in range(A.shape[1]):
-                    snap[i, j] = A[i, j]
-        n_cur = sense(pose, w.raster, P[P_INV_RES], P[P_PAD], w.ahead, w.lateral, cur,
-                      P[P_SENSOR_NOISE], rng)
-        if dynamic:
-            n_cur, _ = region_noise(P, pose, w.ahead, w.lateral, cur, n_cur, work.bufs[2], rng)
-        c = context_of(P, w.raster, pose)
-        if fused:
-            decide = True
-            k = child_select(L, cur, n_cur, I[I_SELECTOR_POLICY], probs, sums, ne)
-        else:
-            decide = (not persist) or k_prev < 0 or hands_back(L, k_prev)
-            k = (selector_choose(L, cur, n_cur, I[I_SELECTOR_POLICY], probs, ne) if decide
-                 else k_prev)
+        n_cur, c = _child_sense(w, L, t, cur, snap_every, dynamic)
+        decide = (not persist) or k_prev < 0 or hands_back(L, k_prev)
+        k = (selector_choose(L, cur, n_cur, I[I_SELECTOR_POLICY], probs, ne) if decide
+             else k_prev)
         if probs[k] != probs[k]:  # nan: the selector's weights are no longer finite
             _diverged(L, -1.0, t, -1.0)
         e = k  # the expert that acts: k, or sub-selector k - nr's choice
@@ -2007,20 +2102,14 @@ def childhood(w, L, experts):
             e = sub_choose(L.Q, k - nr, cur, n_cur, rng)
         s = s_e = np.nan
         r = 0.0
-        quick = fused and k == k_prev
-        if quick:  # the common learning step, in fewer passes
-            s = child_learn_fused(w, L, k, prev, n_prev, sums, v_prev, u_prev, c_prev, c, t,
-                                  ne)
-            L.stats[k, 1] += 1.0
-            L.stats[k, 2] += s
-        elif e == e_prev:  # (with no sub-selectors: when k == k_prev)
+        if e == e_prev:  # (with no sub-selectors: when k == k_prev)
             r = reinforcement(R, e, cur, n_cur, nr, useless, useless_random, rng)
             s_e = expert_learn(A, V, L.EH, e, prev, n_prev, cur, n_cur, a_prev, y_prev, r,
                                P[P_E_GAMMA], P[P_E_LR_CRITIC], P[P_E_LR_ACTOR],
                                I[I_ACTOR_RULE])
             if s_e - s_e != 0.0:  # nan or inf: expert e's evaluator is no longer finite
                 _diverged(L, -1.0, t, e)
-        if k == k_prev and not quick:  # the selector's child learned: expert k (e == k) or a
+        if k == k_prev:  # the selector's child learned: expert k (e == k) or a
             s = s_e  # sub-selector
             if k >= nr:  # sub-selector k - nr learns from its reinforcer; its surprise
                 r = reinforcement(R, k, cur, n_cur, ne, 0, useless_random, rng)  # never useless
@@ -2054,17 +2143,9 @@ def childhood(w, L, experts):
             n_dec, n_learned = n_cur, 0
             g_ret, g_acc = 0.0, 1.0
             L.decisions[child_row, 0] += 1.0
-        L.stats[k, 0] += 1.0
-        if t >= window_start:
-            ch.counts[k, c] += 1.0
-        ch.bins[k, t // cbin] += 1.0
-        if has_region and centre_in_region(P, pose):
-            ch.noise[0] += 1.0
+        _child_counts(w, L, k, c, t, window_start, cbin, has_region)
         sigma = sigma0 + (sigma1 - sigma0) * t / steps  # linear schedule: assumption
-        if fused:
-            v_prev, u_prev = child_act(L, e, cur, n_cur, sigma, y, a)
-        else:
-            expert_act(A, L.EH, e, cur, n_cur, sigma, y, a, rng)
+        expert_act(A, L.EH, e, cur, n_cur, sigma, y, a, rng)
         if every > 0 and t % every == 0:
             row = _record(L.trace, row, -1.0, t, pose, k, s, 0.0)
         turn, dist = motor(P, a, rng)
@@ -2073,11 +2154,7 @@ def childhood(w, L, experts):
         # runs without reference counting)
         cur, prev = prev, cur
         n_prev = n_cur
-        for o in range(2):
-            y_prev[o] = y[o]
-            a_prev[o] = a[o]
-        for j in range(2 * ne):
-            probs_prev[j] = probs[j]
+        _child_keep(work, ne)
         k_prev = k
         e_prev = e
         if k >= nr:
