@@ -8,17 +8,18 @@ Needs ``perf`` and ``objdump``. perf samples by a timer (``-e cpu-clock``, every
 time), which works on a virtual machine without hardware counters, as this project's is. The
 life loads the kernels from numba's cache (compile them first: ``make install`` or ``python
 -m evoimrl.lifetime.warm``; a kernel not there compiles in the sampled process, before the
-jobs are timed), writes the lanes kernel's object code (read from numba's cache index, as
-``hot_spots.py`` does) and the address it was loaded at, then lives ``--jobs`` jobs of 4
-lives (``run_lifetimes`` as ``evolve`` runs them: the bench lifetime, hand-coded reinforcers,
-seeds 8 onwards). Only the samples taken while the jobs run count. Prints their shares: by
-shared object (the lanes kernel, other compiled code, libm, numpy's generator, Python, the
-operating system), by function of the kernel, and the kernel's hottest runs of instructions
-(contiguous code);
-``--asm`` writes every instruction with at least ``--min`` per cent of the samples beside
-its disassembly. A timer's sample lands on the instruction waiting to retire when it fires,
-often the one after a slow load: read a share as where the step waits, not as the cost of
-that instruction. Pin it to a core (``taskset -c 1``) on an otherwise idle machine.
+jobs are timed), writes the lanes kernel's object code (read from numba's cache index, in
+``NUMBA_CACHE_DIR`` when it is set, else beside the kernel's file) and the address it was
+loaded at, then lives ``--jobs`` jobs of 4 lives (``run_lifetimes`` as ``evolve`` runs them:
+the bench lifetime, hand-coded reinforcers, seeds 8 onwards). Only the samples taken while
+the jobs run count. Prints their shares: by shared object (the lanes kernel, other compiled
+code, libm, numpy's generator, Python, the operating system), by function of the kernel, and
+the kernel's hottest runs of instructions (contiguous code); ``--asm`` writes every
+instruction with at least ``--min`` per cent of the samples beside its disassembly. A timer's
+sample lands on the instruction waiting to retire when it fires, often the one after a slow
+load: read a share as where the step waits, not as the cost of that instruction. Pin it to a
+core (``taskset -c 1``) on an otherwise idle machine. A ``--set`` whose lives do not live in
+lanes is refused.
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ def _life(dump: str, jobs: int, sets: list[str]) -> None:
     loaded, then live the jobs between two monotonic-clock marks."""
     import pickle
 
+    from numba.core.config import CACHE_DIR
+
     from evoimrl.genomes import handcoded_genome
     from evoimrl.lifetime import kernels as K
     from evoimrl.lifetime.run import run_lifetimes
@@ -59,10 +62,12 @@ def _life(dump: str, jobs: int, sets: list[str]) -> None:
     genome = handcoded_genome(cfg)
     run_lifetimes(cfg, [genome] * 4, [0, 1, 2, 3])
     lived = set(K.lifetime_lanes.overloads)
-    if not lived:
-        raise SystemExit("sampled.py: this lifetime does not run in lanes (kernels.lanes_cover)")
-    index = max(Path(K.__file__).parent.joinpath("__pycache__").glob(
-        "kernels.lifetime_lanes-*.nbi"), key=lambda f: f.stat().st_mtime)
+    # numba's cache: NUMBA_CACHE_DIR when set (the newest index there), else beside the file
+    root = Path(CACHE_DIR) if CACHE_DIR else Path(K.__file__).parent / "__pycache__"
+    indexes = list(root.rglob("kernels.lifetime_lanes-*.nbi"))
+    if not indexes:
+        raise SystemExit(f"sampled.py: no cached lanes kernel under {root}")
+    index = max(indexes, key=lambda f: f.stat().st_mtime)
     with index.open("rb") as f:  # numba's own pickles (its cache), not a user's file
         pickle.load(f)
         _, overloads = pickle.loads(f.read())
@@ -77,8 +82,7 @@ def _life(dump: str, jobs: int, sets: list[str]) -> None:
     for r in range(jobs):
         run_lifetimes(cfg, [genome] * 4, [8 + 4 * r + i for i in range(4)])
     end = time.clock_gettime(time.CLOCK_MONOTONIC)
-    Path(dump + ".json").write_text(json.dumps({"base": base, "start": start, "end": end,
-                                                "size": len(code)}))
+    Path(dump + ".json").write_text(json.dumps({"base": base, "start": start, "end": end}))
 
 
 def _object_kind(dso: str) -> str:
@@ -124,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.life:
         _life(args.life, args.jobs, args.set)
         return 0
-    if args.min < 0:
+    if not args.min >= 0:  # (nan too)
         refuse(f"--min: {args.min} is not a share >= 0")
     for tool in ("perf", "objdump"):
         if shutil.which(tool) is None:
@@ -132,9 +136,15 @@ def main(argv: list[str] | None = None) -> int:
     from evoimrl.errors import ConfigError
 
     try:
-        _config(args.set)
+        cfg = _config(args.set)
     except ConfigError as e:
         refuse(str(e))
+    from evoimrl.lifetime.run import _setting, lanes_cover
+    from evoimrl.world.world import build_world
+
+    if not lanes_cover(cfg, _setting(cfg, build_world(cfg.world, cfg.robot), 0)):
+        refuse("--set: this lifetime does not live in lanes (evoimrl.lifetime.run.lanes_cover),"
+               " so there is no lanes kernel to sample")
     with tempfile.TemporaryDirectory() as tmp:
         dump, data = str(Path(tmp) / "code"), str(Path(tmp) / "perf.data")
         print(f"sampling {args.jobs} jobs of 4 lives ...", file=sys.stderr)
@@ -144,6 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         where = json.loads(Path(dump + ".json").read_text())
         script = _run(["perf", "script", "-i", data, "-F", "time,ip,dso"]).stdout
         symbols, code = _disassembly(Path(dump + ".o"))
+    where["size"] = code[-1][0] + 16  # the code's end in .ltext (as hot_spots.py takes it)
     by_object, at = _tally(script, where)
     total = sum(by_object.values())
     if total == 0:
@@ -182,7 +193,8 @@ def main(argv: list[str] | None = None) -> int:
         Path(args.asm).parent.mkdir(parents=True, exist_ok=True)
         Path(args.asm).write_text("\n".join(lines) + "\n")
     result = {
-        "command": "python benchmarks/sampled.py " + " ".join(sys.argv[1:]),
+        "command": "python benchmarks/sampled.py " + " ".join(
+            sys.argv[1:] if argv is None else argv),
         "jobs": args.jobs, "set": args.set, "samples": total,
         "sample_period_us": PERIOD_NS / 1000,
         "seconds_per_job": round((where["end"] - where["start"]) / args.jobs, 4),

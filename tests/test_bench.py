@@ -356,7 +356,9 @@ def test_run_tables_times_both_revisions_and_refuses_a_bad_one(tmp_path):
 @pytest.mark.parametrize("args, field", [
     (["--jobs", "0"], "--jobs"),
     (["--min", "-1"], "--min"),
+    (["--min", "nan"], "--min"),
     (["--set", "world.floor=moon"], "world.floor"),
+    (["--set", "robot.sensor_noise=0.1"], "lanes"),
 ])
 def test_sampled_refuses_bad_arguments_first(tmp_path, args, field):
     if shutil.which("perf") is None or shutil.which("objdump") is None:

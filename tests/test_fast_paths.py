@@ -256,7 +256,6 @@ def test_the_vector_intrinsics_add_rows_and_refuse_arrays_they_would_misread():
         acc(S, G.T, 0, 2)
 
 
-
 def test_the_commands_prefetch_emits_two_prefetches_and_changes_nothing():
     import numba
     from numba.core.errors import TypingError
@@ -280,6 +279,13 @@ def test_the_commands_prefetch_emits_two_prefetches_and_changes_nothing():
         hint(cvals[:, ::2], 0)  # not contiguous: its rows are not where the hint would point
     with pytest.raises(TypingError):
         hint(cvals[0], 0)
+    # the pattern cache's commands start on a cache line, so each 96-byte row spans two lines
+    for ne in (3, 4, 7):
+        keys, table = K.actor_cache(ne)
+        assert table.ctypes.data % 64 == 0 and table.flags.c_contiguous
+        assert table.shape == (K.CACHE_SLOTS, 4 * ne) and not table.any() and (keys == -1).all()
+
+
 def test_exp_in_line_and_in_vector_instructions_is_libms_exp_bit_for_bit():
     import numba
     from numba.core.errors import TypingError

@@ -356,10 +356,10 @@ def prefetch_row(typingctx, a, r):
     """A hint to the processor to bring row r of the C-contiguous 2-d array a into its
     cache (``llvm.prefetch`` of the row's first and last byte: every line of a row that spans
     at most two, as a row of the pattern cache with 3 experts' commands does, 96 bytes at a
-    multiple of 32). Reads nothing and changes no value. The commands are prefetched when
-    their slot is found, so that their load after the choice of the expert, on the step's
-    chain of dependent work, finds them in L1 (docs/performance.md, "The commands
-    prefetched")."""
+    multiple of 32 from a 64-byte boundary: :func:`actor_cache`). Reads nothing and changes
+    no value. The commands are prefetched when their slot is found, so that their load after
+    the choice of the expert, on the step's chain of dependent work, finds them in L1
+    (docs/performance.md, "The commands prefetched")."""
     if not (isinstance(a, types.Array) and a.layout == "C" and a.ndim == 2 and _integers(r)):
         return None
 
@@ -913,8 +913,15 @@ def kernel_name(n_experts, specialised=SPECIALISED):
 
 
 def actor_cache(n_experts):
-    """Scratch arrays of the adult actor cache: keys (slots,) and commands (slots, 4 N)."""
-    return np.full(CACHE_SLOTS, -1, dtype=np.int64), np.zeros((CACHE_SLOTS, 4 * n_experts))
+    """Scratch arrays of the adult actor cache: keys (slots,) and commands (slots, 4 N), the
+    commands from a 64-byte boundary (numpy aligns to 16 bytes only), so that a row of 3
+    experts' commands, 96 bytes at a multiple of 32, spans two cache lines, the two that
+    :func:`prefetch_row` asks for."""
+    n = CACHE_SLOTS * 4 * n_experts
+    buf = np.zeros(n + 8)
+    off = (-buf.ctypes.data % 64) // 8
+    return np.full(CACHE_SLOTS, -1, dtype=np.int64), buf[off:off + n].reshape(CACHE_SLOTS,
+                                                                             4 * n_experts)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
