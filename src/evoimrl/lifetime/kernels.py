@@ -2066,19 +2066,18 @@ def childhood(w, L, experts):
     ch = L.child
     mode = I[I_CHILD_REWARD]
     nr = L.Q.p_prev.shape[0]  # the experts: children nr.. of the selector are sub-selectors
+    lam_a = P[P_S_ACTOR_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
+    lam_v = P[P_S_CRITIC_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
+    persist = I[I_CONTROL] != 0
     # the common case in three passes over the inputs (no sub-selectors, hidden layers or
     # selector traces; a choice every step)
-    if (I[I_CHILD_PLAIN] == 0 and mode != CR_NONE and I[I_CONTROL] == 0
-            and (I[I_CHILD_TRACES] == 0
-                 or (P[P_S_ACTOR_TRACE] == 0.0 and P[P_S_CRITIC_TRACE] == 0.0))
-            and nr == ne and 3 * ne <= STACK_SCRATCH
+    if (I[I_CHILD_PLAIN] == 0 and mode != CR_NONE and not persist and lam_a == 0.0
+            and lam_v == 0.0 and nr == ne and 3 * ne <= STACK_SCRATCH
             and L.EH.h.shape[0] <= 1 and L.SH.h.shape[0] <= 1):
         return childhood_fused(w, L, experts)
     useless, useless_random = I[I_USELESS], I[I_USELESS_RANDOM] != 0
     has_region, dynamic = I[I_HAS_REGION] != 0, I[I_REGION_DYNAMIC] != 0
     window_start, snap_every, cbin = I[I_WINDOW_START], I[I_SNAP_EVERY], I[I_CURVE_BIN]
-    lam_a = P[P_S_ACTOR_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
-    lam_v = P[P_S_CRITIC_TRACE] if I[I_CHILD_TRACES] != 0 else 0.0
     c_prev = 3
     pose, probs, probs_prev = work.pose, work.probs, work.probs_prev
     y, a, y_prev, a_prev = work.y, work.a, work.y_prev, work.a_prev
@@ -2092,7 +2091,6 @@ def childhood(w, L, experts):
     row = 0
     sigma0 = P[P_NOISE_START]
     sigma1 = P[P_NOISE_END]
-    persist = I[I_CONTROL] != 0
     dec = work.bufs[3]  # the input of the last choice (persist)
     n_dec = n_learned = 0
     g_ret, g_acc = 0.0, 1.0  # the option's discounted reward so far, gamma^(its rewards)
