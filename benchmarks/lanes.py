@@ -23,9 +23,12 @@ generator's state and the divergence record of every lane, in every repeat).
 
 Timed: the four lives' adulthood (after their childhoods, lived one after the other and
 timed apart: ``childhood_ns_per_step``), in turn with
-``kernels.adulthood_task`` (``single``), in lanes (``lanes``) and in lanes with the retina
-of the kernel before ``v_retina``, lane by lane (``retina_by_lane``), or with the cells
-loaded by a vector gather (``retina_gather``, ``benchmarks/_retina_gather.py``), alternating
+``kernels.adulthood_task`` (``single``), in lanes (``lanes``, the kernel's: the retina's
+points as rows x columns, ``kernels.v_retina_grid``, the uniforms in line) and in lanes with
+the retina of the kernel before ``v_retina``, lane by lane (``retina_by_lane``), with the
+cells loaded by a vector gather (``retina_gather``, ``benchmarks/_retina_gather.py``), with
+the points one by one (``retina_points``, ``kernels.v_retina``), or with the uniforms drawn
+through numpy's bit generator (``draws_numpy``), alternating
 repeat by repeat in one process (pin it: ``taskset -c 1``); ns per lifetime-step. ``--ablate`` also
 times the lanes without some of their work (timing only: those lives are not the model's).
 ``--childhood``: the four childhoods instead, one after the other (``kernels.childhood``, as
@@ -115,6 +118,10 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, ablate=0):
     task = w.tasks[ti]
     size, margin = P[K.P_ARENA], P[K.P_MARGIN]
     scale = (P[K.P_INV_RES], P[K.P_PAD])
+    ncols = w.I[K.I_RETINA_COLUMNS]
+    pcg = w.I[K.I_PCG64]
+    fast0, fast1 = K.is_pcg64(L0.rng, pcg), K.is_pcg64(L1.rng, pcg)
+    fast2, fast3 = K.is_pcg64(L2.rng, pcg), K.is_pcg64(L3.rng, pcg)
     step = r.lr_actor * r.entropy
     entropic = r.policy == 1 and r.entropy > 0.0
     reward = P[K.P_ADULT_REWARD]
@@ -129,7 +136,12 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, ablate=0):
         # before it, so drawn first: fewer values live across the calls)
         if ablate & 128:
             u0 = u1 = u2 = u3 = 0.4
-        else:
+        elif not ablate & 512:  # (the kernel's: in line)
+            u0 = K.uniform(L0.rng, fast0) * 1.0
+            u1 = K.uniform(L1.rng, fast1) * 1.0
+            u2 = K.uniform(L2.rng, fast2) * 1.0
+            u3 = K.uniform(L3.rng, fast3) * 1.0
+        else:  # through numpy's bit generator
             u0 = L0.rng.random() * 1.0
             u1 = L1.rng.random() * 1.0
             u2 = L2.rng.random() * 1.0
@@ -225,8 +237,11 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, ablate=0):
                                       (D[C + 3], D[S_ + 3]), scale)
             elif ablate & 64:  # the cells by a vector gather
                 k0, k1, k2, k3 = v_retina_gather(D, w.raster, w.ahead, w.lateral, scale, 15)
-            else:
+            elif ablate & 256:  # the points one by one (kernels.v_retina)
                 k0, k1, k2, k3 = K.v_retina(D, w.raster, w.ahead, w.lateral, scale, 15)
+            else:  # the kernel's: the points as rows x columns
+                k0, k1, k2, k3 = K.v_retina_grid(D, w.raster, w.ahead, w.lateral, scale, 15,
+                                                 ncols)
             m0 = _inputs(k0, x0)
             m1 = _inputs(k1, x1)
             m2 = _inputs(k2, x2)
@@ -390,7 +405,8 @@ def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -
 
     # the same lives: the retina lane by lane (the kernel before kernels.v_retina), and
     # with the cells loaded by a vector gather
-    variants = {"retina_by_lane": 32, "retina_gather": 64}
+    variants = {"retina_by_lane": 32, "retina_gather": 64, "retina_points": 256,
+                "draws_numpy": 512}
     modes = {"single": single, "lanes": in_lanes}
     for name, a in variants.items():
         modes[name] = lambda lanes, a=a: in_lanes(lanes, a)

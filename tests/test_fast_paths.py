@@ -4,6 +4,7 @@ and the childhood's fused steps."""
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -284,6 +285,49 @@ def test_the_commands_prefetch_emits_two_prefetches_and_changes_nothing():
         keys, table = K.actor_cache(ne)
         assert table.ctypes.data % 64 == 0 and table.flags.c_contiguous
         assert table.shape == (K.CACHE_SLOTS, 4 * ne) and not table.any() and (keys == -1).all()
+
+
+@numba.njit(cache=False)
+def _uniforms(rng, address, n):
+    """n pairs of uniforms: the first of each by kernels.uniform (in line when rng is
+    numpy's PCG64 and ``address`` its next_double's), the second through numpy."""
+    out = np.empty(2 * n)
+    fast = K.is_pcg64(rng, address)
+    for i in range(n):
+        out[2 * i] = K.uniform(rng, fast)
+        out[2 * i + 1] = rng.random()
+    return out, fast
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2**63 + 5])
+def test_uniforms_in_line_are_numpys_pcg64_stream(seed):
+    """Uniforms drawn in line and through numpy interleave as numpy's one stream, from any
+    state (a 32-bit draw left buffered in it too), and leave the generator in numpy's state."""
+    ours, numpys = (np.random.Generator(np.random.PCG64(seed)) for _ in range(2))
+    for g in (ours, numpys):
+        g.integers(0, 7, dtype=np.uint32)  # (a buffered 32-bit half: not a double's)
+    got, fast = _uniforms(ours, K.pcg64_address(), 2000)
+    assert fast
+    np.testing.assert_array_equal(got, numpys.random(4000))
+    assert ours.bit_generator.state == numpys.bit_generator.state
+
+
+@pytest.mark.parametrize("bit_generator", [np.random.Philox, np.random.MT19937,
+                                           np.random.PCG64DXSM, np.random.PCG64])
+def test_other_bit_generators_and_no_address_draw_through_numpy(bit_generator):
+    address = 0 if bit_generator is np.random.PCG64 else K.pcg64_address()
+    ours, numpys = (np.random.Generator(bit_generator(3)) for _ in range(2))
+    got, fast = _uniforms(ours, address, 500)
+    assert not fast
+    np.testing.assert_array_equal(got, numpys.random(1000))
+
+
+def test_the_settings_carry_this_processs_pcg64_address():
+    import ctypes
+    cfg = load_config("paper")
+    _, I = kernel_params(cfg)
+    bg = np.random.PCG64(1)
+    assert I[K.I_PCG64] == ctypes.cast(bg.ctypes.next_double, ctypes.c_void_p).value != 0
 
 
 def test_exp_in_line_and_in_vector_instructions_is_libms_exp_bit_for_bit():

@@ -43,11 +43,15 @@ VARIANTS = {
 MEASURED = "measured"  # the paper preset with the childhood measures' actor snapshots
 
 
-def _lives(cfg, in_lanes, slots=None, measures=False):
+def _lives(cfg, in_lanes, slots=None, measures=False, in_line=True):
     """Four lives of ``cfg`` (the hand-coded genome and three random ones), in lanes or
-    alone: their trace rows, every array of each lane and each generator's state."""
+    alone: their trace rows, every array of each lane and each generator's state. Without
+    ``in_line``, no generator's uniforms are drawn in line (kernels.pcg64_random)."""
     world = build_world(cfg.world, cfg.robot)
     setting = R._setting(cfg, world, 0, measures)
+    assert setting.I[K.I_PCG64] == K.pcg64_address() != 0
+    if not in_line:
+        setting.I[K.I_PCG64] = 0
     rng = np.random.default_rng(9)
     genomes = [handcoded_genome(cfg)] + [random_genome(cfg, rng) for _ in range(3)]
     lanes = [R._prepare(cfg, world, g, 11 + j, 0, None, measures)
@@ -93,6 +97,37 @@ def test_four_lives_in_lanes_are_their_lives_alone_bit_for_bit(variant):
         assert sum(life["lane.curves"].sum() for life, _ in alone) > 0  # targets reached
     if slots:  # the table filled: later patterns' commands were computed
         assert (lived["lane.work.ckeys"] != -1).sum() == 48
+
+
+@pytest.mark.parametrize("in_lanes", [False, True])
+def test_uniforms_drawn_in_line_are_the_draws_through_numpy(in_lanes):
+    """The choices' uniforms of PCG64 generators drawn in line (the kernels' settings carry
+    pcg64_address) and through numpy's bit generator (the address 0): the same lives."""
+    cfg = load_config("paper", overrides=SHORT)
+    rows_a, fast = _lives(cfg, in_lanes)
+    rows_b, slow = _lives(cfg, in_lanes, in_line=False)
+    assert tuple(rows_a) == tuple(rows_b)
+    for (a, state_a), (b, state_b) in zip(fast, slow, strict=True):
+        for path in a.keys() - SCRATCH:
+            assert np.array_equal(a[path], b[path], equal_nan=True), path
+        assert state_a == state_b
+
+
+def test_generators_of_other_bit_generators_draw_through_them():
+    """A numpy Generator of another bit generator as a seed: its draws go through its own
+    bit generator, in lanes as alone (the same life)."""
+    cfg = load_config("paper", overrides=SHORT)
+    genomes = [handcoded_genome(cfg)] * 4
+
+    def gens():
+        return [np.random.Generator(np.random.Philox(5)), np.random.Generator(
+            np.random.MT19937(6)), np.random.Generator(np.random.PCG64DXSM(7)),
+            np.random.Generator(np.random.PCG64(8))]
+    batch = R.run_lifetimes(cfg, genomes, gens())
+    for res, g, rng in zip(batch, genomes, gens(), strict=True):
+        assert json.dumps(res.to_dict(), sort_keys=True) == json.dumps(
+            R.run_lifetime(cfg, g, rng).to_dict(), sort_keys=True)
+    assert len({json.dumps(r.to_dict(), sort_keys=True) for r in batch}) == 4
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 6])
@@ -175,12 +210,14 @@ def test_a_heading_that_wraps_to_exactly_two_pi_stays_there_in_lanes():
 
 
 @numba.njit(_nrt=False)
-def _patterns(D, raster, ahead, lateral, scale, active, out):
-    """kernels.v_retina's 4 patterns (out[0]) and kernels.retina_pattern's for each live
-    lane (out[1])."""
+def _patterns(D, raster, ahead, lateral, scale, active, out, ncols):
+    """kernels.v_retina's 4 patterns (out[0]), kernels.retina_pattern's for each live lane
+    (out[1]) and kernels.v_retina_grid's of ncols columns (out[2])."""
     keys = K.v_retina(D, raster, ahead, lateral, scale, active)
+    grid = K.v_retina_grid(D, raster, ahead, lateral, scale, active, ncols)
     for li in range(4):
         out[0, li] = keys[li]
+        out[2, li] = grid[li]
         if active >> li & 1:
             out[1, li] = K.retina_pattern(raster, ahead, lateral,
                                           (D[K.LN_X + li], D[K.LN_Y + li]),
@@ -190,17 +227,21 @@ def _patterns(D, raster, ahead, lateral, scale, active, out):
 @pytest.mark.parametrize("floor", [["world.floor=hexagon"], ["world.floor=triangles"],
                                    ["world.floor=squares", "world.tasks=squares4"]])
 def test_the_retina_in_lanes_reads_each_live_lanes_pattern(floor):
-    """v_retina gives each live lane the pattern of its retina alone (retina_pattern, and
-    the plain reading of world.robot.read_retina), and an idle lane 0, whatever its pose,
-    including poses beside the walls and a lane whose pose is not a number."""
-    cfg = load_config("paper", overrides=floor)
+    """v_retina and v_retina_grid give each live lane the pattern of its retina alone
+    (retina_pattern, and the plain reading of world.robot.read_retina), and an idle lane 0,
+    whatever its pose, including poses beside the walls and a lane whose pose is not a
+    number; v_retina_grid for the paper's retina and for one of 3 rows of 4 columns."""
+    cfg = load_config("paper", overrides=floor + (
+        ["robot.retina_rows=[16.0, 19.0, 22.0]", "robot.retina_columns=[9.0, 3.0, -3.0, -9.0]"]
+        if "squares" in floor[0] else []))
     world = build_world(cfg.world, cfg.robot)
     P = R._setting(cfg, world, 0).P
     scale = (P[K.P_INV_RES], P[K.P_PAD])
     size, margin = cfg.world.arena_size, cfg.robot.wall_margin
     rng = np.random.default_rng(4)
     D = np.zeros(K.STACK_SCRATCH)
-    out = np.zeros((2, 4), dtype=np.int64)
+    out = np.zeros((3, 4), dtype=np.int64)
+    ncols = len(cfg.robot.retina_columns)
     seen = set()
     for trial in range(400):
         active = trial % 16
@@ -213,15 +254,31 @@ def test_the_retina_in_lanes_reads_each_live_lanes_pattern(floor):
             D[K.LN_C + li], D[K.LN_S + li] = np.cos(h), np.sin(h)
             if not active >> li & 1 and trial % 3 == 0:  # an idle lane's pose: anything
                 D[K.LN_X + li] = np.nan
-        _patterns(D, world.raster, world.ahead, world.lateral, scale, active, out)
+        _patterns(D, world.raster, world.ahead, world.lateral, scale, active, out, ncols)
         for li in range(4):
             if active >> li & 1:
-                assert out[0, li] == out[1, li]
+                assert out[0, li] == out[1, li] == out[2, li]
                 if trial < 40:  # the plain reading
                     bits = read_retina(world.floor, cfg.robot, D[K.LN_X + li],
                                        D[K.LN_Y + li], D[K.LN_H + li])
                     assert out[0, li] == sum(1 << int(i) for i in np.flatnonzero(bits))
                 seen.add(int(out[0, li]))
             else:
-                assert out[0, li] == 0
+                assert out[0, li] == out[2, li] == 0
     assert len(seen) > 20  # the poses met many patterns
+
+
+def test_only_a_retina_of_rows_and_columns_lives_in_lanes():
+    """v_retina_grid reads the retina as rows x columns: a setting whose points are not
+    that grid, or a number of columns that does not make it, lives its lives alone."""
+    cfg = load_config("paper", overrides=SHORT)
+    world = build_world(cfg.world, cfg.robot)
+    setting = R._setting(cfg, world, 0)
+    assert setting.I[K.I_RETINA_COLUMNS] == 6 and R.lanes_cover(cfg, setting)
+    swapped = setting.lateral.copy()
+    swapped[[6, 7]] = swapped[[7, 6]]  # the far row's first two columns swapped
+    assert not R.lanes_cover(cfg, setting._replace(lateral=swapped))
+    for ncols in (0, 4, 12, K.GRID_COLUMNS + 1):
+        I = setting.I.copy()  # noqa: E741
+        I[K.I_RETINA_COLUMNS] = ncols
+        assert not R.lanes_cover(cfg, setting._replace(I=I)), ncols

@@ -39,8 +39,8 @@ def test_the_kernels_file_imports_no_other_module_of_the_package():
             imported |= {a.name.split(".")[0] for a in node.names}
         elif isinstance(node, ast.ImportFrom):
             imported.add((node.module or "").split(".")[0] if node.level == 0 else ".")
-    assert imported <= {"__future__", "collections", "decimal", "fractions", "math", "struct",
-                        "llvmlite", "numba", "numpy"}, imported
+    assert imported <= {"__future__", "collections", "ctypes", "decimal", "fractions", "math",
+                        "struct", "llvmlite", "numba", "numpy"}, imported
 
 
 def test_the_environment_and_the_diagnostics_use_the_kernels_compiled_functions():

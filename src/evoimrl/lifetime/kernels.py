@@ -35,6 +35,7 @@ Design rules:
 
 from __future__ import annotations
 
+import ctypes
 import math
 import struct
 from collections import namedtuple
@@ -112,7 +113,9 @@ I_GIVEN_SELECTORS = 20  # 1: each task's selector actor starts from Lane.S0 (evo
 I_CONTROL = 21  # 0: a choice every step; 1: prolonged control (config.CONTROLS, Lane.B)
 I_S_HIDDEN = 22  # the selector's hidden units (selector.hidden; Lane.SH); 0: none
 I_CHILD_PLAIN = 23  # 1: childhood without its fused steps (child_learn_fused; for tests)
-N_I = 24
+I_PCG64 = 24  # pcg64_address() of this process: PCG64 uniforms drawn in line; 0: never
+I_RETINA_COLUMNS = 25  # the retina's columns: its points are rows x columns (v_retina_grid)
+N_I = 26
 
 # --- the selector's childhood rewards (I_CHILD_REWARD; learners/intrinsic.py) ---
 CR_SURPRISE = 0
@@ -524,6 +527,80 @@ def exp_inline(typingctx, x):
                                                         lane))
         return builder.extract_element(y, lane)
     return types.float64(x), impl
+
+
+# numpy's PCG64 (numpy/random/src/pcg64/pcg64.h): the 128-bit multiplier of its step
+PCG64_MULTIPLIER = (2549297995355413924 << 64) + 4865540595714422341
+
+
+def pcg64_address() -> int:
+    """The address of numpy's PCG64 ``next_double`` in this process: the kernel's settings
+    carry it (``I[I_PCG64]``), so that a generator whose bit generator draws with it
+    (:func:`is_pcg64`) has its uniforms drawn in line (:func:`pcg64_random`). An address
+    is valid only in the process that read it; in another, no generator matches it and the
+    draws go through the bit generator, the same values."""
+    return ctypes.cast(np.random.PCG64(0).ctypes.next_double, ctypes.c_void_p).value
+
+
+@intrinsic
+def is_pcg64(typingctx, rng, address):
+    """Whether ``rng``'s bit generator draws its doubles with the function at ``address``
+    (non-zero): :func:`pcg64_address`'s, numpy's PCG64."""
+    if not (isinstance(rng, types.NumPyRandomGeneratorType) and _integers(address)):
+        return None
+
+    def impl(context, builder, sig, args):
+        gen = cgutils.create_struct_proxy(sig.args[0])(context, builder, value=args[0])
+        bitgen = cgutils.create_struct_proxy(types.NumPyRandomBitGeneratorType(
+            "bit_generator"))(context, builder, value=gen.bit_generator)
+        fn = bitgen.fnptr_next_double
+        at = context.cast(builder, args[1], sig.args[1], types.uintp)
+        return builder.and_(builder.icmp_unsigned("==", fn, at),
+                            builder.icmp_unsigned("!=", at, ir.Constant(at.type, 0)))
+    return types.boolean(rng, address), impl
+
+
+@intrinsic
+def pcg64_random(typingctx, rng):
+    """``rng.random()`` in line, for a generator whose bit generator is numpy's PCG64
+    (:func:`is_pcg64`; only then): the 128-bit step of its state (state x multiplier +
+    increment), the XSL-RR output of the new state, its top 53 bits as a double in [0, 1),
+    as numpy's ``pcg64_next_double`` computes them, on the generator's own state, so that
+    draws in line and through numpy are one stream. (Through numba, each draw is a call
+    through the bit generator's function pointer.)"""
+    if not isinstance(rng, types.NumPyRandomGeneratorType):
+        return None
+
+    def impl(context, builder, sig, args):
+        gen = cgutils.create_struct_proxy(sig.args[0])(context, builder, value=args[0])
+        bitgen = cgutils.create_struct_proxy(types.NumPyRandomBitGeneratorType(
+            "bit_generator"))(context, builder, value=gen.bit_generator)
+        i128 = ir.IntType(128)
+        # bitgen_t.state -> pcg64_state {pcg64_random_t *pcg_state; ...};
+        # pcg64_random_t {__uint128_t state; __uint128_t inc;}
+        holder = builder.inttoptr(bitgen.state, _I64.as_pointer().as_pointer())
+        pcg = builder.bitcast(builder.load(holder), i128.as_pointer())
+        state = builder.load(pcg, align=8)
+        inc = builder.load(builder.gep(pcg, [ir.Constant(_I64, 1)]), align=8)
+        state = builder.add(builder.mul(state, ir.Constant(i128, PCG64_MULTIPLIER)), inc)
+        builder.store(state, pcg, align=8)
+        hi = builder.trunc(builder.lshr(state, ir.Constant(i128, 64)), _I64)
+        lo = builder.trunc(state, _I64)
+        x = builder.xor(hi, lo)
+        fshr = builder.module.declare_intrinsic("llvm.fshr", [_I64], ir.FunctionType(
+            _I64, [_I64, _I64, _I64]))
+        out = builder.call(fshr, [x, x, builder.lshr(hi, ir.Constant(_I64, 58))])  # rotate
+        top = builder.uitofp(builder.lshr(out, ir.Constant(_I64, 11)), ir.DoubleType())
+        return builder.fmul(top, ir.Constant(ir.DoubleType(), 1.0 / 9007199254740992.0))
+    return types.float64(rng), impl
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def uniform(rng, fast):
+    """``rng.random()``: in line when ``fast`` (:func:`is_pcg64` of ``rng``)."""
+    if fast:
+        return pcg64_random(rng)
+    return rng.random()
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -959,8 +1036,9 @@ def adult_commands(P, A, EH, ckeys, cvals, fill, key, active, n, y, a, rng, ne):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def choose(policy, ne, probs, rng):
-    """Choose an expert from the selector's outputs ``probs[:ne]`` (one uniform).
+def choose_with(policy, ne, probs, rng, fast):
+    """Choose an expert from the selector's outputs ``probs[:ne]`` (one uniform, drawn in
+    line when ``fast``: :func:`uniform`).
 
     policy 0 (literal): p_k = sigmoid(U_k x~), chosen with probability p_k / sum p; ``probs``
     receives p (the sigmoid outputs). policy 1: softmax over U x~; ``probs`` receives pi, then
@@ -986,13 +1064,19 @@ def choose(policy, ne, probs, rng):
         for k in range(ne):
             probs[k] /= total
         total = 1.0
-    u = rng.random() * total
+    u = uniform(rng, fast) * total
     acc = 0.0
     for k in range(ne):
         acc += probs[k]
         if u < acc:
             return k
     return ne - 1
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def choose(policy, ne, probs, rng):
+    """:func:`choose_with`, its uniform drawn through the bit generator."""
+    return choose_with(policy, ne, probs, rng, False)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -1785,7 +1869,7 @@ def _diverged(L, phase, t, network):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def child_select(L, active, n, policy, probs, sums, ne):
+def child_select(L, active, n, policy, probs, sums, ne, fast):
     """:func:`select` for :func:`childhood`'s fused steps (the selector without traces or
     hidden layer, no sub-selectors), whose one pass over the active inputs also sums the
     units the learning step needs on x_t: ``sums[:N]`` every reinforcer's R_j x~,
@@ -1811,7 +1895,7 @@ def child_select(L, active, n, policy, probs, sums, ne):
         sums[j] = acc[ne + j]
         sums[ne + j] = acc[2 * ne + j]
     sums[2 * ne] = u
-    return choose(policy, ne, probs, L.rng)
+    return choose_with(policy, ne, probs, L.rng, fast)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -1983,6 +2067,7 @@ def childhood_fused(w, L, experts):
     has_region, dynamic = I[I_HAS_REGION] != 0, I[I_REGION_DYNAMIC] != 0
     window_start, snap_every, cbin = I[I_WINDOW_START], I[I_SNAP_EVERY], I[I_CURVE_BIN]
     policy = I[I_SELECTOR_POLICY]
+    fast = is_pcg64(rng, I[I_PCG64])  # (the choice's uniform in line)
     c_prev = 3
     pose, probs, y, a = work.pose, work.probs, work.y, work.a
     _child_start(L)
@@ -1998,7 +2083,7 @@ def childhood_fused(w, L, experts):
     v_prev = u_prev = 0.0  # child_act's on x_{t-1}
     for t in range(steps):
         n_cur, c = _child_sense(w, L, t, cur, snap_every, dynamic)
-        k = child_select(L, cur, n_cur, policy, probs, sums, ne)
+        k = child_select(L, cur, n_cur, policy, probs, sums, ne, fast)
         if probs[k] != probs[k]:  # nan: the selector's weights are no longer finite
             _diverged(L, -1.0, t, -1.0)
         s = np.nan
@@ -2352,7 +2437,7 @@ def packed_step(w, r, L, ti, t, state, ne):
     work = L.work
     cur, nxt = work.bufs[p], work.bufs[1 - p]
     slot, fill = _commands(w, r, L, key_cur, cur, n_cur, fill, ne)
-    k = choose(r.policy, ne, work.probs, L.rng)
+    k = choose_with(r.policy, ne, work.probs, L.rng, is_pcg64(L.rng, w.I[I_PCG64]))
     if r.every > 0 and t % r.every == 0:
         row = _record(L.trace, row, ti, t, work.pose, k, np.nan, total)
     _act_and_move(w, L, slot, k, cur, n_cur)
@@ -2411,7 +2496,7 @@ def _choose_or_keep(w, r, L, ti, state, cur, n_cur, ne, packed):
         return k_prev, n_d, g_ret, g_acc
     work = L.work
     if packed:
-        k = choose(r.policy, ne, work.probs, L.rng)
+        k = choose_with(r.policy, ne, work.probs, L.rng, is_pcg64(L.rng, w.I[I_PCG64]))
     else:
         k = selector_choose(L, cur, n_cur, r.policy, work.probs, ne)
     dec = work.bufs[3]
@@ -3100,6 +3185,53 @@ def _lane_pose_out(D, l, pose):
     pose[4] = D[LN_S + l]
 
 
+def _retina_guard(D, raster, ahead, lateral, scale, active):
+    """Typing guard of :func:`v_retina` and :func:`v_retina_grid`."""
+    return (_contiguous(D, ahead, lateral, ndims=(1, 1, 1))
+            and _contiguous(raster, ndims=(2,), dtype=types.uint8)
+            and _number_pairs(scale) and _integers(active))
+
+
+def _retina_start(context, builder, sig, args):
+    """What both retinas' loops read: the 4 lanes' poses in vectors (x, y, cos, sin), the
+    scale (inv_res, pad) in vectors, the raster's row in bytes in a vector of 4 int32, each
+    lane's liveness, each lane's pattern (0 so far, in a stack slot) and the raster, the
+    points and their distances ahead and to the left as numba arrays."""
+    iv = ir.VectorType(ir.IntType(32), LANES)
+    d = _lane_data(context, builder, sig.args[0], args[0])
+    ras = context.make_array(sig.args[1])(context, builder, args[1])
+    ahd = context.make_array(sig.args[2])(context, builder, args[2])
+    lat = context.make_array(sig.args[3])(context, builder, args[3])
+    inv, pad = (context.cast(builder, v, t, types.float64) for v, t in zip(
+        cgutils.unpack_tuple(builder, args[4], 2), sig.args[4], strict=True))
+    pose = [_vl(builder, d, off) for off in (LN_X, LN_Y, LN_C, LN_S)]
+    row = builder.trunc(cgutils.unpack_tuple(builder, ras.strides, 2)[0], ir.IntType(32))
+    live = [builder.icmp_unsigned("!=", builder.and_(args[5], ir.Constant(
+        args[5].type, 1 << li)), ir.Constant(args[5].type, 0)) for li in range(LANES)]
+    keys = [cgutils.alloca_once_value(builder, ir.Constant(_I64, 0)) for _ in range(LANES)]
+    return (pose, (_splat(builder, inv), _splat(builder, pad)), _broadcast(builder, row, iv),
+            live, keys, ras, ahd, lat)
+
+
+def _retina_point(builder, px, py, scale, vrow, j, live, keys, ras):
+    """Point j of the 4 lanes at (px, py) (vectors): its cells' indices in vector
+    instructions, then each live lane's cell loaded and its 3 bits put into its pattern."""
+    i32 = ir.IntType(32)
+    iv = ir.VectorType(i32, LANES)
+    vinv, vpad = scale
+    ix = builder.fptosi(builder.fadd(builder.fmul(px, vinv), vpad), iv)
+    iy = builder.fptosi(builder.fadd(builder.fmul(py, vinv), vpad), iv)
+    flat = builder.add(builder.mul(iy, vrow), ix)
+    shift = builder.mul(j, ir.Constant(_I64, 3))
+    for li in range(LANES):
+        with builder.if_then(live[li], likely=True):
+            at = builder.zext(builder.extract_element(flat, ir.Constant(i32, li)), _I64)
+            cell = builder.zext(builder.load(builder.gep(ras.data, [at])), _I64)
+            bits = builder.and_(cell, ir.Constant(_I64, 7))
+            builder.store(builder.or_(builder.load(keys[li]), builder.shl(bits, shift)),
+                          keys[li])
+
+
 @intrinsic
 def v_retina(typingctx, D, raster, ahead, lateral, scale, active):
     """:func:`retina_pattern` of the 4 lanes at their poses in D, in one lane-major pass:
@@ -3108,27 +3240,12 @@ def v_retina(typingctx, D, raster, ahead, lateral, scale, active):
     (its bit set in ``active``; the others read no memory and get the pattern 0). ``scale`` =
     (inv_res, pad). Returns the 4 patterns. (The lanes' cells loaded by a vector gather
     instead took 1.12 times as long on this machine: docs/performance.md.)"""
-    if not (_contiguous(D, ahead, lateral, ndims=(1, 1, 1))
-            and _contiguous(raster, ndims=(2,), dtype=types.uint8)
-            and _number_pairs(scale) and _integers(active)):
+    if not _retina_guard(D, raster, ahead, lateral, scale, active):
         return None
 
     def impl(context, builder, sig, args):
-        i32 = ir.IntType(32)
-        iv = ir.VectorType(i32, LANES)
-        d = _lane_data(context, builder, sig.args[0], args[0])
-        ras = context.make_array(sig.args[1])(context, builder, args[1])
-        ahd = context.make_array(sig.args[2])(context, builder, args[2])
-        lat = context.make_array(sig.args[3])(context, builder, args[3])
-        inv, pad = (context.cast(builder, v, t, types.float64) for v, t in zip(
-            cgutils.unpack_tuple(builder, args[4], 2), sig.args[4], strict=True))
-        vx, vy, vc, vs = (_vl(builder, d, off) for off in (LN_X, LN_Y, LN_C, LN_S))
-        vinv, vpad = _splat(builder, inv), _splat(builder, pad)
-        row = builder.trunc(cgutils.unpack_tuple(builder, ras.strides, 2)[0], i32)  # bytes
-        vrow = _broadcast(builder, row, iv)
-        live = [builder.icmp_unsigned("!=", builder.and_(args[5], ir.Constant(
-            args[5].type, 1 << li)), ir.Constant(args[5].type, 0)) for li in range(LANES)]
-        keys = [cgutils.alloca_once_value(builder, ir.Constant(_I64, 0)) for _ in range(LANES)]
+        (vx, vy, vc, vs), scale, vrow, live, keys, ras, ahd, lat = _retina_start(
+            context, builder, sig, args)
         points = cgutils.unpack_tuple(builder, ahd.shape, 1)[0]
         with cgutils.for_range(builder, points) as loop:
             j = loop.index
@@ -3136,19 +3253,51 @@ def v_retina(typingctx, D, raster, ahead, lateral, scale, active):
             lt = _splat(builder, builder.load(builder.gep(lat.data, [j])))
             px = builder.fsub(builder.fadd(vx, builder.fmul(a, vc)), builder.fmul(lt, vs))
             py = builder.fadd(builder.fadd(vy, builder.fmul(a, vs)), builder.fmul(lt, vc))
-            ix = builder.fptosi(builder.fadd(builder.fmul(px, vinv), vpad), iv)
-            iy = builder.fptosi(builder.fadd(builder.fmul(py, vinv), vpad), iv)
-            flat = builder.add(builder.mul(iy, vrow), ix)
-            shift = builder.mul(j, ir.Constant(_I64, 3))
-            for li in range(LANES):
-                with builder.if_then(live[li], likely=True):
-                    at = builder.zext(builder.extract_element(flat, ir.Constant(i32, li)), _I64)
-                    cell = builder.zext(builder.load(builder.gep(ras.data, [at])), _I64)
-                    bits = builder.and_(cell, ir.Constant(_I64, 7))
-                    builder.store(builder.or_(builder.load(keys[li]), builder.shl(bits, shift)),
-                                  keys[li])
+            _retina_point(builder, px, py, scale, vrow, j, live, keys, ras)
         return context.make_tuple(builder, sig.return_type, [builder.load(k) for k in keys])
     return types.UniTuple(types.int64, LANES)(D, raster, ahead, lateral, scale, active), impl
+
+
+# the most columns v_retina_grid keeps (a retina of at most 63 inputs has at most 21 points)
+GRID_COLUMNS = 32
+
+
+@intrinsic
+def v_retina_grid(typingctx, D, raster, ahead, lateral, scale, active, ncols):
+    """:func:`v_retina` of a retina whose points are a grid of rows x ``ncols`` columns (as
+    :func:`evoimrl.world.robot.retina_points` makes them: ``ahead`` the rows' repeated,
+    ``lateral`` the columns' tiled; 1 <= ncols <= GRID_COLUMNS, dividing the points): x + a c
+    and y + a s once per row, l s and l c once per column, then each point's
+    (x + a c) - l s and (y + a s) + l c, the same IEEE operations as v_retina's, so the same
+    cells. :func:`evoimrl.lifetime.run.lanes_cover` lets only such a retina into the lanes."""
+    if not (_retina_guard(D, raster, ahead, lateral, scale, active) and _integers(ncols)):
+        return None
+
+    def impl(context, builder, sig, args):
+        (vx, vy, vc, vs), scale, vrow, live, keys, ras, ahd, lat = _retina_start(
+            context, builder, sig, args)
+        nc = context.cast(builder, args[6], sig.args[6], types.int64)
+        # each column's l s and l c, the 4 lanes in one vector each
+        ls = cgutils.alloca_once(builder, _V4, size=GRID_COLUMNS)
+        lc = cgutils.alloca_once(builder, _V4, size=GRID_COLUMNS)
+        with cgutils.for_range(builder, nc) as loop:
+            lt = _splat(builder, builder.load(builder.gep(lat.data, [loop.index])))
+            builder.store(builder.fmul(lt, vs), builder.gep(ls, [loop.index]))
+            builder.store(builder.fmul(lt, vc), builder.gep(lc, [loop.index]))
+        points = cgutils.unpack_tuple(builder, ahd.shape, 1)[0]
+        with cgutils.for_range(builder, builder.sdiv(points, nc)) as rows:
+            first = builder.mul(rows.index, nc)
+            a = _splat(builder, builder.load(builder.gep(ahd.data, [first])))
+            tx = builder.fadd(vx, builder.fmul(a, vc))
+            ty = builder.fadd(vy, builder.fmul(a, vs))
+            with cgutils.for_range(builder, nc) as cols:
+                px = builder.fsub(tx, builder.load(builder.gep(ls, [cols.index])))
+                py = builder.fadd(ty, builder.load(builder.gep(lc, [cols.index])))
+                _retina_point(builder, px, py, scale, vrow, builder.add(first, cols.index),
+                              live, keys, ras)
+        return context.make_tuple(builder, sig.return_type, [builder.load(k) for k in keys])
+    sig = types.UniTuple(types.int64, LANES)(D, raster, ahead, lateral, scale, active, ncols)
+    return sig, impl
 
 
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: a new pattern is rare
@@ -3268,6 +3417,10 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active):
     f0, f1, f2, f3 = s0[7], s1[7], s2[7], s3[7]
     p = 0
     a0, a1, a2, a3 = (active & 1) != 0, (active & 2) != 0, (active & 4) != 0, (active & 8) != 0
+    ncols = w.I[I_RETINA_COLUMNS]
+    pcg = w.I[I_PCG64]  # each lane's uniforms in line when its generator is numpy's PCG64
+    fast0, fast1 = is_pcg64(L0.rng, pcg), is_pcg64(L1.rng, pcg)
+    fast2, fast3 = is_pcg64(L2.rng, pcg), is_pcg64(L3.rng, pcg)
     task = w.tasks[ti]
     size, margin = P[P_ARENA], P[P_MARGIN]
     scale = (P[P_INV_RES], P[P_PAD])
@@ -3283,10 +3436,10 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active):
         c3, x3 = L3.work.bufs[p], L3.work.bufs[1 - p]
         # each lane's one uniform of the step, for its choice (nothing else in the step draws
         # before it, so drawn first: fewer values live across the calls)
-        u0 = L0.rng.random() * 1.0 if a0 else 0.0
-        u1 = L1.rng.random() * 1.0 if a1 else 0.0
-        u2 = L2.rng.random() * 1.0 if a2 else 0.0
-        u3 = L3.rng.random() * 1.0 if a3 else 0.0
+        u0 = uniform(L0.rng, fast0) * 1.0 if a0 else 0.0
+        u1 = uniform(L1.rng, fast1) * 1.0 if a1 else 0.0
+        u2 = uniform(L2.rng, fast2) * 1.0 if a2 else 0.0
+        u3 = uniform(L3.rng, fast3) * 1.0 if a3 else 0.0
         # the commands' slots (lane by lane)
         sl0 = sl1 = sl2 = sl3 = np.int64(-1)
         if a0:
@@ -3365,7 +3518,8 @@ def adult_lanes(w, lanes, ti, fills, rows, experts, D, E, T, US, active):
         learn = ((0 if cut0 else 1) | (0 if cut1 else 2) | (0 if cut2 else 4)
                  | (0 if cut3 else 8)) & active
         # the next input: the retina in lanes, the list of active inputs lane by lane
-        k0, k1, k2, k3 = v_retina(D, w.raster, w.ahead, w.lateral, scale, active)
+        k0, k1, k2, k3 = v_retina_grid(D, w.raster, w.ahead, w.lateral, scale, active,
+                                       ncols)
         m0 = pattern_inputs(k0, x0) if a0 else 0
         m1 = pattern_inputs(k1, x1) if a1 else 0
         m2 = pattern_inputs(k2, x2) if a2 else 0

@@ -93,6 +93,8 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     # mask of up to 63 inputs
     I[K.I_ACTOR_CACHE] = int(cfg.robot.n_inputs <= 63 and cfg.robot.motor_noise_turn_deg == 0
                              and cfg.robot.motor_noise_speed == 0)
+    I[K.I_PCG64] = K.pcg64_address()  # (this process's: see kernels.pcg64_address)
+    I[K.I_RETINA_COLUMNS] = len(cfg.robot.retina_columns)
     return P, I
 
 
@@ -437,10 +439,24 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
 
 def lanes_cover(cfg: Config, setting: K.Setting) -> bool:
     """Whether lives of ``cfg`` (after :func:`evoimrl.genomes.realise`) in ``setting`` can
-    live their adulthood four at a time in lanes (:func:`kernels.lanes_cover`)."""
+    live their adulthood four at a time in lanes (:func:`kernels.lanes_cover`, and a retina
+    of rows x columns: :func:`retina_grid`)."""
     n = cfg.experts.n_experts + cfg.selector.sub_selectors
     return bool(K.lanes_cover(setting.P, setting.I, 3 * setting.ahead.shape[0], n,
-                              cfg.experts.n_experts, specialised()))
+                              cfg.experts.n_experts, specialised())
+                and retina_grid(setting, int(setting.I[K.I_RETINA_COLUMNS])))
+
+
+def retina_grid(setting: K.Setting, ncols: int) -> bool:
+    """Whether the setting's retina is a grid of ``ncols`` columns that
+    ``kernels.v_retina_grid`` reads: ``ahead`` each row's distance repeated, ``lateral`` the
+    columns tiled, as ``evoimrl.world.robot.retina_points`` makes them."""
+    ahead, lateral = setting.ahead, setting.lateral
+    n = ahead.shape[0]
+    if not 1 <= ncols <= K.GRID_COLUMNS or n == 0 or n % ncols:
+        return False
+    return bool(np.array_equal(ahead, np.repeat(ahead[::ncols], ncols))
+                and np.array_equal(lateral, np.tile(lateral[:ncols], n // ncols)))
 
 
 def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
