@@ -28,6 +28,7 @@ the module is a copy of AFTER's file in the user's cache directory
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import os
 import statistics
@@ -197,13 +198,22 @@ def _convert(value, K):
 def _widened(setting, K):
     """``setting`` (of BEFORE's package) with its parameter arrays P and I as long as kernel
     module ``K``'s (``N_P``, ``N_I``): fields that K has and BEFORE has not are 0
-    (``I_CHILD_PLAIN``'s default, for one), not memory read past the array's end."""
+    (``I_CHILD_PLAIN``'s default, for one), not memory read past the array's end, but for
+    those that run.kernel_params sets from this process or the retina: K's
+    ``pcg64_address()`` (``I_PCG64``) and the retina's columns (``I_RETINA_COLUMNS``)."""
     import numpy as np
 
     def wide(a, n):
         return a if len(a) >= n else np.concatenate([a, np.zeros(n - len(a), dtype=a.dtype)])
 
-    return setting._replace(P=wide(setting.P, K.N_P), I=wide(setting.I, K.N_I))
+    known = len(setting.I)
+    out = setting._replace(P=wide(setting.P, K.N_P), I=wide(setting.I, K.N_I))
+    if getattr(K, "I_PCG64", -1) >= known:
+        out.I[K.I_PCG64] = ctypes.c_int64(K.pcg64_address()).value
+    if getattr(K, "I_RETINA_COLUMNS", -1) >= known:  # (the points of the first row)
+        ahead = setting.ahead
+        out.I[K.I_RETINA_COLUMNS] = int(np.argmax(ahead != ahead[0])) or len(ahead)
+    return out
 
 
 def _alternate(after: Path, rounds: int, preset: str, sets: list[str]) -> dict:

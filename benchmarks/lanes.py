@@ -10,8 +10,9 @@ arithmetic in every lane (the softmax and its exps, the choice's comparisons, th
 move's rotation and translation, the wall and target tests, the selector's trace scales,
 update vector, TD error and next logits) runs on lane-major arrays of 4 doubles in
 intrinsics (``v_*``) that emit 256-bit vector instructions, each doing the IEEE operations
-of the kernel's functions in their order; so do the retina's sampling points (``v_retina``:
-the points' coordinates and cells in vectors, each lane's cell loaded apart). What depends
+of the kernel's functions in their order; so do the retina's sampling points
+(``v_retina_grid``: the points' coordinates, as rows x columns, and cells in vectors, each
+lane's cell loaded apart). What depends
 on a lane's own inputs (the list of active inputs, the pattern cache's probe, the uniform
 draw, the rows of the packed selector) runs lane by lane with the kernel's own functions,
 and so do the rare paths (a new pattern, a
@@ -403,8 +404,9 @@ def time_modes(repeats: int, ablate: bool = False, genomes: str = "handcoded") -
                 L.SU.tolist(), L.su.tolist(), str(L.rng.bit_generator.state),
                 L.child.diverged.tolist()]
 
-    # the same lives: the retina lane by lane (the kernel before kernels.v_retina), and
-    # with the cells loaded by a vector gather
+    # the same lives: the retina lane by lane (the kernel before kernels.v_retina), with
+    # the cells loaded by a vector gather, with the points one by one (kernels.v_retina),
+    # with the uniforms drawn through numpy
     variants = {"retina_by_lane": 32, "retina_gather": 64, "retina_points": 256,
                 "draws_numpy": 512}
     modes = {"single": single, "lanes": in_lanes}

@@ -126,17 +126,26 @@ def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkey
 
 def test_kernel_ab_in_process_widens_an_older_settings_parameters(monkeypatch):
     """An older package's P and I, shorter than the kernel's, get the new fields as 0 (a
-    kernel reads them without bounds checks); arrays as long are passed as they are."""
+    kernel reads them without bounds checks), but for this process's PCG64 address and
+    the retina's columns; arrays as long are passed as they are."""
+    import ctypes
+
     import numpy as np
 
     from evoimrl.lifetime import kernels as K
 
     kab = _kernel_ab(monkeypatch)
-    old = K.Setting(np.ones(K.N_P - 2), np.ones(K.N_I - 1, dtype=np.int64), 0, 0, 0, 0)
+    ahead = np.repeat([17.0, 21.0], 6)
+    assert K.N_I == K.I_RETINA_COLUMNS + 1 == K.I_PCG64 + 2  # (the two newest fields)
+    old = K.Setting(np.ones(K.N_P - 2), np.ones(K.I_CHILD_PLAIN, dtype=np.int64), 0, ahead,
+                    0, 0)
     wide = kab._widened(old, K)
     assert wide.P.tolist() == [1.0] * (K.N_P - 2) + [0.0, 0.0]
-    assert wide.I.tolist() == [1] * (K.N_I - 1) + [0] and wide.I.dtype == np.int64
-    same = K.Setting(np.ones(K.N_P), np.ones(K.N_I, dtype=np.int64), 0, 0, 0, 0)
+    assert wide.I.tolist() == [1] * K.I_CHILD_PLAIN + [
+        0, ctypes.c_int64(K.pcg64_address()).value, 6] and wide.I.dtype == np.int64
+    newer = K.Setting(np.ones(K.N_P), np.ones(K.N_I - 1, dtype=np.int64), 0, ahead, 0, 0)
+    assert kab._widened(newer, K).I.tolist() == [1] * (K.N_I - 1) + [6]
+    same = K.Setting(np.ones(K.N_P), np.ones(K.N_I, dtype=np.int64), 0, ahead, 0, 0)
     assert kab._widened(same, K).I is same.I
 
 

@@ -303,6 +303,8 @@ def _uniforms(rng, address, n):
 def test_uniforms_in_line_are_numpys_pcg64_stream(seed):
     """Uniforms drawn in line and through numpy interleave as numpy's one stream, from any
     state (a 32-bit draw left buffered in it too), and leave the generator in numpy's state."""
+    if K.pcg64_address() == 0:
+        pytest.skip("this numpy's PCG64 is not the one the kernel draws in line")
     ours, numpys = (np.random.Generator(np.random.PCG64(seed)) for _ in range(2))
     for g in (ours, numpys):
         g.integers(0, 7, dtype=np.uint32)  # (a buffered 32-bit half: not a double's)
@@ -322,12 +324,55 @@ def test_other_bit_generators_and_no_address_draw_through_numpy(bit_generator):
     np.testing.assert_array_equal(got, numpys.random(1000))
 
 
+@numba.njit(cache=False)
+def _normals(rng, address, n):
+    """n normals by kernels.normal (its draws in line when rng is numpy's PCG64 and
+    ``address`` its next_double's), each followed by a uniform in line."""
+    out = np.empty(2 * n)
+    fast = K.is_pcg64(rng, address)
+    for i in range(n):
+        out[2 * i] = K.normal(rng, fast)
+        out[2 * i + 1] = K.uniform(rng, fast)
+    return out, fast
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_normals_in_line_are_numpys_normals(seed):
+    """kernels.normal with its draws in line gives numpy's normals (its ziggurat, the tail
+    beyond its last step included) and leaves numpy's state; another bit generator's go
+    through numba's own."""
+    if K.pcg64_address() == 0 or not K.ZIGGURAT:
+        pytest.skip("this numpy's PCG64 or numba's tables are not the ones the kernel uses")
+    n = 300_000
+    ours, numpys = (np.random.Generator(np.random.PCG64(seed)) for _ in range(2))
+    got, fast = _normals(ours, K.pcg64_address(), n)
+    assert fast
+    want = np.empty(2 * n)
+    for i in range(n):
+        want[2 * i] = numpys.normal()
+        want[2 * i + 1] = numpys.random()
+    np.testing.assert_array_equal(got, want)
+    assert ours.bit_generator.state == numpys.bit_generator.state
+    assert (np.abs(got[0::2]) > 3.6541528853610088).sum() > 10  # the tail's draws were met
+    other, again = (np.random.Generator(np.random.Philox(seed)) for _ in range(2))
+    got, fast = _normals(other, K.pcg64_address(), 1000)
+    assert not fast
+    np.testing.assert_array_equal(got, [f() for _ in range(1000)
+                                        for f in (again.normal, again.random)])
+
+
 def test_the_settings_carry_this_processs_pcg64_address():
+    """numpy's PCG64 here keeps its state as the intrinsics read it (pcg64_address checks
+    it), so the settings carry the address of its next_double."""
     import ctypes
+    import sys
+    if sys.platform != "linux":
+        pytest.skip("numpy's PCG64 layout is checked against the one of Linux builds")
     cfg = load_config("paper")
-    _, I = kernel_params(cfg)
+    _, I = kernel_params(cfg)  # noqa: E741
     bg = np.random.PCG64(1)
-    assert I[K.I_PCG64] == ctypes.cast(bg.ctypes.next_double, ctypes.c_void_p).value != 0
+    assert I[K.I_PCG64] == K.pcg64_address() == ctypes.cast(
+        bg.ctypes.next_double, ctypes.c_void_p).value != 0
 
 
 def test_exp_in_line_and_in_vector_instructions_is_libms_exp_bit_for_bit():

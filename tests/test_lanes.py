@@ -46,10 +46,10 @@ MEASURED = "measured"  # the paper preset with the childhood measures' actor sna
 def _lives(cfg, in_lanes, slots=None, measures=False, in_line=True):
     """Four lives of ``cfg`` (the hand-coded genome and three random ones), in lanes or
     alone: their trace rows, every array of each lane and each generator's state. Without
-    ``in_line``, no generator's uniforms are drawn in line (kernels.pcg64_random)."""
+    ``in_line``, no generator's draws are made in line (kernels.uniform, kernels.normal)."""
     world = build_world(cfg.world, cfg.robot)
     setting = R._setting(cfg, world, 0, measures)
-    assert setting.I[K.I_PCG64] == K.pcg64_address() != 0
+    assert setting.I[K.I_PCG64] == K.pcg64_address()
     if not in_line:
         setting.I[K.I_PCG64] = 0
     rng = np.random.default_rng(9)
@@ -99,11 +99,17 @@ def test_four_lives_in_lanes_are_their_lives_alone_bit_for_bit(variant):
         assert (lived["lane.work.ckeys"] != -1).sum() == 48
 
 
-@pytest.mark.parametrize("in_lanes", [False, True])
-def test_uniforms_drawn_in_line_are_the_draws_through_numpy(in_lanes):
-    """The choices' uniforms of PCG64 generators drawn in line (the kernels' settings carry
-    pcg64_address) and through numpy's bit generator (the address 0): the same lives."""
-    cfg = load_config("paper", overrides=SHORT)
+@pytest.mark.parametrize("preset, overrides, in_lanes", [
+    ("paper", [], False), ("paper", [], True), ("literal", [], False),
+    ("paper", ["selector.control=persist"], False)])
+def test_draws_in_line_are_the_draws_through_numpy(preset, overrides, in_lanes):
+    """The choices' uniforms and the childhood's normals of PCG64 generators drawn in line
+    (the kernels' settings carry pcg64_address) and through numpy's bit generator (the
+    address 0): the same lives, in lanes and alone, with the literal selector and with
+    prolonged control too."""
+    if K.pcg64_address() == 0:
+        pytest.skip("this numpy's PCG64 is not the one the kernel draws in line")
+    cfg = load_config(preset, overrides=SHORT + overrides)
     rows_a, fast = _lives(cfg, in_lanes)
     rows_b, slow = _lives(cfg, in_lanes, in_line=False)
     assert tuple(rows_a) == tuple(rows_b)
@@ -278,7 +284,13 @@ def test_only_a_retina_of_rows_and_columns_lives_in_lanes():
     swapped = setting.lateral.copy()
     swapped[[6, 7]] = swapped[[7, 6]]  # the far row's first two columns swapped
     assert not R.lanes_cover(cfg, setting._replace(lateral=swapped))
-    for ncols in (0, 4, 12, K.GRID_COLUMNS + 1):
+    for i, v in ((3, 18.0), (0, np.nan)):  # a row not at one distance; a point not a number
+        ahead = setting.ahead.copy()
+        ahead[i] = v
+        assert not R.lanes_cover(cfg, setting._replace(ahead=ahead)), (i, v)
+    for ncols in (0, 4, 5, 12, K.GRID_COLUMNS + 1, -6):
         I = setting.I.copy()  # noqa: E741
         I[K.I_RETINA_COLUMNS] = ncols
         assert not R.lanes_cover(cfg, setting._replace(I=I)), ncols
+        # the kernel's own check: a number of columns it can keep that divides the points
+        assert bool(K.lanes_cover(setting.P, I, 36, 3, 3)) is (ncols in (4, 12)), ncols

@@ -40,7 +40,7 @@ def test_the_kernels_file_imports_no_other_module_of_the_package():
         elif isinstance(node, ast.ImportFrom):
             imported.add((node.module or "").split(".")[0] if node.level == 0 else ".")
     assert imported <= {"__future__", "collections", "ctypes", "decimal", "fractions", "math",
-                        "struct", "llvmlite", "numba", "numpy"}, imported
+                        "struct", "sys", "llvmlite", "numba", "numpy"}, imported
 
 
 def test_the_environment_and_the_diagnostics_use_the_kernels_compiled_functions():

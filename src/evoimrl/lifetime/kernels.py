@@ -38,6 +38,7 @@ from __future__ import annotations
 import ctypes
 import math
 import struct
+import sys
 from collections import namedtuple
 from decimal import Decimal, localcontext
 from fractions import Fraction
@@ -536,10 +537,27 @@ PCG64_MULTIPLIER = (2549297995355413924 << 64) + 4865540595714422341
 def pcg64_address() -> int:
     """The address of numpy's PCG64 ``next_double`` in this process: the kernel's settings
     carry it (``I[I_PCG64]``), so that a generator whose bit generator draws with it
-    (:func:`is_pcg64`) has its uniforms drawn in line (:func:`pcg64_random`). An address
-    is valid only in the process that read it; in another, no generator matches it and the
-    draws go through the bit generator, the same values."""
-    return ctypes.cast(np.random.PCG64(0).ctypes.next_double, ctypes.c_void_p).value
+    (:func:`is_pcg64`) has its draws made in line (:func:`pcg64_random`,
+    :func:`pcg64_next64`). An address is meant for the process that read it (the settings
+    are made in the process that lives the lives); in another, a generator's pointer would
+    match it only by a coincidence of the two processes' layouts. 0 (never in line) unless
+    this numpy keeps a PCG64's state as the intrinsics read it (two native little-endian
+    128-bit integers, the state then the increment, behind the bit generator's state
+    pointer: numpy built with emulated 128-bit arithmetic, MSVC's, keeps the high half
+    first) and steps it as they do, both checked here."""
+    bg = np.random.PCG64(20071207)
+    held = bg.state["state"]
+    pcg = ctypes.cast(bg.ctypes.state, ctypes.POINTER(ctypes.c_void_p)).contents.value
+    raw = (ctypes.c_uint64 * 4).from_address(pcg)
+    if sys.byteorder != "little" or (raw[0] | raw[1] << 64, raw[2] | raw[3] << 64) != (
+            held["state"], held["inc"]):
+        return 0
+    state = (held["state"] * PCG64_MULTIPLIER + held["inc"]) % (1 << 128)
+    hi, lo = state >> 64, state % (1 << 64)
+    x, rot = hi ^ lo, hi >> 58
+    if (x >> rot | x << (64 - rot)) % (1 << 64) != int(bg.random_raw()):
+        return 0
+    return ctypes.cast(bg.ctypes.next_double, ctypes.c_void_p).value
 
 
 @intrinsic
@@ -560,6 +578,39 @@ def is_pcg64(typingctx, rng, address):
     return types.boolean(rng, address), impl
 
 
+def _pcg64_next(context, builder, sig, args):
+    """LLVM IR: numpy's PCG64 step of the generator ``args[0]``'s own state (state x
+    multiplier + increment, stored back), then the XSL-RR output of the new state: numpy's
+    ``pcg64_next64``, an i64."""
+    gen = cgutils.create_struct_proxy(sig.args[0])(context, builder, value=args[0])
+    bitgen = cgutils.create_struct_proxy(types.NumPyRandomBitGeneratorType(
+        "bit_generator"))(context, builder, value=gen.bit_generator)
+    i128 = ir.IntType(128)
+    # bitgen_t.state -> pcg64_state {pcg64_random_t *pcg_state; ...};
+    # pcg64_random_t {__uint128_t state; __uint128_t inc;} (checked by pcg64_address)
+    holder = builder.inttoptr(bitgen.state, _I64.as_pointer().as_pointer())
+    pcg = builder.bitcast(builder.load(holder), i128.as_pointer())
+    state = builder.load(pcg, align=8)
+    inc = builder.load(builder.gep(pcg, [ir.Constant(_I64, 1)]), align=8)
+    state = builder.add(builder.mul(state, ir.Constant(i128, PCG64_MULTIPLIER)), inc)
+    builder.store(state, pcg, align=8)
+    hi = builder.trunc(builder.lshr(state, ir.Constant(i128, 64)), _I64)
+    lo = builder.trunc(state, _I64)
+    x = builder.xor(hi, lo)
+    fshr = builder.module.declare_intrinsic("llvm.fshr", [_I64], ir.FunctionType(
+        _I64, [_I64, _I64, _I64]))
+    return builder.call(fshr, [x, x, builder.lshr(hi, ir.Constant(_I64, 58))])  # rotate
+
+
+@intrinsic
+def pcg64_next64(typingctx, rng):
+    """numpy's ``pcg64_next64`` in line (:func:`pcg64_random`'s step, the 64 bits), for a
+    generator whose bit generator is numpy's PCG64 (:func:`is_pcg64`; only then)."""
+    if not isinstance(rng, types.NumPyRandomGeneratorType):
+        return None
+    return types.uint64(rng), _pcg64_next
+
+
 @intrinsic
 def pcg64_random(typingctx, rng):
     """``rng.random()`` in line, for a generator whose bit generator is numpy's PCG64
@@ -572,24 +623,7 @@ def pcg64_random(typingctx, rng):
         return None
 
     def impl(context, builder, sig, args):
-        gen = cgutils.create_struct_proxy(sig.args[0])(context, builder, value=args[0])
-        bitgen = cgutils.create_struct_proxy(types.NumPyRandomBitGeneratorType(
-            "bit_generator"))(context, builder, value=gen.bit_generator)
-        i128 = ir.IntType(128)
-        # bitgen_t.state -> pcg64_state {pcg64_random_t *pcg_state; ...};
-        # pcg64_random_t {__uint128_t state; __uint128_t inc;}
-        holder = builder.inttoptr(bitgen.state, _I64.as_pointer().as_pointer())
-        pcg = builder.bitcast(builder.load(holder), i128.as_pointer())
-        state = builder.load(pcg, align=8)
-        inc = builder.load(builder.gep(pcg, [ir.Constant(_I64, 1)]), align=8)
-        state = builder.add(builder.mul(state, ir.Constant(i128, PCG64_MULTIPLIER)), inc)
-        builder.store(state, pcg, align=8)
-        hi = builder.trunc(builder.lshr(state, ir.Constant(i128, 64)), _I64)
-        lo = builder.trunc(state, _I64)
-        x = builder.xor(hi, lo)
-        fshr = builder.module.declare_intrinsic("llvm.fshr", [_I64], ir.FunctionType(
-            _I64, [_I64, _I64, _I64]))
-        out = builder.call(fshr, [x, x, builder.lshr(hi, ir.Constant(_I64, 58))])  # rotate
+        out = _pcg64_next(context, builder, sig, args)
         top = builder.uitofp(builder.lshr(out, ir.Constant(_I64, 11)), ir.DoubleType())
         return builder.fmul(top, ir.Constant(ir.DoubleType(), 1.0 / 9007199254740992.0))
     return types.float64(rng), impl
@@ -601,6 +635,72 @@ def uniform(rng, fast):
     if fast:
         return pcg64_random(rng)
     return rng.random()
+
+
+try:  # numba's tables of numpy's ziggurat for normal draws (numba's own, internal module)
+    from numba.np.random._constants import fi_double as _ZIG_F
+    from numba.np.random._constants import ki_double as _ZIG_K
+    from numba.np.random._constants import wi_double as _ZIG_W
+    from numba.np.random._constants import ziggurat_nor_inv_r as _ZIG_INV_R
+    from numba.np.random._constants import ziggurat_nor_r as _ZIG_R
+    ZIGGURAT = True
+except ImportError:  # (then every normal is drawn through numba's own)
+    _ZIG_F = _ZIG_W = np.zeros(256)
+    _ZIG_K = np.zeros(256, dtype=np.uint64)
+    _ZIG_INV_R = _ZIG_R = 0.0
+    ZIGGURAT = False
+
+
+@numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: about 1 draw in 100
+def _normal_rest(rng, idx, rabs, x):
+    """:func:`normal` after a first draw beyond the ziggurat's step: the rest of numba's
+    ``random_standard_normal`` loop (the tail, the wedge, the next draws), in line."""
+    while 1:
+        if idx == 0:
+            while 1:
+                xx = -_ZIG_INV_R * np.log1p(-pcg64_random(rng))
+                yy = -np.log1p(-pcg64_random(rng))
+                if (yy + yy > xx * xx):
+                    if ((rabs >> 8) & 0x1):
+                        return 0.0 + 1.0 * -(_ZIG_R + xx)
+                    else:
+                        return 0.0 + 1.0 * (_ZIG_R + xx)
+        else:
+            if (((_ZIG_F[idx - 1] - _ZIG_F[idx]) * pcg64_random(rng) + _ZIG_F[idx])
+                    < np.exp(-0.5 * x * x)):
+                return 0.0 + 1.0 * x
+        r = pcg64_next64(rng)
+        idx = r & 0xff
+        r >>= 8
+        sign = r & 0x1
+        rabs = (r >> 1) & 0x000fffffffffffff
+        x = rabs * _ZIG_W[idx]
+        if (sign & 0x1):
+            x = -x
+        if rabs < _ZIG_K[idx]:
+            return 0.0 + 1.0 * x
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def normal(rng, fast):
+    """``rng.normal()`` (numba's ``random_normal(bitgen, 0.0, 1.0)``: numpy's ziggurat, its
+    ``random_standard_normal``), its draws in line when ``fast`` (:func:`is_pcg64` of
+    ``rng``) and numba's tables are there (``ZIGGURAT``): the same statements on the same
+    types, so the same values. A draw under the ziggurat's step (about 99 in 100) in line,
+    the others' rest by a call (:func:`_normal_rest`)."""
+    if fast and ZIGGURAT:
+        r = pcg64_next64(rng)
+        idx = r & 0xff
+        r >>= 8
+        sign = r & 0x1
+        rabs = (r >> 1) & 0x000fffffffffffff
+        x = rabs * _ZIG_W[idx]
+        if (sign & 0x1):
+            x = -x
+        if rabs < _ZIG_K[idx]:
+            return 0.0 + 1.0 * x
+        return _normal_rest(rng, idx, rabs, x)
+    return rng.normal()
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -1739,14 +1839,20 @@ def expert_nets(A, EH, k, active, n, y):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def act_noise(y, a, sigma, rng):
+def act_noise_with(y, a, sigma, rng, fast):
     """a = clip(y + N(0, sigma^2), 0, 1) for the actor's outputs y (two normals drawn if
-    sigma > 0, in output order)."""
+    sigma > 0, in output order; in line when ``fast``: :func:`normal`)."""
     for o in range(2):
         v = y[o]
         if sigma > 0.0:
-            v += sigma * rng.normal()
+            v += sigma * normal(rng, fast)
         a[o] = min(1.0, max(0.0, v))
+
+
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def act_noise(y, a, sigma, rng):
+    """:func:`act_noise_with`, its normals drawn through numba's own."""
+    act_noise_with(y, a, sigma, rng, False)
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
@@ -1899,7 +2005,7 @@ def child_select(L, active, n, policy, probs, sums, ne, fast):
 
 
 @numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
-def child_act(L, k, active, n, sigma, y, a):
+def child_act(L, k, active, n, sigma, y, a, fast):
     """:func:`expert_act` for :func:`childhood`'s fused steps, whose pass over x_t also sums
     V_k x~ and the selector's evaluation on it, after this step's updates: the values of
     x_t the next step's learning needs (it becomes x_{t-1}, and nothing changes V or the
@@ -1915,7 +2021,7 @@ def child_act(L, k, active, n, sigma, y, a):
         u += su[r, 0]
     y[0] = _sigmoid(z0)
     y[1] = _sigmoid(z1)
-    act_noise(y, a, sigma, L.rng)
+    act_noise_with(y, a, sigma, L.rng, fast)
     return v, u
 
 
@@ -2067,7 +2173,7 @@ def childhood_fused(w, L, experts):
     has_region, dynamic = I[I_HAS_REGION] != 0, I[I_REGION_DYNAMIC] != 0
     window_start, snap_every, cbin = I[I_WINDOW_START], I[I_SNAP_EVERY], I[I_CURVE_BIN]
     policy = I[I_SELECTOR_POLICY]
-    fast = is_pcg64(rng, I[I_PCG64])  # (the choice's uniform in line)
+    fast = is_pcg64(rng, I[I_PCG64])  # (the choice's uniform and the noise's normals in line)
     c_prev = 3
     pose, probs, y, a = work.pose, work.probs, work.y, work.a
     _child_start(L)
@@ -2094,7 +2200,7 @@ def childhood_fused(w, L, experts):
             L.stats[k, 2] += s
         _child_counts(w, L, k, c, t, window_start, cbin, has_region)
         sigma = sigma0 + (sigma1 - sigma0) * t / steps  # linear schedule: assumption
-        v_prev, u_prev = child_act(L, k, cur, n_cur, sigma, y, a)
+        v_prev, u_prev = child_act(L, k, cur, n_cur, sigma, y, a, fast)
         if every > 0 and t % every == 0:
             row = _record(L.trace, row, -1.0, t, pose, k, s, 0.0)
         turn, dist = motor(P, a, rng)
@@ -2763,12 +2869,13 @@ def world_reset(P, raster, ahead, lateral, pose, task, active, rng):
 # Four lives of one setting step their adulthood together (adult_lanes): what is the same
 # arithmetic in every lane runs on lane-major arrays of 4 doubles in the intrinsics v_*
 # below, each doing for the 4 lanes exactly the IEEE operations of the kernel's functions
-# named in its docstring, in their order (the retina's sampling points too: v_retina); what
-# depends on a lane's own inputs (its list of active inputs, its pattern cache, its draws, its
-# selector's rows) runs lane by lane with the kernel's functions. Each lane keeps its
-# generator and arrays and draws in the order of its life alone, so each life is its life
-# alone bit for bit (tests/test_lanes.py). Covered: the packed adult path (lanes_cover);
-# docs/performance.md, "Four lifetimes in the lanes".
+# named in its docstring, in their order (the retina's sampling points too:
+# v_retina_grid); what depends on a lane's own inputs (its list of active inputs, its
+# pattern cache, its draws, its selector's rows) runs lane by lane with the kernel's
+# functions. Each lane keeps its generator and arrays and draws in the order of its life
+# alone, so each life is its life alone bit for bit (tests/test_lanes.py). Covered: the
+# packed adult path with a retina of rows x columns (run.lanes_cover); docs/performance.md,
+# "Four lifetimes in the lanes".
 # Lane-major arrays (4 doubles each, lane l at offset + l), passed in (lanes_scratch): in D
 # the pose, the logits z_j of the experts (at LN_Z + 4 j), the lazy-trace scalars,
 # V(current); in E the probabilities pi_j (at 4 j); in T the moved pose, the reward, whether
@@ -3598,9 +3705,10 @@ def lifetime_lanes(w, lanes, experts, D, E, T, US, active):
     their childhoods one after the other, then each task's adulthood in lanes
     (:func:`adult_lanes`). Only the lanes whose bit is set in ``active`` live: a group of
     fewer than 4 lives fills the other places with a spare lane (each task still starts
-    and ends on it, so its arrays change). Only for a
-    setting :func:`lanes_cover` accepts, with the number of experts a constant (a tuple
-    ``experts``). Returns each lane's number of trace rows."""
+    and ends on it, so its arrays change). Only for a setting
+    :func:`evoimrl.lifetime.run.lanes_cover` accepts (:func:`lanes_cover`, and a retina of
+    rows x columns that :func:`v_retina_grid` reads), with the number of experts a constant
+    (a tuple ``experts``). Returns each lane's number of trace rows."""
     zero = np.int64(0)
     r0 = childhood(w, lanes[0], experts) if active & 1 else zero
     r1 = childhood(w, lanes[1], experts) if active & 2 else zero
@@ -3618,10 +3726,15 @@ def lanes_cover(P, I, n_inputs, n_children, n_experts, specialised=SPECIALISED):
     adulthood in lanes: the packed selector (both traces on, no hidden layer) with the
     softmax policy, a choice every step, the pattern cache (no motor noise), no sensor noise
     or dynamic noise region, no trace, at most 63 inputs, the hierarchy (not the flat
-    baseline), no sub-selectors, and 3 experts with their own kernel."""
+    baseline), no sub-selectors, 3 experts with their own kernel, and a number of the
+    retina's columns (``I[I_RETINA_COLUMNS]``) that :func:`v_retina_grid` can keep and that
+    divides its points (that the points are that grid, :func:`evoimrl.lifetime.run.retina_grid`
+    checks)."""
     return (P[P_S_ACTOR_TRACE] > 0.0 and P[P_S_CRITIC_TRACE] > 0.0 and I[I_S_HIDDEN] == 0
             and I[I_SELECTOR_POLICY] == 1 and I[I_CONTROL] == 0 and I[I_ACTOR_CACHE] != 0
             and P[P_SENSOR_NOISE] == 0.0 and I[I_REGION_DYNAMIC] == 0
             and I[I_TRACE_EVERY] == 0 and I[I_ADULT_REQUIRES_REPEAT] == 0 and I[I_FLAT] == 0
             and n_inputs <= 63 and n_children == n_experts == LANES_EXPERTS
-            and LANES_EXPERTS in specialised)
+            and LANES_EXPERTS in specialised
+            and 1 <= I[I_RETINA_COLUMNS] <= GRID_COLUMNS
+            and (n_inputs // 3) % I[I_RETINA_COLUMNS] == 0)

@@ -7,6 +7,7 @@ generator to the kernel for every later draw, and returns a :class:`LifetimeResu
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -93,7 +94,8 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     # mask of up to 63 inputs
     I[K.I_ACTOR_CACHE] = int(cfg.robot.n_inputs <= 63 and cfg.robot.motor_noise_turn_deg == 0
                              and cfg.robot.motor_noise_speed == 0)
-    I[K.I_PCG64] = K.pcg64_address()  # (this process's: see kernels.pcg64_address)
+    # (this process's, as the int64 of its bits: see kernels.pcg64_address)
+    I[K.I_PCG64] = ctypes.c_int64(K.pcg64_address()).value
     I[K.I_RETINA_COLUMNS] = len(cfg.robot.retina_columns)
     return P, I
 
