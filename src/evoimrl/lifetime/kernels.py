@@ -651,6 +651,21 @@ except ImportError:  # (then every normal is drawn through numba's own)
     ZIGGURAT = False
 
 
+@numba.njit(cache=True, inline="always", _nrt=False, error_model="numpy")
+def _ziggurat_draw(rng):
+    """One draw of numba's ``random_standard_normal`` loop, in line: the step's index, the
+    52-bit magnitude and the candidate value x (its statements and types)."""
+    r = pcg64_next64(rng)
+    idx = r & 0xff
+    r >>= 8
+    sign = r & 0x1
+    rabs = (r >> 1) & 0x000fffffffffffff
+    x = rabs * _ZIG_W[idx]
+    if (sign & 0x1):
+        x = -x
+    return idx, rabs, x
+
+
 @numba.njit(cache=True, _nrt=False, error_model="numpy")  # a call: about 1 draw in 100
 def _normal_rest(rng, idx, rabs, x):
     """:func:`normal` after a first draw beyond the ziggurat's step: the rest of numba's
@@ -669,14 +684,7 @@ def _normal_rest(rng, idx, rabs, x):
             if (((_ZIG_F[idx - 1] - _ZIG_F[idx]) * pcg64_random(rng) + _ZIG_F[idx])
                     < np.exp(-0.5 * x * x)):
                 return 0.0 + 1.0 * x
-        r = pcg64_next64(rng)
-        idx = r & 0xff
-        r >>= 8
-        sign = r & 0x1
-        rabs = (r >> 1) & 0x000fffffffffffff
-        x = rabs * _ZIG_W[idx]
-        if (sign & 0x1):
-            x = -x
+        idx, rabs, x = _ziggurat_draw(rng)
         if rabs < _ZIG_K[idx]:
             return 0.0 + 1.0 * x
 
@@ -689,14 +697,7 @@ def normal(rng, fast):
     types, so the same values. A draw under the ziggurat's step (about 99 in 100) in line,
     the others' rest by a call (:func:`_normal_rest`)."""
     if fast and ZIGGURAT:
-        r = pcg64_next64(rng)
-        idx = r & 0xff
-        r >>= 8
-        sign = r & 0x1
-        rabs = (r >> 1) & 0x000fffffffffffff
-        x = rabs * _ZIG_W[idx]
-        if (sign & 0x1):
-            x = -x
+        idx, rabs, x = _ziggurat_draw(rng)
         if rabs < _ZIG_K[idx]:
             return 0.0 + 1.0 * x
         return _normal_rest(rng, idx, rabs, x)
