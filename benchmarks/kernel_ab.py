@@ -209,7 +209,7 @@ def _widened(setting, K):
     known = len(setting.I)
     out = setting._replace(P=wide(setting.P, K.N_P), I=wide(setting.I, K.N_I))
     if getattr(K, "I_PCG64", -1) >= known:
-        out.I[K.I_PCG64] = ctypes.c_int64(K.pcg64_address()).value
+        out.I[K.I_PCG64] = ctypes.c_int64(K.pcg64_address()).value  # (K's own function)
     if getattr(K, "I_RETINA_COLUMNS", -1) >= known:  # (the points of the first row)
         ahead = setting.ahead
         out.I[K.I_RETINA_COLUMNS] = int(np.argmax(ahead != ahead[0])) or len(ahead)

@@ -8,6 +8,7 @@ generator to the kernel for every later draw, and returns a :class:`LifetimeResu
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -30,6 +31,13 @@ from evoimrl.world.robot import retina_centre
 from evoimrl.world.world import World, build_world
 
 install_cache_lock()  # processes that compile at the same time: see its docstring
+
+
+@functools.cache
+def pcg64_setting() -> int:
+    """``I[I_PCG64]`` of this process's settings: ``kernels.pcg64_address()`` (checked once
+    per process, the address being the same for all its settings) as the int64 of its bits."""
+    return ctypes.c_int64(K.pcg64_address()).value
 
 
 def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
@@ -94,8 +102,7 @@ def kernel_params(cfg: Config) -> tuple[np.ndarray, np.ndarray]:
     # mask of up to 63 inputs
     I[K.I_ACTOR_CACHE] = int(cfg.robot.n_inputs <= 63 and cfg.robot.motor_noise_turn_deg == 0
                              and cfg.robot.motor_noise_speed == 0)
-    # (this process's, as the int64 of its bits: see kernels.pcg64_address)
-    I[K.I_PCG64] = ctypes.c_int64(K.pcg64_address()).value
+    I[K.I_PCG64] = pcg64_setting()
     I[K.I_RETINA_COLUMNS] = len(cfg.robot.retina_columns)
     return P, I
 
