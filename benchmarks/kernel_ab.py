@@ -2,6 +2,7 @@
 
     python benchmarks/kernel_ab.py BEFORE AFTER [--rounds R] [--set SECTION.KEY=VALUE ...]
                                    [--preset NAME] [--in-process] [--out FILE.json]
+                                   [--env-before NAME=VALUE ...] [--env-after NAME=VALUE ...]
 
 BEFORE and AFTER are each a git revision of this repository (checked out into a temporary
 worktree, its kernel compiled there first: 2 to 7 minutes each) or a directory holding a
@@ -11,6 +12,11 @@ checkout (its ``src/`` is used as it is, so compile it beforehand, e.g. with
 fresh processes, so a slow spell of the machine hits both; the machine should be otherwise
 idle. Prints one JSON object (and writes it to ``--out``): per version its ``ns_per_step`` and
 ``ns_per_step_single`` of every round, their medians, and the ratio of the medians.
+
+``--env-before`` / ``--env-after`` set environment variables for one side's processes only
+(its compile too, when it is a revision): e.g. the same checkout as both, AFTER with
+``NUMBA_SLP_VECTORIZE=1`` and a ``NUMBA_CACHE_DIR`` of its own, times a code-generation
+option of numba (compile AFTER's kernel in that environment beforehand).
 
 ``--in-process``: one process instead, with BEFORE's package and AFTER's
 ``lifetime/kernels.py`` loaded beside it as a module of its own, lives the bench lifetime
@@ -47,8 +53,8 @@ def _last_line(stderr: str) -> str:
     return (stderr.strip().splitlines() or ["(no message)"])[-1]
 
 
-def _bench(src: Path, label: str, extra: list[str]) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(src))
+def _bench(src: Path, label: str, extra: list[str], env_extra: dict[str, str]) -> dict:
+    env = dict(os.environ, **env_extra, PYTHONPATH=str(src))
     out = subprocess.run([sys.executable, "-m", "evoimrl", "bench", "--no-compile", "--json",
                           *extra], env=env, capture_output=True, text=True)
     if out.returncode != 0:  # (e.g. an option the checkout's own bench refuses)
@@ -81,6 +87,17 @@ def _config_refusal(src: Path, preset: str, sets: list[str]) -> str | None:
     return _last_line(out.stderr)
 
 
+def _environment(items: list[str], option: str) -> dict[str, str]:
+    """``NAME=VALUE`` items as a dict; a malformed one is refused in one line."""
+    out = {}
+    for item in items:
+        name, eq, value = item.partition("=")
+        if not eq or not name or not name.replace("_", "").isalnum() or name[0].isdigit():
+            refuse(f"{option}: must be NAME=VALUE (a variable's name, then =), got {item!r}")
+        out[name] = value
+    return out
+
+
 def _revision(ref: str) -> str | None:
     """The short commit of ``ref`` in this repository, or None when it names none."""
     out = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "--verify", "--quiet",
@@ -88,7 +105,8 @@ def _revision(ref: str) -> str | None:
     return out.stdout.strip() if out.returncode == 0 else None
 
 
-def _source(ref: str, tmp: Path, name: str, compile: bool = True) -> tuple[Path, str]:
+def _source(ref: str, tmp: Path, name: str, compile: bool = True,
+            env_extra: dict[str, str] | None = None) -> tuple[Path, str]:
     """The ``src`` directory of a checkout, and its label (the revision; ``-dirty`` when a
     directory's checkout has uncommitted changes). A revision is checked out and, with
     ``compile``, its kernel compiled."""
@@ -102,7 +120,7 @@ def _source(ref: str, tmp: Path, name: str, compile: bool = True) -> tuple[Path,
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev],
                    check=True, capture_output=True)
     if compile:
-        env = dict(os.environ, PYTHONPATH=str(tree / "src"))
+        env = dict(os.environ, **(env_extra or {}), PYTHONPATH=str(tree / "src"))
         print(f"compiling the kernel of {rev} ...", file=sys.stderr)
         subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm"], env=env, check=True)
     return tree / "src", rev
@@ -274,8 +292,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--in-process", action="store_true",
                    help="both kernels in one process, alternating life by life")
     p.add_argument("--out", help="also write the JSON object to this file")
+    for side in ("before", "after"):
+        p.add_argument(f"--env-{side}", action="append", default=[], metavar="NAME=VALUE",
+                       help=f"environment variable for {side.upper()}'s processes only "
+                            "(repeatable)")
     p.add_argument("--lives", help=argparse.SUPPRESS)  # (--in-process: private_copy(AFTER))
     args = p.parse_args(argv)
+    envs = {side: _environment(getattr(args, f"env_{side}"), f"--env-{side}")
+            for side in ("before", "after")}
+    if args.in_process and (envs["before"] or envs["after"]):
+        refuse("--env-before/--env-after: not with --in-process (one process for both)")
     if args.lives:  # (the two kernels' arguments were compared by the calling process)
         print(json.dumps(_alternate(Path(args.lives), args.rounds, args.preset, args.set)))
         return 0
@@ -296,15 +322,16 @@ def main(argv: list[str] | None = None) -> int:
     extra = ["--preset", args.preset] + [a for s in args.set for a in ("--set", s)]
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            srcs = [_source(args.before, Path(tmp), "before"),
+            srcs = [_source(args.before, Path(tmp), "before", env_extra=envs["before"]),
                     # (--in-process compiles AFTER's kernel in its own process)
-                    _source(args.after, Path(tmp), "after", compile=not args.in_process)]
+                    _source(args.after, Path(tmp), "after", compile=not args.in_process,
+                            env_extra=envs["after"])]
             if args.in_process:
                 return emit(_in_process(srcs, args), args.out)
             runs: dict[str, list[dict]] = {"before": [], "after": []}
             for i in range(args.rounds):
                 for key, (src, label) in zip(("before", "after"), srcs, strict=True):
-                    runs[key].append(_bench(src, label, extra))
+                    runs[key].append(_bench(src, label, extra, envs[key]))
                 print(f"round {i + 1}: before {runs['before'][-1]['ns_per_step']:.1f}, "
                       f"after {runs['after'][-1]['ns_per_step']:.1f} ns per step",
                       file=sys.stderr)
@@ -319,7 +346,8 @@ def main(argv: list[str] | None = None) -> int:
     for key, (_, label) in zip(("before", "after"), srcs, strict=True):
         ns = [round(r["ns_per_step"], 1) for r in runs[key]]
         single = [round(r["ns_per_step_single"], 1) for r in runs[key]]
-        result[key] = {"version": label, "ns_per_step": ns, "ns_per_step_single": single,
+        result[key] = {"version": label, "environment": envs[key], "ns_per_step": ns,
+                       "ns_per_step_single": single,
                        "ns_per_step_median": statistics.median(ns),
                        "ns_per_step_single_median": statistics.median(single),
                        "batch": runs[key][0]["batch"]}

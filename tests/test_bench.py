@@ -52,6 +52,10 @@ def test_bench_reports_speed_and_memory_of_a_full_lifetime():
     (["HEAD"], "after"),
     (["HEAD", "HEAD", "--preset", "nope"], "'nope'"),  # the bench's configuration, up front
     (["HEAD", "HEAD", "--set", "lifetime.fitness_window=200000"], "lifetime.fitness_window"),
+    (["HEAD", "HEAD", "--env-after", "NUMBA_OPT"], "--env-after"),
+    (["HEAD", "HEAD", "--env-before", "=3"], "--env-before"),
+    (["HEAD", "HEAD", "--env-after", "1X=3"], "--env-after"),
+    (["HEAD", "HEAD", "--in-process", "--env-after", "NUMBA_OPT=3"], "--in-process"),
 ])
 def test_kernel_ab_refuses_bad_arguments_in_one_line(args, field, tmp_path):
     """Before any checkout or compile: exit 2, one line naming the argument, no file."""
