@@ -5,10 +5,14 @@
 
 A fresh process does what a worker of ``evoimrl evolve`` does, stage by stage: Python and
 numpy, numba, the package as a spawned worker imports it (``evoimrl.cli``, the console
-script's module), the kernels' module, then one job of 4 lives of the preset, full length
+script's module), the kernels' module, numba's CPU target set up (what the first call of
+any compiled function does), then one job of 4 lives of the preset, full length
 unless ``--set`` shortens them (the kernel ``run_lifetimes`` picks is loaded from numba's
 cache and run; the pages of a life's pattern cache's commands count once its patterns touch
-them, so a short life shows less of it). After each stage it reads ``/proc/self/status``
+them, so a short life shows less of it); after the job, ``malloc_trim`` (glibc), then each
+loaded kernel's LLVM module that numba keeps for linking dropped (``loaded_kernels`` gives
+its bitcode's size; writing that bitcode out raises the stage's VmHWM), to measure what it
+holds. After each stage it reads ``/proc/self/status``
 (VmRSS and its anonymous and file-backed parts, VmHWM); at the end ``/proc/self/smaps`` by
 mapping (each library's resident, private dirty and anonymous MiB). File-backed pages count
 in VmRSS as far as the page cache holds them and the process touched (or the kernel mapped
@@ -21,6 +25,8 @@ numba cache must hold the kernel (``python -m evoimrl.lifetime.warm``).
 from __future__ import annotations
 
 import collections
+import ctypes
+import gc
 import sys
 from pathlib import Path
 
@@ -60,6 +66,36 @@ def _by_mapping(top: int = 8) -> list[dict]:
              "anonymous": round(c["Anonymous"] / MIB, 1)} for (name, perms), c in ranked]
 
 
+def _libc_trim():
+    """glibc, whose ``malloc_trim`` gives the heap's free pages back; None elsewhere."""
+    try:
+        libc = ctypes.CDLL(None)
+        libc.malloc_trim  # noqa: B018 (glibc only)
+    except (OSError, AttributeError):
+        return None
+    return libc
+
+
+def _release_shared_modules(kernels) -> list[dict]:
+    """Each kernel loaded from numba's cache, with the size of the LLVM module numba keeps
+    parsed beside it for linking into later compiles (numba's private ``_shared_module``);
+    that module is then dropped, to measure what it holds. (The process is only measured
+    after this: a later compile that links the kernel would fail.)"""
+    out = []
+    for name in dir(kernels):
+        dispatcher = getattr(kernels, name)
+        for cres in getattr(dispatcher, "overloads", {}).values():
+            lib = cres.library
+            module = getattr(lib, "_shared_module", None)
+            row = {"kernel": name}
+            if module is not None:
+                row["shared_module_bitcode_bytes"] = len(module.as_bitcode())
+                lib._shared_module = None
+            out.append(row)
+    gc.collect()
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     p = Parser(description=summary(__doc__))
     p.add_argument("--preset", default="paper")
@@ -84,6 +120,10 @@ def main(argv: list[str] | None = None) -> int:
     from evoimrl.lifetime import kernels  # noqa: F401
     from evoimrl.lifetime.run import run_lifetimes
     stages["kernels_module"] = _status()
+    from numba.core.registry import cpu_target  # what any compiled function's first call sets up
+    cpu_target.target_context.refresh()
+    cpu_target.typing_context.refresh()
+    stages["numba_target"] = _status()
     from evoimrl.world.world import build_world
     try:
         cfg = load_config(args.preset, overrides=args.set)
@@ -92,10 +132,18 @@ def main(argv: list[str] | None = None) -> int:
         refuse(str(e))
     run_lifetimes(cfg, [handcoded_genome(cfg)] * 4, [0, 1, 2, 3])
     stages["one_job_of_4"] = _status()
+    libc = _libc_trim()
+    if libc is not None:
+        libc.malloc_trim(0)
+        stages["malloc_trim"] = _status()
+    shared = _release_shared_modules(kernels)
+    if libc is not None:
+        libc.malloc_trim(0)
+    stages["shared_modules_released"] = _status()
     result = {"command": "python benchmarks/worker_memory.py " + " ".join(sys.argv[1:]),
               "cpu": cpu(), "preset": args.preset, "overrides": args.set, "unit": "MiB",
               "package": str(Path(evoimrl.cli.__file__).parents[1]), "stages": stages,
-              "by_mapping": _by_mapping()}
+              "by_mapping": _by_mapping(), "loaded_kernels": shared}
     return emit(result, args.out)
 
 
