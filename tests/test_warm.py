@@ -9,6 +9,7 @@ from evoimrl.lifetime import warm
 
 def test_a_slow_first_call_says_it_is_compiling_and_a_later_one_is_silent(monkeypatch, capsys):
     monkeypatch.setattr(warm, "NOTICE_AFTER_S", 0.05)
+    monkeypatch.setattr(warm, "kernel_cached", lambda n: False)  # (whatever this cache holds)
     monkeypatch.setattr(warm, "_loaded", set())
     monkeypatch.setattr(warm, "_announced", set())
     monkeypatch.delenv(warm.SPECIALISE_ENV, raising=False)
@@ -26,6 +27,20 @@ def test_a_slow_first_call_says_it_is_compiling_and_a_later_one_is_silent(monkey
     with warm.compile_notice("test kernel", 3):  # 3 has a kernel of its own
         time.sleep(0.5)
     assert "compiling the test kernel for 3 experts" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("cached, notice", [(True, False), (None, True)])
+def test_a_slow_load_of_a_cached_kernel_is_not_taken_for_a_compile(cached, notice, monkeypatch,
+                                                                  capsys):
+    """A kernel the cache's index lists gets the longer wait; one it cannot tell, the short."""
+    monkeypatch.setattr(warm, "NOTICE_AFTER_S", 0.05)
+    monkeypatch.setattr(warm, "NOTICE_CACHED_AFTER_S", 2.0)
+    monkeypatch.setattr(warm, "_loaded", set())
+    monkeypatch.setattr(warm, "_announced", set())
+    monkeypatch.setattr(warm, "kernel_cached", lambda n: cached)
+    with warm.compile_notice("test kernel", 9):
+        time.sleep(0.5)
+    assert ("compiling the test kernel" in capsys.readouterr().err) == notice
 
 
 def test_a_fast_first_call_is_silent(monkeypatch, capsys):

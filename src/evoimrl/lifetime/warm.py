@@ -29,6 +29,10 @@ except ImportError:  # pragma: no cover - not POSIX
 
 # loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
 NOTICE_AFTER_S = 3.0
+# ... unless the cache's index lists the kernel: then a slow load (a busy machine, a process
+# traced by tracemalloc: 3.6 s) is still a load, and only a call still running after this,
+# numba recompiling a kernel it could not load, is taken for a compilation
+NOTICE_CACHED_AFTER_S = 30.0
 EXPECTED = "2 to 9 minutes on an idle 2-core machine, longer on a busy one"
 
 _loaded: set[tuple[str, int]] = set()
@@ -116,7 +120,8 @@ def _served(n_experts: int) -> int:
 def compile_notice(kernel: str, n_experts: int) -> Iterator[None]:
     """Around the first call of ``kernel`` for ``n_experts`` in this process: if it has not
     returned after ``NOTICE_AFTER_S`` (it is compiling, not loading from the cache), say so
-    on stderr."""
+    on stderr; after ``NOTICE_CACHED_AFTER_S`` when numba's cache lists the kernel
+    (:func:`kernel_cached`)."""
     from evoimrl.lifetime.kernels import kernel_name
 
     served = _served(n_experts)
@@ -126,7 +131,8 @@ def compile_notice(kernel: str, n_experts: int) -> Iterator[None]:
         _loaded.add(key)
         return
     what = f"{kernel} for {kernel_name(n_experts, specialised())}"
-    timer = threading.Timer(NOTICE_AFTER_S, _notice, (what,))
+    after = NOTICE_CACHED_AFTER_S if kernel_cached(n_experts) is True else NOTICE_AFTER_S
+    timer = threading.Timer(after, _notice, (what,))
     timer.daemon = True
     timer.start()
     try:
