@@ -99,10 +99,39 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
     ("cache_slots.py", ["--set", "world.floor=moon"], "world.floor"),
     ("cache_slots.py", ["--repeats", "0"], "--repeats"),
     ("worker_memory.py", ["--preset", "nope"], "--preset"),
+    ("pool_memory.py", [], "command"),
+    ("pool_memory.py", ["--every", "0", "--", "true"], "--every"),
+    ("pool_memory.py", ["--every", "x", "--", "true"], "--every"),
+    ("pool_memory.py", ["--", "/no/such/program"], "command"),
 ])
 def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     """Before any compile: exit 2, one line naming the argument."""
     _refused(script, args, field)
+
+
+@pytest.mark.skipif(not Path("/proc/self/smaps_rollup").exists(), reason="needs Linux's /proc")
+def test_pool_memory_reads_the_command_and_the_processes_under_it(tmp_path):
+    """A parent holding 40 MiB of its own and a child holding 80: each one's peak, by role."""
+    out = tmp_path / "memory.json"
+    hold = "import time; b = b'x' * ({} << 20); time.sleep(1.5)"  # (pages written: resident)
+    code = ("import subprocess, sys; "
+            f"p = subprocess.Popen([sys.executable, '-c', {hold.format(80)!r}]); "
+            f"{hold.format(40)}; p.wait(); sys.exit(3)")
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "pool_memory.py"),
+                          "--every", "0.2", "--out", str(out), "--", sys.executable, "-c", code],
+                         capture_output=True, text=True)
+    assert res.returncode == 1, res.stderr  # the command's exit code was not 0
+    import json
+    r = json.loads(out.read_text())
+    assert r["exit_code"] == 3 and r["unit"] == "MiB" and r["workers_vmhwm"] == []
+    procs = sorted(r["processes"], key=lambda q: q["RssAnon"])
+    assert len(procs) == 2
+    parent, child = procs
+    assert 40 <= parent["RssAnon"] < 80 <= child["RssAnon"] < 120
+    for q in procs:
+        assert q["role"].startswith("python")
+        assert q["VmHWM"] >= q["RssAnon"] + q["RssFile"] - 1
+        assert 0 < q["Pss"] <= q["VmHWM"]
 
 
 def _kernel_ab(monkeypatch):
