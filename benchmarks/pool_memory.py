@@ -88,8 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="also write the JSON here")
     p.add_argument("command", nargs="+", help="the command to run (after --)")
     args = p.parse_args(argv)
-    if not args.every > 0:
-        refuse(f"--every: must be a number of seconds > 0, got {args.every}")
+    if not 0 < args.every < 3600:
+        refuse(f"--every: must be a number of seconds in (0, 3600), got {args.every}")
     if not Path("/proc/self/smaps_rollup").exists():
         refuse("needs Linux's /proc/PID/smaps_rollup")
     start = time.perf_counter()
@@ -98,27 +98,33 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as e:
         refuse(f"command: cannot run {args.command[0]!r}: {e.strerror}")
     peaks: dict[int, dict] = {}
-    while True:
-        done = child.poll() is not None
-        for pid in _tree(child.pid):
-            got = _read(pid)
-            if got is None:
-                continue
-            cmdline, values = got
-            row = peaks.setdefault(pid, {"role": _role(cmdline), "cmdline": cmdline[:300],
-                                         **{k: 0 for k in FIELDS}})
-            for k, v in values.items():
-                row[k] = max(row[k], v)
-        if done:
-            break
-        time.sleep(args.every)
+    interrupted = False
+    try:
+        while True:
+            done = child.poll() is not None
+            for pid in _tree(child.pid):
+                got = _read(pid)
+                if got is None:
+                    continue
+                cmdline, values = got
+                row = peaks.setdefault(pid, {"role": _role(cmdline), "cmdline": cmdline[:300],
+                                             **{k: 0 for k in FIELDS}})
+                for k, v in values.items():
+                    row[k] = max(row[k], v)
+            if done:
+                break
+            time.sleep(args.every)
+    except KeyboardInterrupt:  # (the command had the interrupt too): what was read is kept
+        interrupted = True
+        child.wait()
     wall = time.perf_counter() - start
     processes = [{"pid": pid, "role": r["role"], "cmdline": r["cmdline"],
                   **{k: round(r[k] / 1024, 1) for k in FIELDS}}
                  for pid, r in sorted(peaks.items())]
     result = {"command": "python benchmarks/pool_memory.py " + " ".join(sys.argv[1:]),
               "cpu": cpu(), "unit": "MiB", "every_s": args.every, "wall_s": round(wall, 1),
-              "exit_code": child.returncode, "processes": processes,
+              "exit_code": child.returncode, "interrupted": interrupted,
+              "processes": processes,
               "workers_vmhwm": [r["VmHWM"] for r in processes if r["role"] == "worker"]}
     emit(result, args.out)
     return 0 if child.returncode == 0 else 1

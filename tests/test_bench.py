@@ -102,6 +102,7 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
     ("pool_memory.py", [], "command"),
     ("pool_memory.py", ["--every", "0", "--", "true"], "--every"),
     ("pool_memory.py", ["--every", "x", "--", "true"], "--every"),
+    ("pool_memory.py", ["--every", "inf", "--", "true"], "--every"),
     ("pool_memory.py", ["--", "/no/such/program"], "command"),
 ])
 def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
