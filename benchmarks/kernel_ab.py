@@ -14,9 +14,11 @@ idle. Prints one JSON object (and writes it to ``--out``): per version its ``ns_
 ``ns_per_step_single`` of every round, their medians, and the ratio of the medians.
 
 ``--env-before`` / ``--env-after`` set environment variables for one side's processes only
-(its compile too, when it is a revision): e.g. the same checkout as both, AFTER with
-``NUMBA_SLP_VECTORIZE=1`` and a ``NUMBA_CACHE_DIR`` of its own, times a code-generation
-option of numba (compile AFTER's kernel in that environment beforehand).
+(its compile too, when it is a revision; not PYTHONPATH, which this script sets): e.g. the
+same checkout as both, AFTER with ``NUMBA_SLP_VECTORIZE=1`` and a ``NUMBA_CACHE_DIR`` of its
+own, times a code-generation option of numba (compile AFTER's kernel in that environment
+beforehand). numba's cache index does not key on such options, so one checkout as both sides
+with different environments is refused unless they differ in ``NUMBA_CACHE_DIR``.
 
 ``--in-process``: one process instead, with BEFORE's package and AFTER's
 ``lifetime/kernels.py`` loaded beside it as a module of its own, lives the bench lifetime
@@ -37,6 +39,8 @@ import argparse
 import ctypes
 import json
 import os
+import re
+import signal
 import statistics
 import subprocess
 import sys
@@ -88,14 +92,23 @@ def _config_refusal(src: Path, preset: str, sets: list[str]) -> str | None:
 
 
 def _environment(items: list[str], option: str) -> dict[str, str]:
-    """``NAME=VALUE`` items as a dict; a malformed one is refused in one line."""
+    """``NAME=VALUE`` items as a dict; a malformed one, or PYTHONPATH (which this script sets
+    for each side), is refused in one line."""
     out = {}
     for item in items:
         name, eq, value = item.partition("=")
-        if not eq or not name or not name.replace("_", "").isalnum() or name[0].isdigit():
-            refuse(f"{option}: must be NAME=VALUE (a variable's name, then =), got {item!r}")
+        if not eq or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            refuse(f"{option}: must be NAME=VALUE (a name of letters A-Z, a-z, digits and _, "
+                   f"not starting with a digit, then =), got {item!r}")
+        if name == "PYTHONPATH":
+            refuse(f"{option}: PYTHONPATH is set by kernel_ab.py for each side (its src)")
         out[name] = value
     return out
+
+
+def _terminated(signum, frame) -> None:  # noqa: ARG001 (a signal handler's arguments)
+    """SIGTERM as SystemExit, so that the worktrees made for revisions are removed."""
+    raise SystemExit(128 + signum)
 
 
 def _revision(ref: str) -> str | None:
@@ -302,6 +315,13 @@ def main(argv: list[str] | None = None) -> int:
             for side in ("before", "after")}
     if args.in_process and (envs["before"] or envs["after"]):
         refuse("--env-before/--env-after: not with --in-process (one process for both)")
+    same_dir = (Path(args.before).is_dir() and Path(args.after).is_dir()
+                and Path(args.before).resolve() == Path(args.after).resolve())
+    if (same_dir and envs["before"] != envs["after"]
+            and envs["before"].get("NUMBA_CACHE_DIR") == envs["after"].get("NUMBA_CACHE_DIR")):
+        refuse("--env-before/--env-after: one checkout as both sides shares one numba cache, "
+               "whose index ignores code-generation options: give one side a NUMBA_CACHE_DIR "
+               "of its own (its kernel compiled there in that environment)")
     if args.lives:  # (the two kernels' arguments were compared by the calling process)
         print(json.dumps(_alternate(Path(args.lives), args.rounds, args.preset, args.set)))
         return 0
@@ -320,6 +340,7 @@ def main(argv: list[str] | None = None) -> int:
     if why:
         refuse(f"--preset/--set: {why}")
     extra = ["--preset", args.preset] + [a for s in args.set for a in ("--set", s)]
+    signal.signal(signal.SIGTERM, _terminated)
     with tempfile.TemporaryDirectory() as tmp:
         try:
             srcs = [_source(args.before, Path(tmp), "before", env_extra=envs["before"]),
@@ -340,7 +361,8 @@ def main(argv: list[str] | None = None) -> int:
                 if (Path(tmp) / name).exists():
                     subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force",
                                     str(Path(tmp) / name)], check=False, capture_output=True)
-    result: dict = {"preset": args.preset, "set": args.set, "rounds": args.rounds,
+    result: dict = {"command": "python benchmarks/kernel_ab.py " + " ".join(sys.argv[1:]),
+                    "preset": args.preset, "set": args.set, "rounds": args.rounds,
                     "machine": cpu(),
                     "cpus": os.cpu_count()}
     for key, (_, label) in zip(("before", "after"), srcs, strict=True):

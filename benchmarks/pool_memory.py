@@ -2,24 +2,28 @@
 
     python benchmarks/pool_memory.py [--every SECONDS] [--out FILE.json] -- COMMAND [ARG ...]
 
-Runs COMMAND (e.g. ``make run``, or ``evoimrl evolve --preset paper --out runs/paper``) and,
-while it runs, reads every ``--every`` seconds (default 1) ``/proc/PID/status`` and
-``/proc/PID/smaps_rollup`` of it and of every process under it. Per process: its role (a
-pool ``worker``, the pool's ``resource_tracker``, else the program's name), its command line
-and the largest value read of VmHWM (the kernel's own peak of the resident set, so a peak
-between two readings counts), RssAnon and RssFile (the resident set's anonymous and
-file-backed parts) and Pss (the resident set with each page shared by k processes counted
-as 1/k; its anonymous and file-backed parts). All in MiB (kB / 1024). A library's pages
-that several workers map count whole in each one's VmHWM and RssFile and once in all their
-Pss together; what a process reached after its last reading (VmHWM aside) is not seen.
-Also the command's wall time and exit code (the script's is 1 when the command's is not 0);
-the JSON is written when it ends. Linux only.
+Runs COMMAND (everything after ``--``; e.g. ``make run``, or ``evoimrl evolve --preset paper
+--out runs/paper``) and, while it runs, reads every ``--every`` seconds (default 1)
+``/proc/PID/status`` and ``/proc/PID/smaps_rollup`` of it and of every process under it. Per
+process: its role (a pool ``worker``, the pool's ``resource_tracker``, else the program's
+name), its command line and the largest value read of VmHWM (the kernel's own peak of the
+resident set, so a peak between two readings counts), RssAnon and RssFile (the resident
+set's anonymous and file-backed parts) and Pss (the resident set with each page shared by k
+processes counted as 1/k; its anonymous and file-backed parts); a process that execs another
+program gets a row for each. All in MiB (kB / 1024). A library's pages that several workers
+map count whole in each one's VmHWM and RssFile and once in all their Pss together; what a
+process reached after its last reading (VmHWM aside) is not seen. Also the command's wall
+time and exit code (the script's is 1 when the command's is not 0); the JSON is written when
+it ends. Linux only.
 """
 
 from __future__ import annotations
 
+import argparse
+import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -82,14 +86,43 @@ def _read(pid: int) -> tuple[str, dict[str, int]] | None:
     return cmdline, {k: values.get(k, 0) for k in FIELDS}
 
 
+def _every(text: str) -> float:
+    """``--every``: seconds in [0.05, 3600] (more often, the readings take a core)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.05 <= value <= 3600:
+        raise argparse.ArgumentTypeError(f"must be a number of seconds in [0.05, 3600], "
+                                         f"got {text!r}")
+    return value
+
+
+def _writable(out: str) -> None:
+    """Refuse an ``--out`` that could not be written, before the command runs."""
+    path = Path(out)
+    if not out or path.is_dir():
+        refuse(f"--out: must be a file's path, got {out!r}")
+    try:  # (its folder made now, as emit would; a file tried there, then removed)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path.parent):
+            pass
+    except OSError as e:
+        refuse(f"--out: {out}: cannot write there ({e.strerror})")
+
+
 def main(argv: list[str] | None = None) -> int:
     p = Parser(description=summary(__doc__))
-    p.add_argument("--every", type=float, default=1.0, help="seconds between readings")
+    p.add_argument("--every", type=_every, default=1.0,
+                   help="seconds between readings, in [0.05, 3600] (default 1)")
     p.add_argument("--out", default=None, help="also write the JSON here")
-    p.add_argument("command", nargs="+", help="the command to run (after --)")
-    args = p.parse_args(argv)
-    if not 0 < args.every < 3600:
-        refuse(f"--every: must be a number of seconds in (0, 3600), got {args.every}")
+    p.add_argument("command", nargs="+", help="the command to run, after -- (e.g. -- make run)")
+    args, unknown = p.parse_known_args(argv)
+    if unknown:
+        refuse(f"unrecognized arguments: {' '.join(unknown)} (put the command after --, "
+               f"e.g. -- make -j2 run)")
+    if args.out is not None:
+        _writable(args.out)
     if not Path("/proc/self/smaps_rollup").exists():
         refuse("needs Linux's /proc/PID/smaps_rollup")
     start = time.perf_counter()
@@ -97,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         child = subprocess.Popen(args.command)
     except OSError as e:
         refuse(f"command: cannot run {args.command[0]!r}: {e.strerror}")
-    peaks: dict[int, dict] = {}
+    # a row per process and program: a process that execs another program starts a new row
+    peaks: dict[tuple[int, str], dict] = {}
     interrupted = False
     try:
         while True:
@@ -107,8 +141,7 @@ def main(argv: list[str] | None = None) -> int:
                 if got is None:
                     continue
                 cmdline, values = got
-                row = peaks.setdefault(pid, {"role": _role(cmdline), "cmdline": cmdline[:300],
-                                             **{k: 0 for k in FIELDS}})
+                row = peaks.setdefault((pid, cmdline), {k: 0 for k in FIELDS})
                 for k, v in values.items():
                     row[k] = max(row[k], v)
             if done:
@@ -116,11 +149,12 @@ def main(argv: list[str] | None = None) -> int:
             time.sleep(args.every)
     except KeyboardInterrupt:  # (the command had the interrupt too): what was read is kept
         interrupted = True
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # (a second one while the command ends)
         child.wait()
     wall = time.perf_counter() - start
-    processes = [{"pid": pid, "role": r["role"], "cmdline": r["cmdline"],
+    processes = [{"pid": pid, "role": _role(cmdline), "cmdline": cmdline[:300],
                   **{k: round(r[k] / 1024, 1) for k in FIELDS}}
-                 for pid, r in sorted(peaks.items())]
+                 for (pid, cmdline), r in sorted(peaks.items())]
     result = {"command": "python benchmarks/pool_memory.py " + " ".join(sys.argv[1:]),
               "cpu": cpu(), "unit": "MiB", "every_s": args.every, "wall_s": round(wall, 1),
               "exit_code": child.returncode, "interrupted": interrupted,

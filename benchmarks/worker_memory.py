@@ -13,7 +13,7 @@ them, so a short life shows less of it); after the job, ``malloc_trim`` (glibc),
 loaded kernel's LLVM module that numba keeps for linking dropped (``loaded_kernels`` gives
 its bitcode's size; writing that bitcode out raises the stage's VmHWM), to measure what it
 holds. After each stage it reads ``/proc/self/status``
-(VmRSS and its anonymous and file-backed parts, VmHWM); at the end ``/proc/self/smaps`` by
+(VmRSS and its anonymous and file-backed parts, VmHWM); after the job ``/proc/self/smaps`` by
 mapping (each library's resident, private dirty and anonymous MiB). File-backed pages count
 in VmRSS as far as the page cache holds them and the process touched (or the kernel mapped
 around) them, and a library's pages still dirty in the page cache (just installed, not yet
@@ -132,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         refuse(str(e))
     run_lifetimes(cfg, [handcoded_genome(cfg)] * 4, [0, 1, 2, 3])
     stages["one_job_of_4"] = _status()
+    by_mapping = _by_mapping()  # (the process after the job, before the stages below)
     libc = _libc_trim()
     if libc is not None:
         libc.malloc_trim(0)
@@ -143,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {"command": "python benchmarks/worker_memory.py " + " ".join(sys.argv[1:]),
               "cpu": cpu(), "preset": args.preset, "overrides": args.set, "unit": "MiB",
               "package": str(Path(evoimrl.cli.__file__).parents[1]), "stages": stages,
-              "by_mapping": _by_mapping(), "loaded_kernels": shared}
+              "by_mapping": by_mapping, "loaded_kernels": shared}
     return emit(result, args.out)
 
 

@@ -55,6 +55,9 @@ def test_bench_reports_speed_and_memory_of_a_full_lifetime():
     (["HEAD", "HEAD", "--env-after", "NUMBA_OPT"], "--env-after"),
     (["HEAD", "HEAD", "--env-before", "=3"], "--env-before"),
     (["HEAD", "HEAD", "--env-after", "1X=3"], "--env-after"),
+    (["HEAD", "HEAD", "--env-after", "\u00c9=1"], "--env-after"),
+    (["HEAD", "HEAD", "--env-before", "PYTHONPATH=/x"], "PYTHONPATH"),
+    ([str(ROOT), str(ROOT), "--env-after", "NUMBA_OPT=max"], "NUMBA_CACHE_DIR"),
     (["HEAD", "HEAD", "--in-process", "--env-after", "NUMBA_OPT=3"], "--in-process"),
 ])
 def test_kernel_ab_refuses_bad_arguments_in_one_line(args, field, tmp_path):
@@ -103,11 +106,38 @@ def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path
     ("pool_memory.py", ["--every", "0", "--", "true"], "--every"),
     ("pool_memory.py", ["--every", "x", "--", "true"], "--every"),
     ("pool_memory.py", ["--every", "inf", "--", "true"], "--every"),
+    ("pool_memory.py", ["--every", "0.001", "--", "true"], "--every"),
+    ("pool_memory.py", ["--out", "/", "--", "true"], "--out"),
+    ("pool_memory.py", ["make", "-j2"], "after --"),
     ("pool_memory.py", ["--", "/no/such/program"], "command"),
 ])
 def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     """Before any compile: exit 2, one line naming the argument."""
     _refused(script, args, field)
+
+
+@pytest.mark.skipif(not Path("/proc/self/smaps").exists(), reason="needs Linux's /proc")
+def test_worker_memory_reports_each_stage_and_what_the_loaded_kernel_keeps(tmp_path):
+    """Short lives: every stage read, the lanes kernel's kept module sized, and dropping it
+    gives memory back."""
+    out = tmp_path / "memory.json"
+    short = [a for k in ("childhood_steps_per_expert", "adulthood_steps_per_task",
+                         "fitness_window", "curve_bin") for a in ("--set", f"lifetime.{k}=10")]
+    res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "worker_memory.py"), *short,
+                          "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    import json
+    r = json.loads(out.read_text())
+    st = r["stages"]
+    assert list(st)[:6] == ["python_numpy", "numba", "evoimrl_cli", "kernels_module",
+                            "numba_target", "one_job_of_4"]
+    assert "shared_modules_released" in st and r["by_mapping"]
+    assert st["numba_target"]["anonymous"] > st["kernels_module"]["anonymous"]
+    assert st["one_job_of_4"]["anonymous"] > st["numba_target"]["anonymous"]
+    kept = [k for k in r["loaded_kernels"] if k["kernel"] == "lifetime_lanes"]
+    assert kept and kept[0]["shared_module_bitcode_bytes"] > 100_000
+    if "malloc_trim" in st:  # glibc
+        assert st["shared_modules_released"]["anonymous"] < st["malloc_trim"]["anonymous"] - 2
 
 
 @pytest.mark.skipif(not Path("/proc/self/smaps_rollup").exists(), reason="needs Linux's /proc")
@@ -145,6 +175,28 @@ def _kernel_ab(monkeypatch):
     kab = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(kab)
     return kab
+
+
+def test_kernel_ab_gives_each_side_its_own_environment(monkeypatch, tmp_path):
+    """--env-before/--env-after reach that side's bench processes only, beside its PYTHONPATH."""
+    kab = _kernel_ab(monkeypatch)
+    seen = []
+
+    class Done:
+        returncode, stdout, stderr = 0, '{"ns_per_step": 1.0}', ""
+
+    def run(cmd, env, **kw):
+        seen.append(env)
+        return Done()
+
+    monkeypatch.setattr(kab.subprocess, "run", run)
+    monkeypatch.delenv("NUMBA_OPT", raising=False)
+    env = kab._environment(["NUMBA_OPT=max", "NUMBA_CACHE_DIR=/tmp/x", "EMPTY="], "--env-after")
+    assert env == {"NUMBA_OPT": "max", "NUMBA_CACHE_DIR": "/tmp/x", "EMPTY": ""}
+    kab._bench(tmp_path / "a", "a", [], env)
+    kab._bench(tmp_path / "b", "b", [], {})
+    assert seen[0]["NUMBA_OPT"] == "max" and seen[0]["PYTHONPATH"] == str(tmp_path / "a")
+    assert "NUMBA_OPT" not in seen[1] and seen[1]["PYTHONPATH"] == str(tmp_path / "b")
 
 
 def test_kernel_ab_in_process_loads_a_copy_outside_the_checkout(tmp_path, monkeypatch):
@@ -188,7 +240,8 @@ def _refused(script, args, field, tmp_path=None):
     ``tmp_path`` (a script that takes ``--out``), no file written."""
     out = tmp_path / "out.json" if tmp_path else None
     res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args,
-                          *(["--out", str(out)] if out else [])], capture_output=True, text=True)
+                          *(["--out", str(out)] if out else [])], capture_output=True, text=True,
+                         timeout=120)  # (a refusal that regressed would start real work)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and field in lines[0], res.stderr

@@ -29,12 +29,16 @@ def test_a_slow_first_call_says_it_is_compiling_and_a_later_one_is_silent(monkey
     assert "compiling the test kernel for 3 experts" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("cached, notice", [(True, False), (None, True)])
-def test_a_slow_load_of_a_cached_kernel_is_not_taken_for_a_compile(cached, notice, monkeypatch,
-                                                                  capsys):
+@pytest.mark.parametrize("cached, cached_after, notice", [
+    (True, 2.0, False),  # a slow load of a kernel the index lists: no notice
+    (True, 0.1, True),   # ... still running after the longer wait: numba is compiling
+    (None, 2.0, True),   # the index cannot tell: the short wait
+])
+def test_a_slow_load_of_a_cached_kernel_is_not_taken_for_a_compile(cached, cached_after, notice,
+                                                                  monkeypatch, capsys):
     """A kernel the cache's index lists gets the longer wait; one it cannot tell, the short."""
     monkeypatch.setattr(warm, "NOTICE_AFTER_S", 0.05)
-    monkeypatch.setattr(warm, "NOTICE_CACHED_AFTER_S", 2.0)
+    monkeypatch.setattr(warm, "NOTICE_CACHED_AFTER_S", cached_after)
     monkeypatch.setattr(warm, "_loaded", set())
     monkeypatch.setattr(warm, "_announced", set())
     monkeypatch.setattr(warm, "kernel_cached", lambda n: cached)
@@ -45,6 +49,7 @@ def test_a_slow_load_of_a_cached_kernel_is_not_taken_for_a_compile(cached, notic
 
 def test_a_fast_first_call_is_silent(monkeypatch, capsys):
     monkeypatch.setattr(warm, "NOTICE_AFTER_S", 0.3)
+    monkeypatch.setattr(warm, "kernel_cached", lambda n: False)  # (the short wait)
     monkeypatch.setattr(warm, "_loaded", set())
     with warm.compile_notice("test kernel", 8):
         pass
