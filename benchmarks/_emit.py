@@ -39,6 +39,18 @@ def cpu() -> str:
     return platform.processor() or platform.machine()
 
 
+def proc_kb(text: str) -> dict[str, int]:
+    """The ``Name:  123 kB`` lines of a /proc file (``status``, ``smaps_rollup``) as
+    {name: kB}."""
+    out = {}
+    for line in text.splitlines():
+        name, sep, value = line.partition(":")
+        parts = value.split()
+        if sep and len(parts) == 2 and parts[1] == "kB" and parts[0].isdigit():
+            out[name] = int(parts[0])
+    return out
+
+
 def summary(doc: str) -> str:
     """A script's ``--help`` description: the first paragraph of its docstring, one line."""
     return " ".join(doc.strip().split("\n\n")[0].split())

@@ -57,8 +57,13 @@ def _last_line(stderr: str) -> str:
     return (stderr.strip().splitlines() or ["(no message)"])[-1]
 
 
+def _env(src: Path, env_extra: dict[str, str]) -> dict[str, str]:
+    """This process's environment, with one side's variables and its ``src`` as PYTHONPATH."""
+    return dict(os.environ, **env_extra, PYTHONPATH=str(src))
+
+
 def _bench(src: Path, label: str, extra: list[str], env_extra: dict[str, str]) -> dict:
-    env = dict(os.environ, **env_extra, PYTHONPATH=str(src))
+    env = _env(src, env_extra)
     out = subprocess.run([sys.executable, "-m", "evoimrl", "bench", "--no-compile", "--json",
                           *extra], env=env, capture_output=True, text=True)
     if out.returncode != 0:  # (e.g. an option the checkout's own bench refuses)
@@ -133,7 +138,7 @@ def _source(ref: str, tmp: Path, name: str, compile: bool = True,
     subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev],
                    check=True, capture_output=True)
     if compile:
-        env = dict(os.environ, **(env_extra or {}), PYTHONPATH=str(tree / "src"))
+        env = _env(tree / "src", env_extra or {})
         print(f"compiling the kernel of {rev} ...", file=sys.stderr)
         subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm"], env=env, check=True)
     return tree / "src", rev

@@ -27,21 +27,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from _emit import Parser, cpu, emit, refuse, summary  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, proc_kb, refuse, summary  # benchmarks/_emit.py
 
-FIELDS = {"VmHWM": "status", "RssAnon": "status", "RssFile": "status", "Pss": "smaps_rollup",
-          "Pss_Anon": "smaps_rollup", "Pss_File": "smaps_rollup"}
-
-
-def _kb(text: str) -> dict[str, int]:
-    """``Name:  123 kB`` lines as {name: kB}."""
-    out = {}
-    for line in text.splitlines():
-        name, sep, value = line.partition(":")
-        parts = value.split()
-        if sep and len(parts) == 2 and parts[1] == "kB" and parts[0].isdigit():
-            out[name] = int(parts[0])
-    return out
+FIELDS = ("VmHWM", "RssAnon", "RssFile", "Pss", "Pss_Anon", "Pss_File")  # (status, smaps_rollup)
 
 
 def _children() -> dict[int, list[int]]:
@@ -80,7 +68,8 @@ def _read(pid: int) -> tuple[str, dict[str, int]] | None:
     base = Path("/proc") / str(pid)
     try:
         cmdline = (base / "cmdline").read_bytes().replace(b"\0", b" ").decode().strip()
-        values = {**_kb((base / "status").read_text()), **_kb((base / "smaps_rollup").read_text())}
+        values = {**proc_kb((base / "status").read_text()),
+                  **proc_kb((base / "smaps_rollup").read_text())}
     except (OSError, ValueError):  # (gone, or not ours to read)
         return None
     return cmdline, {k: values.get(k, 0) for k in FIELDS}

@@ -30,7 +30,7 @@ import gc
 import sys
 from pathlib import Path
 
-from _emit import Parser, cpu, emit, refuse, summary  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, proc_kb, refuse, summary  # benchmarks/_emit.py
 
 MIB = 1024.0
 
@@ -40,12 +40,8 @@ def _status() -> dict:
     one reading of /proc/self/status."""
     names = {"VmRSS": "VmRSS", "VmHWM": "VmHWM", "RssAnon": "anonymous",
              "RssFile": "file_backed", "RssShmem": "shared_memory"}
-    out = {}
-    for line in Path("/proc/self/status").read_text().splitlines():
-        key, _, value = line.partition(":")
-        if key in names:
-            out[names[key]] = round(int(value.split()[0]) / MIB, 1)
-    return out
+    kb = proc_kb(Path("/proc/self/status").read_text())
+    return {names[k]: round(v / MIB, 1) for k, v in kb.items() if k in names}
 
 
 def _by_mapping(top: int = 8) -> list[dict]:

@@ -30,7 +30,7 @@ except ImportError:  # pragma: no cover - not POSIX
 # loading from the cache takes 0.4-0.5 s: a first call still running after this is compiling
 NOTICE_AFTER_S = 3.0
 # ... unless the cache's index lists the kernel: then a slow load (a busy machine, a process
-# traced by tracemalloc: 3.6 s) is still a load, and only a call still running after this,
+# traced by tracemalloc: over 3 s) is still a load, and only a call still running after this,
 # numba recompiling a kernel it could not load, is taken for a compilation
 NOTICE_CACHED_AFTER_S = 30.0
 EXPECTED = "2 to 9 minutes on an idle 2-core machine, longer on a busy one"
