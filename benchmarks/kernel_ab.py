@@ -18,7 +18,9 @@ idle. Prints one JSON object (and writes it to ``--out``): per version its ``ns_
 same checkout as both, AFTER with ``NUMBA_SLP_VECTORIZE=1`` and a ``NUMBA_CACHE_DIR`` of its
 own, times a code-generation option of numba (compile AFTER's kernel in that environment
 beforehand). numba's cache index does not key on such options, so one checkout as both sides
-with different environments is refused unless they differ in ``NUMBA_CACHE_DIR``.
+with environments that differ in a ``NUMBA_*`` variable is refused unless they differ in
+``NUMBA_CACHE_DIR``; ``--env-after EVOIMRL_AOT=0`` alone times numba's kernels against those
+built ahead of time (:mod:`evoimrl.lifetime.aot`).
 
 ``--in-process``: one process instead, with BEFORE's package and AFTER's
 ``lifetime/kernels.py`` loaded beside it as a module of its own, lives the bench lifetime
@@ -94,6 +96,15 @@ def _config_refusal(src: Path, preset: str, sets: list[str]) -> str | None:
     if out.returncode == 0:
         return None
     return _last_line(out.stderr)
+
+
+def _numba_options_share_a_cache(before: dict[str, str], after: dict[str, str]) -> bool:
+    """Whether two environments of one checkout differ in a numba option (``NUMBA_*``) but
+    not in ``NUMBA_CACHE_DIR``: both sides would load the kernel compiled first. Other
+    variables (``EVOIMRL_AOT``, say) leave numba's machine code alone."""
+    differ = {k for k in before.keys() | after.keys() if before.get(k) != after.get(k)}
+    return (any(k.startswith("NUMBA_") for k in differ)
+            and before.get("NUMBA_CACHE_DIR") == after.get("NUMBA_CACHE_DIR"))
 
 
 def _environment(items: list[str], option: str) -> dict[str, str]:
@@ -322,8 +333,7 @@ def main(argv: list[str] | None = None) -> int:
         refuse("--env-before/--env-after: not with --in-process (one process for both)")
     same_dir = (Path(args.before).is_dir() and Path(args.after).is_dir()
                 and Path(args.before).resolve() == Path(args.after).resolve())
-    if (same_dir and envs["before"] != envs["after"]
-            and envs["before"].get("NUMBA_CACHE_DIR") == envs["after"].get("NUMBA_CACHE_DIR")):
+    if same_dir and _numba_options_share_a_cache(envs["before"], envs["after"]):
         refuse("--env-before/--env-after: one checkout as both sides shares one numba cache, "
                "whose index ignores code-generation options: give one side a NUMBA_CACHE_DIR "
                "of its own (its kernel compiled there in that environment)")

@@ -1,25 +1,27 @@
 """Where a pool worker's memory goes: its resident set stage by stage, and by mapping.
 
     python benchmarks/worker_memory.py [--preset paper] [--set SECTION.KEY=VALUE ...]
-        [--out FILE.json]
+        [--numba] [--out FILE.json]
 
 A fresh process does what a worker of ``evoimrl evolve`` does, stage by stage: Python and
-numpy, numba, the package as a spawned worker imports it (``evoimrl.cli``, the console
-script's module), the kernels' module, numba's CPU target set up (what the first call of
-any compiled function does), then one job of 4 lives of the preset, full length
-unless ``--set`` shortens them (the kernel ``run_lifetimes`` picks is loaded from numba's
-cache and run; the pages of a life's pattern cache's commands count once its patterns touch
-them, so a short life shows less of it); after the job, ``malloc_trim`` (glibc), then each
-loaded kernel's LLVM module that numba keeps for linking dropped (``loaded_kernels`` gives
-its bitcode's size; writing that bitcode out raises the stage's VmHWM), to measure what it
-holds. After each stage it reads ``/proc/self/status``
+numpy, numba, the package as a spawned worker imports it (``evoimrl.cli``, the console script's
+module), the kernels' module, then one job of 4 lives of the preset, full length unless
+``--set`` shortens them. The job runs the kernels built ahead of time when they are used
+(``kernels_ahead_of_time`` says whether: :mod:`evoimrl.lifetime.aot`); with ``--numba``
+(``EVOIMRL_AOT=0``), or when they are not, numba's CPU target is set up first (what the first
+call of any compiled function does; stage ``numba_target``) and the kernel ``run_lifetimes``
+picks is loaded from numba's cache and run. The pages of a life's pattern cache's commands
+count once its patterns touch them, so a short life shows less of it. After the job,
+``malloc_trim`` (glibc), then each loaded numba kernel's LLVM module that numba keeps for
+linking dropped (``loaded_kernels`` gives its bitcode's size; writing that bitcode out raises
+the stage's VmHWM), to measure what it holds. After each stage it reads ``/proc/self/status``
 (VmRSS and its anonymous and file-backed parts, VmHWM); after the job ``/proc/self/smaps`` by
-mapping (each library's resident, private dirty and anonymous MiB). File-backed pages count
-in VmRSS as far as the page cache holds them and the process touched (or the kernel mapped
-around) them, and a library's pages still dirty in the page cache (just installed, not yet
-written back) count as private dirty: the resident set of one same run differs from machine
-to machine, and the anonymous memory is the part the process itself makes. Linux only; the
-numba cache must hold the kernel (``python -m evoimrl.lifetime.warm``).
+mapping (each library's resident, private dirty and anonymous MiB). File-backed pages count in
+VmRSS as far as the page cache holds them and the process touched (or the kernel mapped around)
+them, and a library's pages still dirty in the page cache (just installed, not yet written
+back) count as private dirty: the resident set of one same run differs from machine to machine,
+and the anonymous memory is the part the process itself makes. Linux only; the numba cache must
+hold the kernel (``python -m evoimrl.lifetime.warm``).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from __future__ import annotations
 import collections
 import ctypes
 import gc
+import os
 import sys
 from pathlib import Path
 
@@ -96,8 +99,12 @@ def main(argv: list[str] | None = None) -> int:
     p = Parser(description=summary(__doc__))
     p.add_argument("--preset", default="paper")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE")
+    p.add_argument("--numba", action="store_true",
+                   help="numba's kernels, not those built ahead of time (EVOIMRL_AOT=0)")
     p.add_argument("--out", default=None, help="also write the JSON here")
     args = p.parse_args(argv)
+    if args.numba:
+        os.environ["EVOIMRL_AOT"] = "0"
     if not Path("/proc/self/smaps").exists():
         refuse("needs Linux's /proc/self/smaps")
     stages = {}
@@ -116,10 +123,14 @@ def main(argv: list[str] | None = None) -> int:
     from evoimrl.lifetime import kernels  # noqa: F401
     from evoimrl.lifetime.run import run_lifetimes
     stages["kernels_module"] = _status()
-    from numba.core.registry import cpu_target  # what any compiled function's first call sets up
-    cpu_target.target_context.refresh()
-    cpu_target.typing_context.refresh()
-    stages["numba_target"] = _status()
+    from evoimrl.lifetime import aot
+
+    ahead = aot.status()
+    if not ahead.startswith("used"):
+        from numba.core.registry import cpu_target  # what any compiled function's first call
+        cpu_target.target_context.refresh()        # sets up
+        cpu_target.typing_context.refresh()
+        stages["numba_target"] = _status()
     from evoimrl.world.world import build_world
     try:
         cfg = load_config(args.preset, overrides=args.set)
@@ -134,11 +145,13 @@ def main(argv: list[str] | None = None) -> int:
         libc.malloc_trim(0)
         stages["malloc_trim"] = _status()
     shared = _release_shared_modules(kernels)
-    if libc is not None:
-        libc.malloc_trim(0)
-    stages["shared_modules_released"] = _status()
+    if shared:
+        if libc is not None:
+            libc.malloc_trim(0)
+        stages["shared_modules_released"] = _status()
     result = {"command": "python benchmarks/worker_memory.py " + " ".join(sys.argv[1:]),
               "cpu": cpu(), "preset": args.preset, "overrides": args.set, "unit": "MiB",
+              "kernels_ahead_of_time": ahead,
               "package": str(Path(evoimrl.cli.__file__).parents[1]), "stages": stages,
               "by_mapping": by_mapping, "loaded_kernels": shared}
     return emit(result, args.out)

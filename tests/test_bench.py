@@ -116,19 +116,27 @@ def test_scripts_refuse_bad_arguments_in_one_line(script, args, field):
     _refused(script, args, field)
 
 
-@pytest.mark.skipif(not Path("/proc/self/smaps").exists(), reason="needs Linux's /proc")
-def test_worker_memory_reports_each_stage_and_what_the_loaded_kernel_keeps(tmp_path):
-    """Short lives: every stage read, the lanes kernel's kept module sized, and dropping it
-    gives memory back."""
-    out = tmp_path / "memory.json"
+def _worker_memory(tmp_path, *extra):
+    out = tmp_path / f"memory{len(extra)}.json"
     short = [a for k in ("childhood_steps_per_expert", "adulthood_steps_per_task",
                          "fitness_window", "curve_bin") for a in ("--set", f"lifetime.{k}=10")]
     res = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "worker_memory.py"), *short,
-                          "--out", str(out)], capture_output=True, text=True, timeout=600)
+                          *extra, "--out", str(out)], capture_output=True, text=True,
+                         timeout=600)
     assert res.returncode == 0, res.stderr
     import json
-    r = json.loads(out.read_text())
+    return json.loads(out.read_text())
+
+
+@pytest.mark.skipif(not Path("/proc/self/smaps").exists(), reason="needs Linux's /proc")
+def test_worker_memory_reports_each_stage_and_what_the_loaded_kernel_keeps(tmp_path):
+    """Short lives with numba's kernels: every stage read, the lanes kernel's kept module
+    sized, and dropping it gives memory back; with the kernels built ahead of time (when
+    this install has them), no numba target, no kept module, and less of the process's own
+    memory after the job."""
+    r = _worker_memory(tmp_path, "--numba")
     st = r["stages"]
+    assert r["kernels_ahead_of_time"] == "not used: EVOIMRL_AOT=0"
     assert list(st)[:6] == ["python_numpy", "numba", "evoimrl_cli", "kernels_module",
                             "numba_target", "one_job_of_4"]
     assert "shared_modules_released" in st and r["by_mapping"]
@@ -138,6 +146,16 @@ def test_worker_memory_reports_each_stage_and_what_the_loaded_kernel_keeps(tmp_p
     assert kept and kept[0]["shared_module_bitcode_bytes"] > 100_000
     if "malloc_trim" in st:  # glibc
         assert st["shared_modules_released"]["anonymous"] < st["malloc_trim"]["anonymous"] - 2
+    from evoimrl.lifetime import aot
+
+    if not aot.status().startswith("used"):
+        return
+    a = _worker_memory(tmp_path)
+    assert a["kernels_ahead_of_time"].startswith("used")
+    assert list(a["stages"])[:5] == ["python_numpy", "numba", "evoimrl_cli", "kernels_module",
+                                     "one_job_of_4"]
+    assert a["loaded_kernels"] == [] and "shared_modules_released" not in a["stages"]
+    assert a["stages"]["one_job_of_4"]["anonymous"] < st["one_job_of_4"]["anonymous"] - 20
 
 
 @pytest.mark.skipif(not Path("/proc/self/smaps_rollup").exists(), reason="needs Linux's /proc")
@@ -176,6 +194,14 @@ def _kernel_ab(monkeypatch):
     spec.loader.exec_module(kab)
     return kab
 
+
+
+def test_kernel_ab_refuses_only_numba_options_in_one_cache(monkeypatch):
+    share = _kernel_ab(monkeypatch)._numba_options_share_a_cache
+    assert share({}, {"NUMBA_OPT": "max"})
+    assert not share({}, {"NUMBA_OPT": "max", "NUMBA_CACHE_DIR": "/tmp/x"})
+    assert not share({}, {"EVOIMRL_AOT": "0"})  # the same machine code either way
+    assert not share({"NUMBA_OPT": "3"}, {"NUMBA_OPT": "3", "EVOIMRL_AOT": "0"})
 
 def test_kernel_ab_gives_each_side_its_own_environment(monkeypatch, tmp_path):
     """--env-before/--env-after reach that side's bench processes only, beside its PYTHONPATH."""

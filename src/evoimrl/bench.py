@@ -14,7 +14,9 @@ of steps with the paper's childhood : adulthood proportion:
   run's clock and ns per step are kept too (``clock_ghz_runs``, ``ns_per_step_runs``).
   Left out where the clock cannot be measured (:func:`evoimrl.clock.clock_ghz`);
 - compile time of a fresh process with an empty numba cache (cold) and with the cache filled
-  (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime;
+  (cached), each the wall time of ``import evoimrl`` plus one tiny lifetime, and the same
+  with the kernels built ahead of time when they are used (:mod:`evoimrl.lifetime.aot`;
+  ``kernels_ahead_of_time`` says whether they are, and if not, why);
 - the peak memory (max RSS) of a fresh process running one batch of full-length lifetimes
   (what a GA worker does), and its
   own (anonymous) memory at the end of that lifetime, as opposed to pages of the shared
@@ -71,9 +73,12 @@ def _python(code: str, *args: str, env: dict[str, str] | None = None) -> list[fl
 
 
 def compile_times() -> tuple[float, float]:
-    """(cold, cached) start-up seconds of a fresh process running a tiny lifetime."""
+    """(cold, cached) start-up seconds of a fresh process running a tiny lifetime with
+    numba's kernels (an empty numba cache, then the one it filled; no kernels ahead of
+    time, as those are looked for in that cache: evoimrl.lifetime.aot)."""
     with tempfile.TemporaryDirectory(prefix="evoimrl-numba-") as d:
         env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        env.pop("EVOIMRL_AOT_DIR", None)
         cold = _python(_WARM, env=env)[0]
         cached = _python(_WARM, env=env)[0]
     return cold, cached
@@ -134,11 +139,15 @@ def run_bench(preset: str = "paper", overrides: tuple[str, ...] = (), repeats: i
     reduced step counts, then ``overrides``."""
     cfg = load_config(preset, config_file,
                       overrides=(*bench_steps(child_per_expert, adult_per_task), *overrides))
+    from evoimrl.lifetime import aot
+
     out: dict[str, Any] = {"preset": preset, "n_experts": cfg.experts.n_experts,
-                           "repeats": repeats}
+                           "repeats": repeats, "kernels_ahead_of_time": aot.status()}
     out.update(time_kernel(cfg, repeats, batch=batch))
     if compile:
         out["compile_cold_s"], out["compile_cached_s"] = compile_times()
+        if out["kernels_ahead_of_time"].startswith("used"):
+            out["start_up_ahead_of_time_s"] = _python(_WARM)[0]
     if memory:
         rss, anon = _python(_FULL, preset, str(batch), config_file or "", *overrides)
         out["full_lifetime_max_rss_mb"] = rss
@@ -157,13 +166,17 @@ def format_bench(r: dict[str, Any]) -> str:
         f"  ns per step alone  {r['ns_per_step_single']:8.1f}   (median "
         f"{r['ns_per_step_single_median']:.1f}; one lifetime, as evoimrl lifetime)",
     ]
+    if "kernels_ahead_of_time" in r:
+        lines.append(f"  kernels ahead of time: {r['kernels_ahead_of_time']}")
     if "cycles_per_step" in r:
         lines.append(f"  cycles per step    {r['cycles_per_step']:8.1f}   (fewest; clock "
                      f"median {r['clock_ghz']:.2f} GHz, {min(r['clock_ghz_runs']):.2f}-"
                      f"{max(r['clock_ghz_runs']):.2f}, measured before each run)")
     if "compile_cold_s" in r:
         lines.append(f"  start-up, cold     {r['compile_cold_s']:8.2f} s  (empty numba cache)")
-        lines.append(f"  start-up, cached   {r['compile_cached_s']:8.2f} s")
+        lines.append(f"  start-up, cached   {r['compile_cached_s']:8.2f} s  (numba's cache)")
+    if "start_up_ahead_of_time_s" in r:
+        lines.append(f"  start-up, ahead of time {r['start_up_ahead_of_time_s']:5.2f} s")
     if "full_lifetime_max_rss_mb" in r:
         lines.append(f"  full lifetime RSS  {r['full_lifetime_max_rss_mb']:8.1f} MB (max, whole "
                      f"process, a job of {int(r['batch'])} full lifetimes)")

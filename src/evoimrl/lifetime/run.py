@@ -23,6 +23,7 @@ from evoimrl.genomes import (
     realise,
     termination,
 )
+from evoimrl.lifetime import aot
 from evoimrl.lifetime import kernels as K
 from evoimrl.lifetime.childhood import SKILL_EVERY, WINDOW
 from evoimrl.lifetime.fitness import fitness_from_successes, max_successes_per_task
@@ -31,6 +32,17 @@ from evoimrl.world.robot import retina_centre
 from evoimrl.world.world import World, build_world
 
 install_cache_lock()  # processes that compile at the same time: see its docstring
+
+
+def _kernel(name: str, args: tuple, what: str, n_experts: int):
+    """The compiled ``kernels.<name>`` for these arguments: the ahead-of-time module's
+    (:func:`evoimrl.lifetime.aot.kernel`, no numba compiler set up in this process) or
+    numba's, loaded from its cache (or compiled, said on stderr) before it is returned."""
+    fn = aot.kernel(name, args)
+    if fn is None:
+        fn = getattr(K, name)
+        ensure_compiled(fn, args, what, n_experts)
+    return fn
 
 
 @functools.cache
@@ -441,8 +453,7 @@ def run_lifetime(cfg: Config, genome: np.ndarray,
     lane = _prepare(cfg, world, genome, seed, trace_every, actors, measures)
     nc = cfg.experts.n_experts + cfg.selector.sub_selectors  # the selector's children
     args = (_setting(cfg, world, trace_every, measures), lane, K.experts_tag(nc, specialised()))
-    ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", nc)
-    used = K.lifetime_kernel(*args)
+    used = _kernel("lifetime_kernel", args, "lifetime kernel", nc)(*args)
     return _result(cfg, world, lane, used, trace_every, measures, alive)
 
 
@@ -488,9 +499,8 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
 
     def alone(i: int, cfg_g: Config, n: int, lane: K.Lane, alive: tuple[int, ...]) -> None:
         args = (settings[n], lane, K.experts_tag(n, own))
-        ensure_compiled(K.lifetime_kernel, args, "lifetime kernel", n)
-        results[i] = _result(cfg_g, world, lane, K.lifetime_kernel(*args), trace_every,
-                             alive=alive)
+        used = _kernel("lifetime_kernel", args, "lifetime kernel", n)(*args)
+        results[i] = _result(cfg_g, world, lane, used, trace_every, alive=alive)
 
     def in_lanes(n: int, group: list[tuple[int, Config, K.Lane, tuple[int, ...], np.ndarray]]
                  ) -> None:
@@ -500,8 +510,8 @@ def run_lifetimes(cfg: Config, genomes: Sequence[np.ndarray],
             lanes += [idle] * (K.LANES - len(lanes))
         args = (settings[n], tuple(lanes), K.experts_tag(n, own), *K.lanes_scratch(),
                 (1 << len(group)) - 1)
-        ensure_compiled(K.lifetime_lanes, args, "lifetime kernel in lanes", n)
-        rows = K.lifetime_lanes(*args)[:len(group)]
+        rows = _kernel("lifetime_lanes", args, "lifetime kernel in lanes", n)(*args)
+        rows = rows[:len(group)]
         for (j, cfg_j, lane_j, alive_j, _), used in zip(group, rows, strict=True):
             results[j] = _result(cfg_j, world, lane_j, used, trace_every, alive=alive_j)
 

@@ -310,7 +310,8 @@ def default_numbers(cores: int | None = None) -> list[int]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m evoimrl.lifetime.warm",
                                 description="Compile (or load) the lifetime kernels into "
-                                "numba's cache.")
+                                "numba's cache, then build them ahead of time into one "
+                                "extension module (evoimrl.lifetime.aot).")
     p.add_argument("n_experts", type=int, nargs="*",
                    help="numbers of experts to compile for (default: 3, the presets', and "
                    "with 2 or more cores one other number, for the kernel that serves every "
@@ -318,6 +319,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=None,
                    help="kernels compiled at the same time, one process each (default: the "
                    "cores available)")
+    p.add_argument("--no-aot", action="store_true",
+                   help="do not build the kernels ahead of time afterwards "
+                   "(evoimrl.lifetime.aot; also EVOIMRL_AOT=0)")
     p.add_argument("--apart", type=int, help=argparse.SUPPRESS)  # one of warm_all's processes
     args = p.parse_args(argv)
     bad = [n for n in [*args.n_experts, *([] if args.apart is None else [args.apart])]
@@ -337,6 +341,10 @@ def main(argv: list[str] | None = None) -> int:
         warm_up(args.apart)  # (its cache saves locked: evoimrl.lifetime.run)
         return 0
     warm_all(args.n_experts or default_numbers(), args.jobs)
+    from evoimrl.lifetime import aot
+
+    if aot.enabled() and not args.no_aot:  # then link them into one module (aot.build)
+        aot.build()
     return 0
 
 
