@@ -24,10 +24,20 @@ FIELDS = ("successes", "curves", "stats", "actors", "evaluators", "selector", "d
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    out = tmp_path_factory.mktemp("aot")
-    stamp = aot.build(out, quiet=True)
-    if stamp is None:
+    """A module built, then built again while the first one serves this process's lives
+    (the build must load numba's kernels all the same)."""
+    first = tmp_path_factory.mktemp("aot_first")
+    if aot.build(first, quiet=True) is None:
         pytest.fail("the ahead-of-time module was not built (see stderr)")
+    out = tmp_path_factory.mktemp("aot")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(aot.DIR_ENV, str(first))
+        mp.setenv(aot.AOT_ENV, "1")
+        assert aot.status().startswith("used")
+        if aot.build(out, quiet=True) is None:
+            pytest.fail("the module was not built again (see stderr)")
+    exports = [json.loads((d / aot.STAMP).read_text())["exports"] for d in (first, out)]
+    assert exports[0] == exports[1] and len(exports[0]) >= 2
     return out
 
 

@@ -162,9 +162,17 @@ def _build(out: Path) -> dict[str, str] | None:
 
     _compiler()
     out.mkdir(parents=True, exist_ok=True)
-    for n in warm.default_numbers():
-        if warm.kernel_cached(n) is True:
-            warm.warm_up(n)  # loaded from numba's cache
+    held = os.environ.get(AOT_ENV)
+    os.environ[AOT_ENV] = "0"  # numba's kernels, not an older module's
+    try:
+        for n in warm.default_numbers():
+            if warm.kernel_cached(n) is True:
+                warm.warm_up(n)  # loaded from numba's cache
+    finally:
+        if held is None:
+            del os.environ[AOT_ENV]
+        else:
+            os.environ[AOT_ENV] = held
     signatures = _loaded_signatures()
     if not signatures:
         return None
