@@ -259,13 +259,32 @@ def test_the_default_warms_one_number_per_kernel(monkeypatch):
     assert warm.default_numbers(cores=2) == list(range(1, 33))  # no other kernel left
 
 
-@pytest.mark.parametrize("args, field", [(["--jobs", "0"], "--jobs"),
-                                         (["--apart", "0"], "n_experts")])
-def test_warm_refuses_bad_arguments(tmp_path, args, field):
+def test_warm_builds_the_kernels_ahead_of_time_after_compiling_unless_told_not_to(monkeypatch):
+    from evoimrl.lifetime import aot
+
+    calls = []
+    monkeypatch.setattr(warm, "warm_all", lambda numbers, jobs: calls.append(("warm", numbers)))
+    monkeypatch.setattr(aot, "build", lambda: calls.append(("build",)))
+    monkeypatch.delenv(aot.AOT_ENV, raising=False)
+    assert warm.main(["3"]) == 0
+    assert calls == [("warm", [3]), ("build",)]
+    calls.clear()
+    assert warm.main(["3", "--no-aot"]) == 0
+    assert calls == [("warm", [3])]
+    calls.clear()
+    monkeypatch.setenv(aot.AOT_ENV, "0")
+    assert warm.main(["3"]) == 0
+    assert calls == [("warm", [3])]
+
+
+@pytest.mark.parametrize("module, args, field", [
+    ("warm", ["--jobs", "0"], "--jobs"), ("warm", ["--apart", "0"], "n_experts"),
+    ("warm", ["--bogus"], "--bogus"), ("aot", ["--bogus"], "--bogus")])
+def test_warm_refuses_bad_arguments(tmp_path, module, args, field):
     import subprocess
     import sys
 
-    res = subprocess.run([sys.executable, "-m", "evoimrl.lifetime.warm", *args],
+    res = subprocess.run([sys.executable, "-m", f"evoimrl.lifetime.{module}", *args],
                          capture_output=True, text=True, cwd=tmp_path)
     assert res.returncode == 2
     lines = res.stderr.strip().splitlines()

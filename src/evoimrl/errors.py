@@ -6,7 +6,8 @@ for a bad value, key or file; the CLI turns it into one line on stderr and exit 
 
 from __future__ import annotations
 
-from typing import Any
+import argparse
+from typing import Any, NoReturn
 
 
 class ConfigError(ValueError):
@@ -17,3 +18,11 @@ def require(cond: bool, name: str, msg: str, value: Any) -> None:
     """Raise ``ConfigError("name: msg, got value")`` unless ``cond``."""
     if not cond:
         raise ConfigError(f"{name}: {msg}, got {value!r}")
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose refusal of a command line is one line on stderr
+    (``PROG: error: ...``) and exit code 2, not a usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")

@@ -20,7 +20,6 @@ names it, its SHA-256 and the signatures it exports (no pickle).
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -283,7 +282,9 @@ def kernel(name: str, args: tuple) -> Any | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m evoimrl.lifetime.aot",
+    from evoimrl.errors import OneLineParser
+
+    p = OneLineParser(prog="python -m evoimrl.lifetime.aot",
                                 description="Build the lifetime kernels ahead of time from "
                                 "numba's cache (python -m evoimrl.lifetime.warm does it after "
                                 "compiling), or say whether the built module is used.")

@@ -5,10 +5,12 @@ numba compiles the kernel on its first call and keeps the machine code in its ca
 well under a second. A fresh install or an edit of ``kernels.py`` means compiling again,
 which takes minutes: the kernel for the presets' 3 experts, and the first time another
 number of experts is used, the one kernel for every other number (``kernels.experts_tag``).
-``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first command after
-it does not wait; a command that does have to compile says so on stderr. Kernels that must
-compile compile at the same time, one process each (:func:`warm_all`), their saves into
-numba's cache taken in turn (:func:`install_cache_lock`).
+``make install`` runs ``python -m evoimrl.lifetime.warm`` so that the first command after it
+does not wait (and then links the compiled kernels into one extension module, which
+processes use without setting up numba's compiler: :mod:`evoimrl.lifetime.aot`); a command
+that does have to compile says so on stderr. Kernels that must compile compile at the same
+time, one process each (:func:`warm_all`), their saves into numba's cache taken in turn
+(:func:`install_cache_lock`).
 """
 
 from __future__ import annotations
@@ -260,17 +262,17 @@ def _compile_apart(numbers: Sequence[int], jobs: int) -> None:
 
 
 def warm_all(numbers: Sequence[int], jobs: int | None = None, announce: bool = True) -> None:
-    """Compile into numba's cache the lifetime kernel of each number of children in
-    ``numbers`` that is not there yet (one number per compiled kernel: ``run.kernel_numbers``;
-    the numbers are passed to :func:`warm_up`). When more than one must compile, they compile
-    at the same time in up to ``jobs`` processes (default: the cores available; if a process
+    """Compile into numba's cache the lifetime kernel of each number of children in ``numbers``
+    that is not there yet (one number per compiled kernel: ``run.kernel_numbers``; the
+    numbers are passed to :func:`warm_up`). When more than one must compile, they compile at
+    the same time in up to ``jobs`` processes (default: the cores available; if a process
     fails, they compile here, one at a time); one kernel compiles here. A kernel already in
     the cache is not loaded here: each process that lives a lifetime loads the kernels it
-    uses when it first needs them (a loaded kernel costs a process memory, about 100 MB for
-    the first: docs/performance.md), and one that cannot tell (:func:`kernel_cached` is
-    None) loads it. ``announce``: print the compile notice for each kernel that must compile
-    (a caller that printed its own, :func:`evoimrl.compile_notice.notice_compile`, passes
-    False)."""
+    uses when it first needs them (a kernel loaded through numba costs a process memory,
+    about 80 MB for the first, the kernels built ahead of time a few: docs/performance.md),
+    and one that cannot tell (:func:`kernel_cached` is None) loads it. ``announce``: print
+    the compile notice for each kernel that must compile (a caller that printed its own,
+    :func:`evoimrl.compile_notice.notice_compile`, passes False)."""
     from evoimrl.lifetime.kernels import kernel_name
 
     one: dict[int, int] = {}
@@ -308,7 +310,9 @@ def default_numbers(cores: int | None = None) -> list[int]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m evoimrl.lifetime.warm",
+    from evoimrl.errors import OneLineParser
+
+    p = OneLineParser(prog="python -m evoimrl.lifetime.warm",
                                 description="Compile (or load) the lifetime kernels into "
                                 "numba's cache, then build them ahead of time into one "
                                 "extension module (evoimrl.lifetime.aot).")
