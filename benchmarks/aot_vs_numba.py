@@ -54,14 +54,27 @@ def main(argv: list[str] | None = None) -> int:
     status = aot.status()
     if not status.startswith("used"):
         refuse(f"the kernels built ahead of time are {status}")
+    served = []
+    kernel = aot.kernel
+
+    def counted(name: str, args: tuple):
+        fn = kernel(name, args)
+        served.append(fn is not None)
+        return fn
+
+    aot.kernel = counted  # (run_lifetimes looks it up at each call)
     steps = DEFAULT_BATCH * (cfg.childhood_steps + n_tasks * cfg.lifetime.adulthood_steps_per_task)
     genomes = [handcoded_genome(cfg)] * DEFAULT_BATCH
 
     def job(ahead: bool, seeds: list[int]) -> tuple[float, list[float]]:
         os.environ[aot.AOT_ENV] = "1" if ahead else "0"
+        served.clear()
         t = time.perf_counter()
         lives = run_lifetimes(cfg, genomes, seeds)
         ns = (time.perf_counter() - t) / steps * 1e9
+        if ahead and not (served and all(served)):
+            refuse(f"the module built ahead of time did not serve every call of {args.preset} "
+                   f"with {args.set} (not built for these argument types)")
         return ns, [r.fitness for r in lives] + [float(r.curves.sum()) for r in lives]
 
     job(True, list(range(DEFAULT_BATCH)))  # each side's kernel loaded before the clock

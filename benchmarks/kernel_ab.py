@@ -99,12 +99,19 @@ def _config_refusal(src: Path, preset: str, sets: list[str]) -> str | None:
 
 
 def _numba_options_share_a_cache(before: dict[str, str], after: dict[str, str]) -> bool:
-    """Whether two environments of one checkout differ in a numba option (``NUMBA_*``) but
-    not in ``NUMBA_CACHE_DIR``: both sides would load the kernel compiled first. Other
-    variables (``EVOIMRL_AOT``, say) leave numba's machine code alone."""
+    """Whether two environments of one checkout (each side's variables over this process's)
+    differ in a numba option (``NUMBA_*``) but not in ``NUMBA_CACHE_DIR``, or share an
+    ``EVOIMRL_AOT_DIR``: both sides would load the kernel compiled first (the kernels built
+    ahead of time, :mod:`evoimrl.lifetime.aot`, live in the numba cache's folder unless
+    ``EVOIMRL_AOT_DIR`` is set). Other variables (``EVOIMRL_AOT``, say) leave the machine code
+    alone."""
+    before, after = {**os.environ, **before}, {**os.environ, **after}
     differ = {k for k in before.keys() | after.keys() if before.get(k) != after.get(k)}
-    return (any(k.startswith("NUMBA_") for k in differ)
-            and before.get("NUMBA_CACHE_DIR") == after.get("NUMBA_CACHE_DIR"))
+    if not any(k.startswith("NUMBA_") for k in differ):
+        return False
+    return (before.get("NUMBA_CACHE_DIR") == after.get("NUMBA_CACHE_DIR")
+            or bool(before.get("EVOIMRL_AOT_DIR"))
+            and before.get("EVOIMRL_AOT_DIR") == after.get("EVOIMRL_AOT_DIR"))
 
 
 def _environment(items: list[str], option: str) -> dict[str, str]:

@@ -14,37 +14,46 @@ import pytest
 
 from evoimrl.config import load_config
 from evoimrl.genomes import handcoded_genome, random_genome
-from evoimrl.lifetime import aot
+from evoimrl.lifetime import aot, warm
 from evoimrl.lifetime.run import run_lifetime, run_lifetimes
 
 SHORT = ["lifetime.childhood_steps_per_expert=500", "lifetime.adulthood_steps_per_task=1500",
          "lifetime.fitness_window=800", "lifetime.curve_bin=100"]
 FIELDS = ("successes", "curves", "stats", "actors", "evaluators", "selector", "decisions")
 
+BUILD_AGAIN = textwrap.dedent("""
+    import sys
+    from pathlib import Path
+    from evoimrl.lifetime import aot
+    assert aot.status().startswith("used"), aot.status()  # the first build serves this process
+    assert aot.build(Path(sys.argv[1]), quiet=True) is not None
+""")
+
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
-    """A module built, then built again while the first one serves this process's lives
-    (the build must load numba's kernels all the same)."""
+    """The root of a module built here, then built again by a fresh process whose lives the
+    first one serves (a build must load numba's kernels all the same)."""
     first = tmp_path_factory.mktemp("aot_first")
-    if aot.build(first, quiet=True) is None:
-        pytest.fail("the ahead-of-time module was not built (see stderr)")
-    out = tmp_path_factory.mktemp("aot")
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv(aot.DIR_ENV, str(first))
-        mp.setenv(aot.AOT_ENV, "1")
-        assert aot.status().startswith("used")
-        if aot.build(out, quiet=True) is None:
-            pytest.fail("the module was not built again (see stderr)")
-    exports = [json.loads((d / aot.STAMP).read_text())["exports"] for d in (first, out)]
+        if aot.build(quiet=True) is None:
+            pytest.fail("the ahead-of-time module was not built (its reason is on stderr)")
+        where = aot.directory().name
+    out = tmp_path_factory.mktemp("aot")
+    env = dict(os.environ, **{aot.DIR_ENV: str(first), aot.AOT_ENV: "1"})
+    res = subprocess.run([sys.executable, "-c", BUILD_AGAIN, str(out / where)], env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    exports = [json.loads((d / where / aot.STAMP).read_text())["exports"] for d in (first, out)]
     assert exports[0] == exports[1] and len(exports[0]) >= 2
     return out
 
 
 @pytest.fixture
 def use(monkeypatch):
-    """Point the package at a directory (None: the module off) and count the calls served
-    by the module."""
+    """Point the package at a root of modules (None: the module off) and count the calls
+    served by the module."""
     served = []
     kernel = aot.kernel
 
@@ -85,6 +94,9 @@ def _population(cfg, n):
 ])
 def test_lives_ahead_of_time_are_numbas_bit_for_bit(built, use, variant):
     cfg = load_config("paper", overrides=SHORT + variant)
+    n = cfg.experts.n_experts
+    if warm.kernel_cached(n) is not True:
+        pytest.skip(f"numba's cache has no kernel for {n} experts (warm compiles it on 2 cores)")
     genomes, seeds = _population(cfg, 6), list(range(20, 26))
     use(None)
     jit = run_lifetimes(cfg, genomes, seeds)
@@ -98,44 +110,58 @@ def test_lives_ahead_of_time_are_numbas_bit_for_bit(built, use, variant):
         _same(a, b)
 
 
-def test_the_module_is_used_only_when_its_stamp_matches(built, tmp_path, use):
+def test_the_module_is_used_only_when_its_stamp_matches(built, tmp_path, use, monkeypatch):
     cfg = load_config("paper", overrides=SHORT)
-    args_cfg = (cfg, [handcoded_genome(cfg)], [0])
+    lives = (cfg, [handcoded_genome(cfg)], [0])
     use(built)
-    assert aot.status(built).startswith("used: ")
-    assert aot.status(tmp_path).startswith("not used: not built")
+    assert aot.status().startswith("used: ")
+    use(tmp_path)
+    assert aot.status().startswith("not used: not built")
 
-    def copy(name):
-        d = tmp_path / name
-        shutil.copytree(built, d)
+    def copy(name, **changes):
+        """A copy of the built root, its stamp changed; pointed at, its folder returned."""
+        shutil.copytree(built, tmp_path / name)
+        use(tmp_path / name)
+        d = aot.directory()
+        record = json.loads((d / aot.STAMP).read_text())
+        record.update(changes)
+        (d / aot.STAMP).write_text(json.dumps(record))
         return d
 
-    stale = copy("stale")
-    record = json.loads((stale / aot.STAMP).read_text())
-    record["kernels_sha256"] = "0" * 64  # as after an edit of kernels.py
-    (stale / aot.STAMP).write_text(json.dumps(record))
-    assert "built for another kernels_sha256" in aot.status(stale)
-    served = use(stale)
-    run_lifetimes(*args_cfg)
+    copy("stale", sources={**aot.SOURCES, "kernels.py": "0" * 64})  # an older kernels.py
+    assert "built for another sources" in aot.status()
+    served = use(tmp_path / "stale")
+    run_lifetimes(*lives)
     assert served == []
 
-    other = copy("other_cpu")
-    record = json.loads((other / aot.STAMP).read_text())
-    record["cpu"] = "another-cpu"
-    (other / aot.STAMP).write_text(json.dumps(record))
-    assert "built for another cpu" in aot.status(other)
-
-    swapped = copy("swapped")
-    so = swapped / json.loads((swapped / aot.STAMP).read_text())["module"]
+    d = copy("swapped")
+    so = d / json.loads((d / aot.STAMP).read_text())["module"]
     so.write_bytes(so.read_bytes() + b"\0")
-    assert "is not the module its stamp names" in aot.status(swapped)
+    assert "is not the module its stamp names" in aot.status()
+
+    d = copy("garbage")
+    so = d / json.loads((d / aot.STAMP).read_text())["module"]
+    so.write_bytes(b"not a shared library")
+    record = json.loads((d / aot.STAMP).read_text())
+    record["module_sha256"] = aot._sha256(so)
+    (d / aot.STAMP).write_text(json.dumps(record))
+    assert aot.status().startswith("not used: cannot be loaded (ImportError")
+    served = use(tmp_path / "garbage")
+    run_lifetimes(*lives)  # numba's kernel, no traceback
+    assert served == []
+
+    use(built)
+    held = aot.target()
+    monkeypatch.setattr(aot, "target", lambda: (held[0], "another-cpu", held[2]))
+    assert aot.status().startswith("not used: not built")  # another machine's folder
+    monkeypatch.setattr(aot, "target", lambda: held)
 
     served = use(built)
-    run_lifetimes(*args_cfg)
+    run_lifetimes(*lives)
     assert served == ["lifetime_lanes"]
     served = use(None)
-    assert aot.status(built) == "not used: EVOIMRL_AOT=0"
-    run_lifetimes(*args_cfg)
+    assert aot.status() == "not used: EVOIMRL_AOT=0"
+    run_lifetimes(*lives)
     assert served == []
 
 
@@ -151,11 +177,26 @@ def test_a_build_that_cannot_be_made_says_why_in_one_line(tmp_path, monkeypatch,
     assert "were not built" in capsys.readouterr().err
 
 
+def test_a_source_edited_since_import_is_neither_built_nor_used(monkeypatch, tmp_path):
+    """A process whose kernels.py on disk is not the one it imported (an edit since): its
+    build is refused (the stamp would name code it never ran) and no module is used."""
+    monkeypatch.setattr(aot, "SOURCES", {**aot.SOURCES, "kernels.py": "0" * 64})
+    assert aot._changed_sources() == ["kernels.py"]
+    with pytest.raises(RuntimeError, match="kernels.py changed since this process imported"):
+        aot._build(tmp_path / "x")
+    monkeypatch.setattr(aot, "stamp", lambda: {"format": aot.FORMAT})  # a stamp that matches
+    d = tmp_path / "y"
+    d.mkdir()
+    (d / aot.STAMP).write_text(json.dumps({"format": aot.FORMAT}))
+    assert aot._check(d) == "kernels.py changed since this process imported it"
+
+
 WORKER = textwrap.dedent("""
     from evoimrl.config import load_config
     from evoimrl.genomes import handcoded_genome
     from evoimrl.lifetime.run import run_lifetimes
     from numba.core.runtime.nrt import rtsys  # set up with numba's compiler's registries
+    assert not rtsys._init
     cfg = load_config("paper", overrides=%r)
     run_lifetimes(cfg, [handcoded_genome(cfg)] * 4, [0, 1, 2, 3])
     print(rtsys._init)

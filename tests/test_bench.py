@@ -131,9 +131,7 @@ def _worker_memory(tmp_path, *extra):
 @pytest.mark.skipif(not Path("/proc/self/smaps").exists(), reason="needs Linux's /proc")
 def test_worker_memory_reports_each_stage_and_what_the_loaded_kernel_keeps(tmp_path):
     """Short lives with numba's kernels: every stage read, the lanes kernel's kept module
-    sized, and dropping it gives memory back; with the kernels built ahead of time (when
-    this install has them), no numba target, no kept module, and less of the process's own
-    memory after the job."""
+    sized, and dropping it gives memory back."""
     r = _worker_memory(tmp_path, "--numba")
     st = r["stages"]
     assert r["kernels_ahead_of_time"] == "not used: EVOIMRL_AOT=0"
@@ -146,10 +144,15 @@ def test_worker_memory_reports_each_stage_and_what_the_loaded_kernel_keeps(tmp_p
     assert kept and kept[0]["shared_module_bitcode_bytes"] > 100_000
     if "malloc_trim" in st:  # glibc
         assert st["shared_modules_released"]["anonymous"] < st["malloc_trim"]["anonymous"] - 2
+
+
+@pytest.mark.skipif(not Path("/proc/self/smaps").exists(), reason="needs Linux's /proc")
+def test_worker_memory_with_the_kernels_built_ahead_of_time_sets_up_no_numba_target(tmp_path):
     from evoimrl.lifetime import aot
 
     if not aot.status().startswith("used"):
-        return
+        pytest.skip(f"this install's kernels built ahead of time are {aot.status()}")
+    st = _worker_memory(tmp_path, "--numba")["stages"]
     a = _worker_memory(tmp_path)
     assert a["kernels_ahead_of_time"].startswith("used")
     assert list(a["stages"])[:5] == ["python_numpy", "numba", "evoimrl_cli", "kernels_module",
@@ -197,11 +200,17 @@ def _kernel_ab(monkeypatch):
 
 
 def test_kernel_ab_refuses_only_numba_options_in_one_cache(monkeypatch):
+    for name in ("NUMBA_OPT", "NUMBA_CACHE_DIR", "EVOIMRL_AOT_DIR", "EVOIMRL_AOT"):
+        monkeypatch.delenv(name, raising=False)
     share = _kernel_ab(monkeypatch)._numba_options_share_a_cache
     assert share({}, {"NUMBA_OPT": "max"})
     assert not share({}, {"NUMBA_OPT": "max", "NUMBA_CACHE_DIR": "/tmp/x"})
     assert not share({}, {"EVOIMRL_AOT": "0"})  # the same machine code either way
     assert not share({"NUMBA_OPT": "3"}, {"NUMBA_OPT": "3", "EVOIMRL_AOT": "0"})
+    monkeypatch.setenv("EVOIMRL_AOT_DIR", "/tmp/aot")  # one module for both sides
+    assert share({}, {"NUMBA_OPT": "max", "NUMBA_CACHE_DIR": "/tmp/x"})
+    assert not share({}, {"NUMBA_OPT": "max", "NUMBA_CACHE_DIR": "/tmp/x",
+                          "EVOIMRL_AOT_DIR": "/tmp/aot2"})
 
 def test_kernel_ab_gives_each_side_its_own_environment(monkeypatch, tmp_path):
     """--env-before/--env-after reach that side's bench processes only, beside its PYTHONPATH."""

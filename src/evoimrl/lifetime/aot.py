@@ -2,24 +2,31 @@
 
 A process that calls a kernel through numba sets up numba's compiler (LLVM's code generator,
 numba's run-time module compiled in the process) and keeps the kernel's LLVM module parsed
-in memory: about 80 MB more per process than the kernel's machine code needs
+in memory: about 75 MiB more per process than the kernel's machine code needs
 (docs/performance.md). :func:`build` (run by ``python -m evoimrl.lifetime.warm``, so by
 ``make install``) links the kernels numba has compiled into its cache into one extension
-module with ``numba.pycc``, for this machine's processor; :func:`kernel` gives a process
-that module's function for a call's argument types, so that GA and study workers, and
-``evoimrl lifetime``, never set up numba's compiler. The module is used only if it was
-built from the current ``kernels.py`` by the same numba, llvmlite and Python for the same
-processor (:func:`stamp`); otherwise, or with ``EVOIMRL_AOT=0``, or for argument types it
-was not built for, numba's kernel runs, as before. Lives are the same bit for bit either way
-(tests/test_aot.py).
+module with ``numba.pycc``, for the processor numba compiles for; :func:`kernel` gives a
+process that module's function for a call's argument types, so that GA and study workers,
+and ``evoimrl lifetime``, never set up numba's compiler. Lives are the same bit for bit
+either way (tests/test_aot.py).
 
-Where: ``EVOIMRL_AOT_DIR``, or ``NUMBA_CACHE_DIR``/evoimrl_aot, or the ``__pycache__``
-beside ``kernels.py`` (where numba keeps the kernels' cache). A ``.so`` and a JSON stamp that
-names it, its SHA-256 and the signatures it exports (no pickle).
+The module is used only if its stamp matches this process (:func:`stamp`): the SHA-256 of
+``kernels.py`` and of this file as this process imported them (and the files still so), the
+versions of numba, llvmlite, numpy and Python, and the target numba's cache keys its machine
+code on (triple, CPU name and features: ``NUMBA_CPU_NAME`` and ``NUMBA_CPU_FEATURES`` when
+set, else the host's); otherwise, with ``EVOIMRL_AOT=0``, or for argument types it was not
+built for, numba's kernel runs, as before.
+
+Where: a folder per target and versions (:func:`directory`) under ``EVOIMRL_AOT_DIR``, or
+``NUMBA_CACHE_DIR``/evoimrl_aot, or ``__pycache__``/evoimrl_aot beside ``kernels.py`` (where
+numba keeps the kernels' cache), so that machines of several kinds can share one. In it a
+JSON stamp (no pickle) naming the module file, whose name carries its SHA-256 and which is
+never overwritten.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -30,18 +37,39 @@ import sys
 import tempfile
 import time
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+
+from evoimrl.lifetime import kernels as K
+
+try:
+    import fcntl  # one build at a time in a folder
+except ImportError:  # pragma: no cover - not POSIX
+    fcntl = None
 
 AOT_ENV = "EVOIMRL_AOT"  # "0": never use the module (numba's kernels run)
 DIR_ENV = "EVOIMRL_AOT_DIR"
 MODULE = "evoimrl_lifetime_aot"
-STAMP = MODULE + ".json"
-FORMAT = 1
+STAMP = "stamp.json"
+FORMAT = 2
 # the kernels the module exports: name -> number of arguments
 KERNELS = {"lifetime_kernel": 3, "lifetime_lanes": 8}
+BUILDS_KEPT_S = 3600.0  # a build folder left this long (a killed build) is removed
 
-_modules: dict[str, tuple[Any, dict[str, str]] | None] = {}  # directory -> (module, exports)
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _source_files() -> dict[str, Path]:
+    return {"kernels.py": Path(K.__file__), "aot.py": Path(__file__)}
+
+
+# the sources as this process imported them: the code its numba kernels and forwarders are
+SOURCES = {name: _sha256(path) for name, path in _source_files().items()}
+
+_modules: dict[str, tuple[Any, dict[str, str]] | str] = {}  # folder -> (module, exports) or why not
 
 
 def enabled() -> bool:
@@ -49,37 +77,67 @@ def enabled() -> bool:
     return os.environ.get(AOT_ENV, "1").strip() != "0"
 
 
-def directory() -> Path:
-    """Where the module is built and looked for (see the module's docstring)."""
+@contextlib.contextmanager
+def numba_only() -> Iterator[None]:
+    """``EVOIMRL_AOT=0`` in this block, for this process and those it starts: numba's kernels,
+    loaded (or compiled) into its cache, not a module's."""
+    held = os.environ.get(AOT_ENV)
+    os.environ[AOT_ENV] = "0"
+    try:
+        yield
+    finally:
+        if held is None:
+            os.environ.pop(AOT_ENV, None)
+        else:
+            os.environ[AOT_ENV] = held
+
+
+def target() -> tuple[str, str, str]:
+    """(triple, CPU name, features) numba's JIT compiles for and keys its cache on."""
+    from numba.core.registry import cpu_target
+
+    triple, cpu, features = cpu_target.target_context.codegen().magic_tuple()
+    return str(triple), str(cpu), str(features)
+
+
+def machine() -> dict[str, Any]:
+    """What a module is built for apart from the sources: versions and :func:`target`, and
+    where ``kernels.py`` is (one checkout's module is not another's)."""
+    import llvmlite
+    import numba
+    import numpy
+
+    return {"numba": numba.__version__, "llvmlite": llvmlite.__version__,
+            "numpy": numpy.__version__, "python": sys.version, "target": list(target()),
+            "kernels_path": str(Path(K.__file__).resolve())}
+
+
+def stamp() -> dict[str, Any]:
+    """What a module must have been built from to be used in this process: :func:`machine`
+    and :data:`SOURCES`."""
+    return {"format": FORMAT, **machine(), "sources": dict(SOURCES)}
+
+
+def root() -> Path:
+    """The folder of the modules' folders (see the module's docstring)."""
     own = os.environ.get(DIR_ENV, "").strip()
     if own:
         return Path(own)
     cache = os.environ.get("NUMBA_CACHE_DIR", "").strip()
     if cache:
         return Path(cache) / "evoimrl_aot"
-    from evoimrl.lifetime import kernels
-
-    return Path(kernels.__file__).parent / "__pycache__"
+    return Path(K.__file__).parent / "__pycache__" / "evoimrl_aot"
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+def directory() -> Path:
+    """This machine's folder under :func:`root`: one per :func:`machine`."""
+    key = hashlib.sha256(json.dumps(machine(), sort_keys=True).encode()).hexdigest()[:16]
+    return root() / f"aot-{key}"
 
 
-def stamp() -> dict[str, Any]:
-    """What a module must have been built from to be used in this process: the SHA-256 of
-    ``kernels.py``, the versions of numba, llvmlite and Python, and the processor as numba's
-    cache names it (target triple, CPU name and features)."""
-    import llvmlite
-    import llvmlite.binding as llvm
-    import numba
-
-    from evoimrl.lifetime import kernels
-
-    return {"format": FORMAT, "kernels_sha256": _sha256(Path(kernels.__file__)),
-            "numba": numba.__version__, "llvmlite": llvmlite.__version__,
-            "python": sys.version, "triple": llvm.get_process_triple(),
-            "cpu": llvm.get_host_cpu_name(), "features": llvm.get_host_cpu_features().flatten()}
+def _changed_sources() -> list[str]:
+    """The sources whose file is no longer what this process imported."""
+    return [name for name, path in _source_files().items() if _sha256(path) != SOURCES[name]]
 
 
 def _signature_key(types: tuple) -> str:
@@ -89,7 +147,6 @@ def _signature_key(types: tuple) -> str:
 def _forwarders() -> dict[str, Any]:
     """Plain functions calling each kernel of :data:`KERNELS`, for ``pycc`` to compile: the
     kernel is then compiled (linked from numba's cache) with its own options, as numba's."""
-    from evoimrl.lifetime import kernels as K
 
     def lifetime_kernel(w, L, experts):
         return K.lifetime_kernel(w, L, experts)
@@ -102,26 +159,24 @@ def _forwarders() -> dict[str, Any]:
 
 def build(out: Path | None = None, quiet: bool = False) -> Path | None:
     """Build the module into ``out`` (default :func:`directory`) from every signature of the
-    kernels loaded in this process or listed in numba's cache, for the kernels ``python -m
-    evoimrl.lifetime.warm`` compiles (they are loaded from the cache, not compiled, when
-    there). Returns the stamp's path, or None, after one line on stderr saying why, when it
-    could not be built (no ``numba.pycc``, no C compiler, a directory it cannot write): numba's
-    kernels then run, as before. The module and its stamp replace the old ones only once both
-    are complete."""
+    kernels in numba's cache that ``python -m evoimrl.lifetime.warm`` compiles (loaded from
+    the cache, not compiled). Returns the stamp's path, or None, after one line on stderr
+    saying why, when it could not be built (no ``numba.pycc`` or setuptools, no C compiler,
+    a folder it cannot write, the sources edited during the build): numba's kernels then
+    run, as before. The stamp names the new module only once it is complete."""
     out = Path(out) if out is not None else directory()
     t0 = time.perf_counter()
     try:
         exports = _build(out)
-    except Exception as e:  # noqa: BLE001 - the JIT kernels still serve
+    except Exception as e:  # noqa: BLE001 - numba's kernels still serve
         reason = (str(e).strip().splitlines() or [type(e).__name__])[-1]
         print(f"evoimrl: the ahead-of-time lifetime kernels were not built ({reason}); "
-              "numba's kernels will run (about 80 MB more per process)", file=sys.stderr,
+              "numba's kernels will run (about 75 MiB more per process)", file=sys.stderr,
               flush=True)
         return None
     if exports is None:
-        if not quiet:
-            print("evoimrl: no lifetime kernel in numba's cache to build ahead of time",
-                  file=sys.stderr, flush=True)
+        print("evoimrl: no lifetime kernel in numba's cache to build ahead of time "
+              "(python -m evoimrl.lifetime.warm compiles them)", file=sys.stderr, flush=True)
         return None
     _modules.pop(str(out), None)
     if not quiet:
@@ -133,8 +188,6 @@ def build(out: Path | None = None, quiet: bool = False) -> Path | None:
 def _loaded_signatures() -> list[tuple[str, Any]]:
     """(kernel name, full signature) of every kernel of :data:`KERNELS` this process has
     loaded or compiled."""
-    from evoimrl.lifetime import kernels as K
-
     found = []
     for name in KERNELS:
         disp = getattr(K, name)
@@ -143,83 +196,137 @@ def _loaded_signatures() -> list[tuple[str, Any]]:
     return found
 
 
-def _compiler() -> str:
+def _compiler() -> str | None:
     """The C compiler ``pycc`` will call (``CC``, else Python's own), checked to exist before
-    any work: pycc compiles numba's helper C sources into the module."""
+    any work: pycc compiles numba's helper C sources into the module. None where Python
+    names none (Windows: setuptools finds MSVC itself)."""
     import shlex
     import sysconfig
 
-    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC")
+    if not cc:
+        return None
     program = (shlex.split(cc) or ["cc"])[0]
     if shutil.which(program) is None:
         raise RuntimeError(f"no C compiler: {program!r} not found (CC or Python's own)")
     return program
 
 
+@contextlib.contextmanager
+def _locked(out: Path) -> Iterator[None]:
+    """One build at a time in ``out`` (without ``fcntl``, no lock)."""
+    if fcntl is None:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(out / ".build.lock", "a") as lock:
+        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+        yield
+
+
+@contextlib.contextmanager
+def _features(features: str) -> Iterator[None]:
+    """pycc's code generator given ``features`` (numba's JIT's), not only those its CPU name
+    implies: a machine that hides some of a CPU's features (a virtual machine's AVX-512, say)
+    must not get instructions it cannot run."""
+    from numba.core import codegen
+
+    cls = getattr(codegen, "AOTCPUCodegen", None)
+    if cls is None or not hasattr(cls, "_customize_tm_features"):
+        raise RuntimeError("this numba's pycc cannot be given the processor's features")
+    held = cls.__dict__.get("_customize_tm_features")
+    cls._customize_tm_features = lambda self: features
+    try:
+        yield
+    finally:
+        if held is None:
+            del cls._customize_tm_features
+        else:
+            cls._customize_tm_features = held
+
+
+def _remove_old(out: Path, keep: str) -> None:
+    """Modules no stamp names any more, and build folders left by a killed build."""
+    now = time.time()
+    for p in out.iterdir():
+        try:
+            if p.name.startswith(MODULE + "-") and p.name != keep:
+                p.unlink()  # a process using it keeps its pages
+            elif p.name.startswith(".aot-build-") and now - p.stat().st_mtime > BUILDS_KEPT_S:
+                shutil.rmtree(p, ignore_errors=True)
+        except OSError:
+            pass
+
+
 def _build(out: Path) -> dict[str, str] | None:
     from evoimrl.lifetime import warm
 
+    changed = _changed_sources()
+    if changed:
+        raise RuntimeError(f"{', '.join(changed)} changed since this process imported it")
     _compiler()
     out.mkdir(parents=True, exist_ok=True)
-    held = os.environ.get(AOT_ENV)
-    os.environ[AOT_ENV] = "0"  # numba's kernels, not an older module's
-    try:
-        for n in warm.default_numbers():
-            if warm.kernel_cached(n) is True:
-                warm.warm_up(n)  # loaded from numba's cache
-    finally:
-        if held is None:
-            del os.environ[AOT_ENV]
-        else:
-            os.environ[AOT_ENV] = held
-    signatures = _loaded_signatures()
-    if not signatures:
-        return None
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # numba's notice that pycc is deprecated
-        from numba.pycc import CC
-    build_dir = Path(tempfile.mkdtemp(prefix=".aot-build-", dir=out))
-    try:
-        cc = CC(MODULE)
-        cc.output_dir = str(build_dir)
-        cc.target_cpu = "host"
-        cc.verbose = False
-        forward = _forwarders()
-        exports: dict[str, str] = {}
-        for i, (name, sig) in enumerate(signatures):
-            export = f"{name}_{i}"
-            cc.export(export, sig)(forward[name])
-            exports[_signature_key((name, *sig.args))] = export
+    with _locked(out):
+        with numba_only():
+            for n in warm.default_numbers(cores=2):  # every kernel warm compiles
+                if warm.kernel_cached(n) is True:
+                    warm.warm_up(n)  # loaded from numba's cache
+        signatures = _loaded_signatures()
+        if not signatures:
+            return None
+        record = stamp()
+        _, cpu, features = record["target"]
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            cc.compile()
-        built = [p for p in build_dir.iterdir() if p.name.startswith(MODULE + ".")
-                 and p.suffix in (".so", ".pyd")]
-        if len(built) != 1:
-            raise RuntimeError(f"pycc left {len(built)} modules in {build_dir}")
-        so = out / built[0].name
-        os.replace(built[0], so)
-        record = {**stamp(), "module": so.name, "module_sha256": _sha256(so),
-                  "exports": exports, "built": time.strftime("%Y-%m-%dT%H:%M:%SZ",
-                                                             time.gmtime())}
-        tmp = build_dir / STAMP
-        tmp.write_text(json.dumps(record, indent=1) + "\n")
-        os.replace(tmp, out / STAMP)
-    finally:
-        shutil.rmtree(build_dir, ignore_errors=True)
+            warnings.simplefilter("ignore")  # numba's notice that pycc is deprecated
+            from numba.pycc import CC
+        build_dir = Path(tempfile.mkdtemp(prefix=".aot-build-", dir=out))
+        try:
+            cc = CC(MODULE)
+            cc.output_dir = str(build_dir)
+            cc.target_cpu = cpu
+            cc.verbose = False
+            forward = _forwarders()
+            exports: dict[str, str] = {}
+            for name, sig in signatures:
+                key = _signature_key((name, *sig.args))
+                export = f"{name}_{hashlib.sha256(key.encode()).hexdigest()[:16]}"
+                cc.export(export, sig)(forward[name])
+                exports[key] = export
+            with warnings.catch_warnings(), _features(features):
+                warnings.simplefilter("ignore")
+                cc.compile()
+            built = [p for p in build_dir.iterdir() if p.name.startswith(MODULE + ".")]
+            if len(built) != 1:
+                raise RuntimeError(f"pycc left {len(built)} modules in {build_dir}")
+            changed = _changed_sources()
+            if changed:
+                raise RuntimeError(f"{', '.join(changed)} changed during the build")
+            digest = _sha256(built[0])
+            so = out / f"{MODULE}-{digest[:16]}{built[0].name[len(MODULE):]}"
+            os.replace(built[0], so)
+            record.update(module=so.name, module_sha256=digest, exports=exports,
+                          built=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()))
+            tmp = build_dir / STAMP
+            tmp.write_text(json.dumps(record, indent=1) + "\n")
+            os.replace(tmp, out / STAMP)
+        finally:
+            shutil.rmtree(build_dir, ignore_errors=True)
+        _remove_old(out, so.name)
     return exports
 
 
 def status(where: Path | None = None) -> str:
-    """One line: whether the module in ``where`` (default :func:`directory`) would be used
-    in this process, and if not, why."""
-    where = Path(where) if where is not None else directory()
+    """One line: whether the module in ``where`` (default :func:`directory`) is used in this
+    process, and if not, why."""
     if not enabled():
         return f"not used: {AOT_ENV}=0"
-    reason = _check(where)
-    if isinstance(reason, str):
-        return f"not used: {reason}"
-    return f"used: {where / reason['module']} ({len(reason['exports'])} signatures)"
+    try:
+        where = Path(where) if where is not None else directory()
+    except Exception as e:  # noqa: BLE001 - a status must not fail
+        return f"not used: {type(e).__name__}: {e}"
+    found = _load(where)
+    if isinstance(found, str):
+        return f"not used: {found}"
+    return f"used: {where} ({len(found[1])} signatures)"
 
 
 def _check(where: Path) -> dict[str, Any] | str:
@@ -238,6 +345,9 @@ def _check(where: Path) -> dict[str, Any] | str:
     if stale:
         return (f"built for another {', '.join(stale)} (python -m evoimrl.lifetime.warm "
                 "rebuilds it)")
+    changed = _changed_sources()
+    if changed:
+        return f"{', '.join(changed)} changed since this process imported it"
     so = where / str(record.get("module", ""))
     if not so.is_file() or _sha256(so) != record.get("module_sha256"):
         return f"{so} is not the module its stamp names"
@@ -246,48 +356,52 @@ def _check(where: Path) -> dict[str, Any] | str:
     return record
 
 
-def _load(where: Path) -> tuple[Any, dict[str, str]] | None:
+def _load(where: Path) -> tuple[Any, dict[str, str]] | str:
+    """The module in ``where`` and its exports, or why not (read once per process)."""
     key = str(where)
     if key not in _modules:
-        record = _check(where)
-        module = None
-        if isinstance(record, dict):
-            so = where / record["module"]
-            loader = importlib.machinery.ExtensionFileLoader(MODULE, str(so))
-            spec = importlib.util.spec_from_file_location(MODULE, so, loader=loader)
-            try:
+        try:
+            record = _check(where)
+            if isinstance(record, dict):
+                so = where / record["module"]
+                loader = importlib.machinery.ExtensionFileLoader(MODULE, str(so))
+                spec = importlib.util.spec_from_file_location(MODULE, so, loader=loader)
                 module = importlib.util.module_from_spec(spec)
                 loader.exec_module(module)
-            except ImportError:
-                module = None
-        _modules[key] = None if module is None else (module, record["exports"])
+                record = (module, record["exports"])
+        except Exception as e:  # noqa: BLE001 - numba's kernels still serve
+            record = f"cannot be loaded ({type(e).__name__}: {e})"
+        _modules[key] = record
     return _modules[key]
 
 
 def kernel(name: str, args: tuple) -> Any | None:
     """The ahead-of-time compiled function for the kernel ``name`` (a key of
     :data:`KERNELS`) and these arguments' types, or None (numba's kernel must run): not
-    enabled, not built, built from other sources or for another machine, or not for these
-    types."""
+    enabled, not built, built from other sources or for another machine, not loadable, or
+    not for these types."""
     if not enabled():
         return None
-    found = _load(directory())
-    if found is None:
-        return None
-    module, exports = found
-    import numba
+    try:
+        found = _load(directory())
+        if isinstance(found, str):
+            return None
+        module, exports = found
+        import numba
 
-    export = exports.get(_signature_key((name, *(numba.typeof(a) for a in args))))
-    return None if export is None else getattr(module, export, None)
+        export = exports.get(_signature_key((name, *(numba.typeof(a) for a in args))))
+        return None if export is None else getattr(module, export, None)
+    except Exception:  # noqa: BLE001 - numba's kernels still serve
+        return None
 
 
 def main(argv: list[str] | None = None) -> int:
     from evoimrl.errors import OneLineParser
 
     p = OneLineParser(prog="python -m evoimrl.lifetime.aot",
-                                description="Build the lifetime kernels ahead of time from "
-                                "numba's cache (python -m evoimrl.lifetime.warm does it after "
-                                "compiling), or say whether the built module is used.")
+                      description="Build the lifetime kernels ahead of time from numba's "
+                      "cache (python -m evoimrl.lifetime.warm does it after compiling), or "
+                      "say whether the built module is used.")
     p.add_argument("--status", action="store_true",
                    help="only say whether the module would be used here, and why not")
     args = p.parse_args(argv)

@@ -164,15 +164,17 @@ def ensure_compiled(kernel: Any, args: tuple, what: str, n_experts: int) -> None
 def warm_up(n_experts: int = 3) -> None:
     """Load (or compile) the lifetime kernel for ``n_experts`` experts with one tiny lifetime:
     the kernel of its own for a number of :func:`specialised` (by default 3), or the one for
-    every other number (see ``kernels.experts_tag``)."""
+    every other number (see ``kernels.experts_tag``), into numba's cache (not from a module
+    built ahead of time: :func:`evoimrl.lifetime.aot.numba_only`)."""
     from evoimrl.config import load_config
     from evoimrl.genomes import handcoded_genome
-    from evoimrl.lifetime import run
+    from evoimrl.lifetime import aot, run
 
     cfg = load_config("smoke", overrides=[f"experts.n_experts={n_experts}"])
-    run.run_lifetime(cfg, handcoded_genome(cfg), 0)  # kernels.lifetime_kernel
-    if _lanes(n_experts):  # and the lives in lanes (kernels.lifetime_lanes)
-        run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
+    with aot.numba_only():  # numba's kernels, even where a module built ahead of time serves
+        run.run_lifetime(cfg, handcoded_genome(cfg), 0)  # kernels.lifetime_kernel
+        if _lanes(n_experts):  # and the lives in lanes (kernels.lifetime_lanes)
+            run.run_lifetimes(cfg, [handcoded_genome(cfg)], [0])
 
 
 def available_cores() -> int:
@@ -269,7 +271,7 @@ def warm_all(numbers: Sequence[int], jobs: int | None = None, announce: bool = T
     fails, they compile here, one at a time); one kernel compiles here. A kernel already in
     the cache is not loaded here: each process that lives a lifetime loads the kernels it
     uses when it first needs them (a kernel loaded through numba costs a process memory,
-    about 80 MB for the first, the kernels built ahead of time a few: docs/performance.md),
+    about 75 MiB for the first, the kernels built ahead of time a few: docs/performance.md),
     and one that cannot tell (:func:`kernel_cached` is None) loads it. ``announce``: print
     the compile notice for each kernel that must compile (a caller that printed its own,
     :func:`evoimrl.compile_notice.notice_compile`, passes False)."""
