@@ -209,3 +209,28 @@ def test_a_process_living_lives_ahead_of_time_never_sets_up_numbas_compiler(buil
     out = subprocess.run([sys.executable, "-c", WORKER % (SHORT,)], env=env,
                          capture_output=True, text=True, timeout=300, check=True)
     assert out.stdout.split()[-1] == ("False" if on else "True")
+
+
+def test_an_install_that_cannot_be_written_keeps_its_module_in_the_users_cache(
+        tmp_path, monkeypatch):
+    monkeypatch.delenv(aot.DIR_ENV, raising=False)
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(aot.K, "__file__", str(tmp_path / "install" / "kernels.py"))
+    tree, user = aot.roots()
+    assert tree == tmp_path / "install" / "__pycache__" / "evoimrl_aot"
+    assert user == tmp_path / "cache" / "evoimrl" / "aot"
+    name = aot.directory().name
+    install = str(tmp_path / "install")
+    monkeypatch.setattr(aot, "_writable", lambda p: not str(p).startswith(install))
+    assert aot.root() == user  # nothing built yet: where it can be written
+    monkeypatch.setattr(aot, "_writable", lambda p: True)
+    assert aot.root() == tree  # a writable install keeps it beside numba's cache
+    (user / name).mkdir(parents=True)
+    (user / name / aot.STAMP).write_text("{}")
+    assert aot.root() == user  # the first that holds this machine's module
+    (tree / name).mkdir(parents=True)
+    (tree / name / aot.STAMP).write_text("{}")
+    assert aot.root() == tree
+    monkeypatch.setenv(aot.DIR_ENV, str(tmp_path / "own"))
+    assert aot.roots() == [tmp_path / "own"] and aot.root() == tmp_path / "own"

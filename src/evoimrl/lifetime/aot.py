@@ -19,7 +19,8 @@ built for, numba's kernel runs, as before.
 
 Where: a folder per target and versions (:func:`directory`) under ``EVOIMRL_AOT_DIR``, or
 ``NUMBA_CACHE_DIR``/evoimrl_aot, or ``__pycache__``/evoimrl_aot beside ``kernels.py`` (where
-numba keeps the kernels' cache), so that machines of several kinds can share one. In it a
+numba keeps the kernels' cache; the user's cache for an install that cannot be written:
+:func:`roots`), so that machines of several kinds can share one. In it a
 JSON stamp (no pickle) naming the module file, whose name carries its SHA-256 and which is
 never overwritten.
 """
@@ -118,21 +119,49 @@ def stamp() -> dict[str, Any]:
     return {"format": FORMAT, **machine(), "sources": dict(SOURCES)}
 
 
-def root() -> Path:
-    """The folder of the modules' folders (see the module's docstring)."""
+def roots() -> list[Path]:
+    """Where the modules' folders may be, in order (see the module's docstring):
+    ``EVOIMRL_AOT_DIR`` alone if set, else ``NUMBA_CACHE_DIR``/evoimrl_aot alone if set, else
+    the ``__pycache__``/evoimrl_aot beside ``kernels.py`` and then, for an install that
+    cannot be written, the user's cache (``XDG_CACHE_HOME`` or ~/.cache, /evoimrl/aot), as
+    numba falls back to a cache of the user's."""
     own = os.environ.get(DIR_ENV, "").strip()
     if own:
-        return Path(own)
+        return [Path(own)]
     cache = os.environ.get("NUMBA_CACHE_DIR", "").strip()
     if cache:
-        return Path(cache) / "evoimrl_aot"
-    return Path(K.__file__).parent / "__pycache__" / "evoimrl_aot"
+        return [Path(cache) / "evoimrl_aot"]
+    user = os.environ.get("XDG_CACHE_HOME", "").strip() or str(Path.home() / ".cache")
+    return [Path(K.__file__).parent / "__pycache__" / "evoimrl_aot",
+            Path(user) / "evoimrl" / "aot"]
+
+
+def _writable(path: Path) -> bool:
+    """Whether ``path``, or the nearest folder above it that exists, can be written."""
+    while not path.exists() and path.parent != path:
+        path = path.parent
+    return os.access(path, os.W_OK)
+
+
+def root() -> Path:
+    """The first of :func:`roots` that holds this machine's module (a stamp), else the first
+    that can be written, else the first."""
+    found = roots()
+    name = _folder_name()
+    for r in found:
+        if (r / name / STAMP).is_file():
+            return r
+    return next((r for r in found if _writable(r)), found[0])
+
+
+def _folder_name() -> str:
+    key = hashlib.sha256(json.dumps(machine(), sort_keys=True).encode()).hexdigest()[:16]
+    return f"aot-{key}"
 
 
 def directory() -> Path:
     """This machine's folder under :func:`root`: one per :func:`machine`."""
-    key = hashlib.sha256(json.dumps(machine(), sort_keys=True).encode()).hexdigest()[:16]
-    return root() / f"aot-{key}"
+    return root() / _folder_name()
 
 
 def _changed_sources() -> list[str]:
