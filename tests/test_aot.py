@@ -9,16 +9,14 @@ import subprocess
 import sys
 import textwrap
 
-import numpy as np
 import pytest
 
 from evoimrl.config import load_config
-from evoimrl.genomes import handcoded_genome, random_genome
+from evoimrl.genomes import handcoded_genome
 from evoimrl.lifetime import aot, warm
 from evoimrl.lifetime.run import run_lifetime, run_lifetimes
+from test_batch import SHORT, _population, _same  # tests/test_batch.py
 
-SHORT = ["lifetime.childhood_steps_per_expert=500", "lifetime.adulthood_steps_per_task=1500",
-         "lifetime.fitness_window=800", "lifetime.curve_bin=100"]
 FIELDS = ("successes", "curves", "stats", "actors", "evaluators", "selector", "decisions")
 
 BUILD_AGAIN = textwrap.dedent("""
@@ -76,17 +74,6 @@ def use(monkeypatch):
     return point
 
 
-def _same(a, b):
-    assert a.fitness == b.fitness
-    for f in FIELDS:
-        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
-
-
-def _population(cfg, n):
-    rng = np.random.default_rng(7)
-    return [handcoded_genome(cfg)] + [random_genome(cfg, rng) for _ in range(n - 1)]
-
-
 @pytest.mark.parametrize("variant", [
     [],  # the paper preset: 4 lives in lanes, then 2 with idle places
     ["selector.critic_trace=0.0"],  # not in lanes: the kernel of 3 experts, one at a time
@@ -97,7 +84,7 @@ def test_lives_ahead_of_time_are_numbas_bit_for_bit(built, use, variant):
     n = cfg.experts.n_experts
     if warm.kernel_cached(n) is not True:
         pytest.skip(f"numba's cache has no kernel for {n} experts (warm compiles it on 2 cores)")
-    genomes, seeds = _population(cfg, 6), list(range(20, 26))
+    genomes, seeds = _population(cfg, 6, seed=7), list(range(20, 26))
     use(None)
     jit = run_lifetimes(cfg, genomes, seeds)
     jit_one = run_lifetime(cfg, genomes[1], 99)
@@ -107,7 +94,7 @@ def test_lives_ahead_of_time_are_numbas_bit_for_bit(built, use, variant):
     assert served, "the module served no call"
     assert len({r.fitness for r in jit}) > 1  # the lives differ, so a mix-up would show
     for a, b in zip(ahead + [ahead_one], jit + [jit_one], strict=True):
-        _same(a, b)
+        _same(a, b, FIELDS)
 
 
 def test_the_module_is_used_only_when_its_stamp_matches(built, tmp_path, use, monkeypatch):

@@ -16,14 +16,14 @@ SHORT = ["lifetime.childhood_steps_per_expert=500", "lifetime.adulthood_steps_pe
 FIELDS = ("successes", "curves", "stats", "actors", "evaluators", "selector")
 
 
-def _same(a, b):
+def _same(a, b, fields=FIELDS):
     assert a.fitness == b.fitness
-    for f in FIELDS:
+    for f in fields:
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
 
 
-def _population(cfg, n):
-    rng = np.random.default_rng(42)
+def _population(cfg, n, seed=42):
+    rng = np.random.default_rng(seed)
     return [handcoded_genome(cfg)] + [random_genome(cfg, rng) for _ in range(n - 1)]
 
 

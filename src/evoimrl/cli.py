@@ -22,12 +22,12 @@ import numpy as np
 
 from evoimrl import __version__
 from evoimrl.config import PRESETS, Config, ConfigError, load_config
+from evoimrl.errors import OneLineParser
 from evoimrl.evolution.rundir import RunDir
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, exit 2
-        self.exit(2, f"evoimrl: error: {message}\n")
+class _Parser(OneLineParser):  # every subcommand's refusal as "evoimrl: error: ..."
+    label = "evoimrl"
 
 
 # --- arguments -------------------------------------------------------------------------------

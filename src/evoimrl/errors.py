@@ -22,7 +22,10 @@ def require(cond: bool, name: str, msg: str, value: Any) -> None:
 
 class OneLineParser(argparse.ArgumentParser):
     """An argument parser whose refusal of a command line is one line on stderr
-    (``PROG: error: ...``) and exit code 2, not a usage block."""
+    (``LABEL: error: ...``, the label its program's name unless a subclass sets one) and exit
+    code 2, not a usage block."""
+
+    label: str | None = None
 
     def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.label or self.prog}: error: {message}\n")

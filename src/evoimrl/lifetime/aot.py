@@ -54,8 +54,7 @@ DIR_ENV = "EVOIMRL_AOT_DIR"
 MODULE = "evoimrl_lifetime_aot"
 STAMP = "stamp.json"
 FORMAT = 2
-# the kernels the module exports: name -> number of arguments
-KERNELS = {"lifetime_kernel": 3, "lifetime_lanes": 8}
+KERNELS = ("lifetime_kernel", "lifetime_lanes")  # the kernels the module exports
 BUILDS_KEPT_S = 3600.0  # a build folder left this long (a killed build) is removed
 
 
@@ -295,10 +294,9 @@ def _build(out: Path) -> dict[str, str] | None:
     _compiler()
     out.mkdir(parents=True, exist_ok=True)
     with _locked(out):
-        with numba_only():
-            for n in warm.default_numbers(cores=2):  # every kernel warm compiles
-                if warm.kernel_cached(n) is True:
-                    warm.warm_up(n)  # loaded from numba's cache
+        for n in warm.default_numbers(cores=2):  # every kernel warm compiles
+            if warm.kernel_cached(n) is True:
+                warm.warm_up(n)  # loaded from numba's cache (numba's, not a module's)
         signatures = _loaded_signatures()
         if not signatures:
             return None
@@ -405,7 +403,7 @@ def _load(where: Path) -> tuple[Any, dict[str, str]] | str:
 
 
 def kernel(name: str, args: tuple) -> Any | None:
-    """The ahead-of-time compiled function for the kernel ``name`` (a key of
+    """The ahead-of-time compiled function for the kernel ``name`` (one of
     :data:`KERNELS`) and these arguments' types, or None (numba's kernel must run): not
     enabled, not built, built from other sources or for another machine, not loadable, or
     not for these types."""
