@@ -8,6 +8,7 @@ import json
 import platform
 import statistics
 import sys
+import tempfile
 from pathlib import Path
 
 
@@ -49,6 +50,20 @@ def proc_kb(text: str) -> dict[str, int]:
         if sep and len(parts) == 2 and parts[1] == "kB" and parts[0].isdigit():
             out[name] = int(parts[0])
     return out
+
+
+def writable_out(out: str) -> None:
+    """Refuse an ``--out`` that could not be written, before any work (so that none is lost
+    at the end)."""
+    path = Path(out)
+    if not out or path.is_dir():
+        refuse(f"--out: must be a file's path, got {out!r}")
+    try:  # (its folder made now, as emit would; a file tried there, then removed)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path.parent):
+            pass
+    except OSError as e:
+        refuse(f"--out: {out}: cannot write there ({e.strerror})")
 
 
 def summary(doc: str) -> str:

@@ -21,7 +21,7 @@ import statistics
 import sys
 import time
 
-from _emit import Parser, cpu, emit, refuse, summary  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, refuse, summary, writable_out  # benchmarks/_emit.py
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,6 +33,8 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if not 1 <= args.rounds <= 10_000:
         refuse(f"--rounds: {args.rounds} is not in [1, 10000]")
+    if args.out is not None:
+        writable_out(args.out)
     from evoimrl.bench import bench_steps
     from evoimrl.config import load_config
     from evoimrl.errors import ConfigError

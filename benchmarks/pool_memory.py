@@ -23,11 +23,10 @@ import argparse
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-from _emit import Parser, cpu, emit, proc_kb, refuse, summary  # benchmarks/_emit.py
+from _emit import Parser, cpu, emit, proc_kb, refuse, summary, writable_out  # benchmarks/_emit.py
 
 FIELDS = ("VmHWM", "RssAnon", "RssFile", "Pss", "Pss_Anon", "Pss_File")  # (status, smaps_rollup)
 
@@ -87,19 +86,6 @@ def _every(text: str) -> float:
     return value
 
 
-def _writable(out: str) -> None:
-    """Refuse an ``--out`` that could not be written, before the command runs."""
-    path = Path(out)
-    if not out or path.is_dir():
-        refuse(f"--out: must be a file's path, got {out!r}")
-    try:  # (its folder made now, as emit would; a file tried there, then removed)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path.parent):
-            pass
-    except OSError as e:
-        refuse(f"--out: {out}: cannot write there ({e.strerror})")
-
-
 def main(argv: list[str] | None = None) -> int:
     p = Parser(description=summary(__doc__))
     p.add_argument("--every", type=_every, default=1.0,
@@ -111,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         refuse(f"unrecognized arguments: {' '.join(unknown)} (put the command after --, "
                f"e.g. -- make -j2 run)")
     if args.out is not None:
-        _writable(args.out)
+        writable_out(args.out)
     if not Path("/proc/self/smaps_rollup").exists():
         refuse("needs Linux's /proc/PID/smaps_rollup")
     start = time.perf_counter()

@@ -65,6 +65,25 @@ def test_kernel_ab_refuses_bad_arguments_in_one_line(args, field, tmp_path):
     _refused("kernel_ab.py", args, field, tmp_path)
 
 
+@pytest.mark.parametrize("args, field", [
+    (["--rounds", "0"], "--rounds"),
+    (["--rounds", "x"], "--rounds"),
+    (["--preset", "nope"], "'nope'"),
+    (["--set", "lifetime.fitness_window=200000"], "lifetime.fitness_window"),
+])
+def test_aot_vs_numba_refuses_bad_arguments_in_one_line(args, field, tmp_path):
+    _refused("aot_vs_numba.py", args, field, tmp_path)
+
+
+def test_aot_vs_numba_refuses_an_out_it_could_not_write_before_any_job():
+    _refused("aot_vs_numba.py", ["--out", "/proc/x/y.json"], "--out")
+
+
+def test_aot_vs_numba_refuses_without_a_module_in_use(tmp_path, monkeypatch):
+    monkeypatch.setenv("EVOIMRL_AOT_DIR", str(tmp_path / "none"))
+    _refused("aot_vs_numba.py", ["--rounds", "1"], "are not used: not built", tmp_path)
+
+
 def test_kernel_ab_in_process_refuses_kernels_that_take_other_arguments(tmp_path):
     """--in-process needs the two kernels' named-tuple arguments to have the same fields."""
     other = tmp_path / "other" / "src" / "evoimrl" / "lifetime"
